@@ -1,0 +1,1 @@
+"""Track-design optimiser and the railvib command line."""

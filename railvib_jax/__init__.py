@@ -1,0 +1,31 @@
+"""railvib-jax: a differentiable model of vertical rail vibration on discrete sleepers.
+
+Pure functions of a :class:`Track` pytree, in SI units, time dependence
+``exp(-i omega t)``, displacement positive upwards (physics.md section 1).
+Enable float64 before use: ``jax.config.update("jax_enable_x64", True)``.
+"""
+
+from . import tracks
+from ._checks import max_frequency
+from ._coefficients import default_nodes, receptance_coefficients
+from ._green import FloquetWaves
+from ._precision import PrecisionError
+from ._receptance import decay_rate, floquet_waves, pinned_pinned_frequency, receptance, support_receptance
+from .tracks import Track
+
+__all__ = [
+    "Track",
+    "tracks",
+    "PrecisionError",
+    "FloquetWaves",
+    "support_receptance",
+    "receptance",
+    "receptance_coefficients",
+    "default_nodes",
+    "floquet_waves",
+    "decay_rate",
+    "pinned_pinned_frequency",
+    "max_frequency",
+]
+
+__version__ = "0.1.0"

@@ -1,0 +1,166 @@
+"""Green's function of the infinite, periodically supported Euler-Bernoulli rail.
+
+Construction (docs/theory.md, section 2).  With the state ``z = (w, w', w'', w''')``
+the rail between supports obeys ``z(x) = Phi(x) z(0)`` (Krylov transfer matrix,
+``lam = m w^2 / EI*``), and a support at ``x = n l`` makes ``w'''`` jump by
+``-w / (alpha_s EI*)`` (matrix ``J``).  The one-bay map from just right of a
+support to just right of the next is ``P = J Phi(l)``; its eigenvalues are the
+Floquet multipliers ``mu = e^gamma`` in reciprocal pairs, with
+``c = cosh gamma`` solving the quadratic of physics.md section 2 (written here
+in Krylov functions, so it is entire in ``w^2``).
+
+A unit force at ``x0`` makes ``w'''`` jump by ``1/EI*``.  The jump splits into
+the part carried by the two right-decaying waves (``E_d``, |mu| < 1), which is
+the state just right of the load, and minus the part carried by the two
+left-decaying waves (``E_g = I - E_d``), which is the state just left of it.
+The spectral projectors are polynomials in ``P``:
+
+    F_j = (C - c_j' I) / (c_j - c_j'),        C = (P + P^-1) / 2,
+    E_j = (P - mu_j^-1 I) F_j / (mu_j - mu_j^-1),      E_gj = F_j - E_j,
+
+so for ``x0`` in bay 0 and ``x = N l + y`` (``0 <= y < l``)
+
+    G(x|x0) = + phi0(y) . [sum_j mu_j^N  E_j ] . phi3(-x0) / EI*    (x >= x0),
+    G(x|x0) = - phi0(y) . [sum_j mu_j^-N E_gj] . phi3(-x0) / EI*    (x <  x0),
+
+with ``phi0(y)`` the first row of ``Phi(y)`` and ``phi3(-x0)`` the last column of
+``Phi(-x0)``.  Everything is closed form; ``w = 0`` is an ordinary point of
+every expression (the static receptance needs no separate limit), and no
+root of ``k^4`` is ever chosen.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+
+from ._beam import krylov, transfer_matrix
+from ._supports import hysteretic, support_receptance_scalar
+
+__all__ = ["FloquetWaves", "bay_operators", "green_scalar", "point_receptance_scalar", "LIMITING_LOSS"]
+
+#: Loss factor added to the rail's so that a track with every loss set to zero still has a
+#: unique outgoing (decaying) wave choice in its pass bands: the limiting-absorption principle.
+#: Its effect on any result is of relative order 1e-10 / eta_r.
+LIMITING_LOSS = 1e-10
+
+
+class FloquetWaves(NamedTuple):
+    """The two free (Floquet) wave types of the periodic rail at one frequency.
+
+    ``y(x + l) = multiplier * y(x)`` for the wave decaying towards +x.  Ordered with
+    the least-decaying (propagating) wave first.
+
+    Attributes:
+        gamma: propagation constants ``gamma = log(multiplier)`` [-] (per bay), Re < 0.
+        multiplier: ``mu = exp(gamma)`` [-], |mu| < 1.
+        cosh_gamma: ``cosh(gamma)`` [-], the roots of the dispersion quadratic.
+    """
+
+    gamma: jax.Array
+    multiplier: jax.Array
+    cosh_gamma: jax.Array
+
+
+class BayOperators(NamedTuple):
+    lam: jax.Array  # k^4 [1/m^4]
+    bending: jax.Array  # EI* [N m^2]
+    decaying: jax.Array  # (2, 4, 4) E_j
+    growing: jax.Array  # (2, 4, 4) E_gj
+    waves: FloquetWaves
+
+
+def _stable_quadratic_roots(b, d):
+    """Roots of ``c^2 - b c + d = 0`` without cancellation."""
+    root = jnp.sqrt(b * b - 4.0 * d)
+    root = jnp.where((jnp.conj(b) * root).real >= 0.0, root, -root)
+    big = 0.5 * (b + root)
+    return big, d / big
+
+
+def _decaying_multiplier(c):
+    """``mu`` with ``cosh(gamma) = c`` and |mu| <= 1 (the wave decaying towards +x)."""
+    s = jnp.sqrt(c * c - 1.0)
+    s = jnp.where((jnp.conj(c) * s).real >= 0.0, s, -s)
+    return 1.0 / (c + s)
+
+
+def rail_lambda(track, omega):
+    """``k^4 = m w^2 / EI*`` [1/m^4] and ``EI*`` [N m^2] with the rail loss factor."""
+    bending = hysteretic(track.rail_bending_stiffness, track.rail_loss_factor + LIMITING_LOSS, omega)
+    return track.rail_mass_per_length * omega**2 / bending, bending
+
+
+def bay_operators(track, omega) -> BayOperators:
+    """Floquet waves and spectral projectors of the one-bay map at one frequency."""
+    lam, bending = rail_lambda(track, omega)
+    alpha = support_receptance_scalar(track, omega)
+    l = track.sleeper_spacing
+    s, t, u, v = krylov(lam, l)
+    # Dispersion quadratic c^2 - b c + d = 0 (physics.md section 2, in Krylov form).
+    inv = 1.0 / (2.0 * bending * alpha)
+    b = 2.0 * s - v * inv
+    d = s * s - lam * u * u + (t * u - v * s) * inv
+    c = jnp.stack(_stable_quadratic_roots(b, d))
+    mu = _decaying_multiplier(c)
+
+    eye = jnp.eye(4, dtype=jnp.complex128)
+    jump = eye.at[3, 0].add(-1.0 / (alpha * bending))
+    jump_inv = eye.at[3, 0].add(1.0 / (alpha * bending))
+    p = jump @ transfer_matrix(lam, l)
+    p_inv = transfer_matrix(lam, -l) @ jump_inv
+    cmat = 0.5 * (p + p_inv)
+
+    def projector(j):
+        other = c[1 - j]
+        f = (cmat - other * eye) / (c[j] - other)
+        e = (p - eye / mu[j]) @ f / (mu[j] - 1.0 / mu[j])
+        return e, f - e
+
+    (e1, g1), (e2, g2) = projector(0), projector(1)
+    # Order the waves (and their projectors) least decaying first.
+    order = jnp.where(jnp.abs(mu[1]) > jnp.abs(mu[0]), jnp.array([1, 0]), jnp.array([0, 1]))
+    waves = FloquetWaves(gamma=jnp.log(mu)[order], multiplier=mu[order], cosh_gamma=c[order])
+    return BayOperators(lam, bending, jnp.stack([e1, e2])[order], jnp.stack([g1, g2])[order], waves)
+
+
+def _row0(lam, y):
+    s, t, u, v = krylov(lam, y)
+    return jnp.stack([s, t, u, v])
+
+
+def _col3_of_inverse(lam, x0):
+    # Last column of Phi(-x0) = (V(-x0), U(-x0), T(-x0), S(-x0)); T, V are odd.
+    s, t, u, v = krylov(lam, x0)
+    return jnp.stack([-v, u, -t, s])
+
+
+def _reduce(x, l):
+    n = jnp.floor(x / l)
+    return n, x - n * l
+
+
+def green_scalar(track, x, x0, omega):
+    """``G_w(x|x0)`` [m/N] for scalar ``x``, ``x0`` [m] and ``omega`` [rad/s]."""
+    ops = bay_operators(track, omega)
+    l = track.sleeper_spacing
+    n0, x0r = _reduce(x0, l)
+    xs = x - n0 * l  # source moved into bay 0 (the track is periodic)
+    nx, y = _reduce(xs, l)
+    nx = jax.lax.stop_gradient(nx)
+    right = xs >= x0r
+    powers = jnp.exp(jnp.abs(nx) * jnp.log(ops.waves.multiplier))  # mu_j^|N|
+    mat = jnp.where(
+        right,
+        jnp.einsum("j,jab->ab", powers, ops.decaying),
+        -jnp.einsum("j,jab->ab", powers, ops.growing),
+    )
+    return _row0(ops.lam, y) @ mat @ _col3_of_inverse(ops.lam, x0r) / ops.bending
+
+
+def point_receptance_scalar(ops: BayOperators, x):
+    """``G(x|x)`` [m/N] for ``0 <= x < l`` from precomputed bay operators."""
+    e_d = ops.decaying[0] + ops.decaying[1]
+    return _row0(ops.lam, x) @ e_d @ _col3_of_inverse(ops.lam, x) / ops.bending

@@ -1,0 +1,137 @@
+"""Public receptance functions of the periodically supported rail.
+
+All functions take a :class:`~railvib_jax.Track` and angular frequencies
+``omega`` [rad/s] (any real value: 0 is the static case, negative frequencies
+give complex conjugates), broadcast over array arguments with NumPy rules, and
+compose with ``jax.jit``, ``jax.vmap`` and ``jax.grad`` (with respect to every
+float field of the track and to ``x``, ``x0``, ``omega``).
+"""
+
+from __future__ import annotations
+
+import functools
+
+import jax
+import jax.numpy as jnp
+
+from . import _green
+from ._checks import check_inputs
+from ._supports import support_receptance_scalar
+
+__all__ = ["support_receptance", "receptance", "floquet_waves", "decay_rate", "pinned_pinned_frequency"]
+
+
+def _vectorized(scalar_fn, track, *args):
+    return jnp.vectorize(functools.partial(scalar_fn, track))(*args)
+
+
+@jax.jit
+def _support_receptance(track, omega):
+    return _vectorized(support_receptance_scalar, track, omega)
+
+
+def support_receptance(track, omega):
+    """Receptance of one rail support (pad in series with the sleeper) [m/N].
+
+    ``alpha_s = 1 / (K_p (1 - i eta_p sign w) - i w c_p) + alpha_sleeper(w)``, the
+    sleeper term from ``track.sleeper_model`` and ``track.sleeper_loading``
+    (physics.md section 2).
+
+    Args:
+        track: the track.
+        omega: angular frequency [rad/s], any shape.
+
+    Returns:
+        complex128 array of ``omega``'s shape [m/N].
+
+    Example:
+        >>> import jax; jax.config.update("jax_enable_x64", True)
+        >>> from railvib_jax import support_receptance, tracks
+        >>> round(float(support_receptance(tracks.table1(), 0.0).real) * 1e9, 3)  # static [1e-9 m/N]
+        17.04
+    """
+    check_inputs("support_receptance", track, omega)
+    return _support_receptance(track, omega)
+
+
+@jax.jit
+def _receptance(track, x, x0, omega):
+    return _vectorized(_green.green_scalar, track, x, x0, omega)
+
+
+def receptance(track, x, x0, omega):
+    """Green's function ``G_w(x|x0)`` of the infinite periodically supported rail [m/N].
+
+    Displacement at ``x`` per unit force at ``x0`` (both upwards), supports at
+    ``x = n l``; exact closed form (Floquet waves, docs/theory.md section 2).
+    ``receptance(track, x, x, w)`` is the point receptance.  Reciprocal:
+    ``G(x|x0) = G(x0|x)``; periodic: ``G(x + l|x0 + l) = G(x|x0)``.
+
+    Args:
+        track: the track.
+        x: response position [m], any shape (any bay).
+        x0: force position [m], broadcastable with ``x``.
+        omega: angular frequency [rad/s], broadcastable.  Size-1 axes are not
+            recomputed, so ``receptance(t, x[:, None], x[:, None], w[None, :])``
+            evaluates the frequency-dependent part once per frequency.
+
+    Returns:
+        complex128 array of the broadcast shape [m/N].
+
+    Example:
+        >>> import jax; jax.config.update("jax_enable_x64", True)
+        >>> from railvib_jax import receptance, tracks
+        >>> t = tracks.table1()
+        >>> [round(float(receptance(t, x, x, 0.0).real) * 1e9, 4) for x in (0.0, 0.325)]  # [1e-9 m/N]
+        [8.876, 9.2091]
+    """
+    check_inputs("receptance", track, omega, x=x, x0=x0)
+    return _receptance(track, x, x0, omega)
+
+
+@jax.jit
+def _floquet(track, omega):
+    return jnp.vectorize(lambda w: _green.bay_operators(track, w).waves)(omega)
+
+
+def floquet_waves(track, omega) -> _green.FloquetWaves:
+    """The two free (Floquet) waves: ``y(x + l) = exp(gamma) y(x)``.
+
+    Args:
+        track: the track.
+        omega: angular frequency [rad/s], any shape.
+
+    Returns:
+        :class:`FloquetWaves` with fields ``gamma``, ``multiplier`` and
+        ``cosh_gamma``, each of shape ``omega.shape + (2,)`` [-, per bay], the wave
+        decaying towards +x (Re gamma < 0), least decaying first.
+    """
+    check_inputs("floquet_waves", track, omega)
+    return _floquet(track, omega)
+
+
+@jax.jit
+def _decay(track, omega):
+    gamma = _floquet(track, omega).gamma[..., 0]
+    return -20.0 / jnp.log(10.0) * gamma.real / track.sleeper_spacing
+
+
+def decay_rate(track, omega):
+    """Track decay rate [dB/m] of the least-decaying free wave: ``-20 log10|mu| / l``.
+
+    The rolling-noise track decay rate (the attenuation of rail vibration along
+    the track) at ``omega`` [rad/s], any shape.
+    """
+    check_inputs("decay_rate", track, omega)
+    return _decay(track, omega)
+
+
+def pinned_pinned_frequency(track):
+    """Pinned-pinned frequency ``f_pp = (pi / (2 l^2)) sqrt(EI / m)`` [Hz].
+
+    The first bending mode of one bay with its ends pinned: a Floquet wave with
+    nodes at every support (``k l = pi``), so the supports do not restrain it.
+    """
+    check_inputs("pinned_pinned_frequency", track)
+    l = track.sleeper_spacing
+    return jnp.pi / (2.0 * l**2) * jnp.sqrt(track.rail_bending_stiffness / track.rail_mass_per_length)

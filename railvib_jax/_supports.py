@@ -1,0 +1,101 @@
+"""Support receptance: rail pad in series with a sleeper on a ballast bed.
+
+Conventions (physics.md section 1): time dependence exp(-i w t); a hysteretic
+loss factor turns K into K (1 - i eta sign w); a viscous damper c adds -i w c.
+All functions here are for one scalar frequency ``omega`` [rad/s]; callers vmap.
+"""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+
+__all__ = ["pad_dynamic_stiffness", "sleeper_receptance", "support_receptance_scalar", "hysteretic"]
+
+
+def hysteretic(stiffness, loss_factor, omega):
+    """Complex stiffness ``K (1 - i eta sign(omega))`` (same unit as K)."""
+    return stiffness * (1.0 - 1j * loss_factor * jnp.sign(omega))
+
+
+def pad_dynamic_stiffness(track, omega):
+    """Rail pad ``K_p (1 - i eta_p sign w) - i w c_p`` [N/m]."""
+    return hysteretic(track.pad_stiffness, track.pad_loss_factor, omega) - 1j * omega * track.pad_damping
+
+
+def _bed_impedance(track, omega):
+    """Ballast bed impedance per metre of sleeper ``k_b - i w c_b`` [N/m^2]."""
+    return track.ballast_stiffness - 1j * omega * track.ballast_damping
+
+
+def _beam_sleeper(track, omega):
+    """Free-free Euler beam on a Winkler bed, loaded at the rail seat(s).
+
+    ``B* w'''' + (k_bed - m_s w^2) w = sum of unit point forces``.  The solution is the
+    infinite-beam-on-bed Green's function plus four free waves, two from each end,
+    fixed by zero moment and shear at both ends (one 4x4 complex solve).  Every term is
+    bounded by one, so the solve is well conditioned at any frequency.
+    """
+    length = track.sleeper_length
+    half = 0.5 * length
+    bend = hysteretic(track.sleeper_bending_stiffness, track.sleeper_loss_factor, omega)
+    lam = (track.sleeper_mass_per_length * omega**2 - _bed_impedance(track, omega)) / bend
+    q = lam.astype(jnp.complex128) ** 0.25  # principal root, arg in (-pi/4, pi/4]
+    kappa = jnp.stack([jnp.where(q.imag >= 0, q, -q), 1j * q])  # the two roots with Im >= 0
+    amp = 1j / (4.0 * bend * kappa**3)  # g(z) = sum_j amp_j exp(i kappa_j |z|)
+
+    z0 = track.rail_seat
+    if track.sleeper_loading == "one-rail":
+        sources = jnp.stack([z0])
+    else:
+        sources = jnp.stack([z0, -z0])
+
+    def source_derivative(z, p, right_of_source):
+        # d^p/dz^p of sum_sources g(z - zs), evaluated on the given side of every source.
+        sign = jnp.where(right_of_source, 1.0, -1.0)
+        dist = jnp.abs(z - sources)[:, None]
+        return jnp.sum(amp * (sign * 1j * kappa) ** p * jnp.exp(1j * kappa * dist))
+
+    decay = jnp.exp(1j * kappa * length)
+    ik = 1j * kappa
+    rows, rhs = [], []
+    for z_end, from_left in ((-half, True), (half, False)):
+        for p in (2, 3):
+            left_waves = ik**p * (1.0 if from_left else decay)  # exp(i kappa (z + L/2))
+            right_waves = (-ik) ** p * (decay if from_left else 1.0)  # exp(i kappa (L/2 - z))
+            rows.append(jnp.concatenate([left_waves, right_waves]))
+            rhs.append(-source_derivative(z_end, p, right_of_source=not from_left))
+    coeffs = jnp.linalg.solve(jnp.stack(rows), jnp.stack(rhs))
+    free = coeffs[:2] * jnp.exp(1j * kappa * (z0 + half)) + coeffs[2:] * jnp.exp(1j * kappa * (half - z0))
+    direct = jnp.sum(amp * jnp.exp(1j * kappa * jnp.abs(z0 - sources)[:, None]))
+    return direct + jnp.sum(free)
+
+
+def _rigid_sleeper(track, omega, roll: bool):
+    length = track.sleeper_length
+    bed = _bed_impedance(track, omega)
+    mass = track.sleeper_mass_per_length * length
+    heave = 1.0 / (bed * length - mass * omega**2)
+    if track.sleeper_loading == "both-rails":
+        return 2.0 * heave  # in phase: heave adds, roll cancels
+    if not roll:
+        return heave
+    inertia = track.sleeper_mass_per_length * length**3 / 12.0
+    return heave + track.rail_seat**2 / (bed * length**3 / 12.0 - inertia * omega**2)
+
+
+def sleeper_receptance(track, omega):
+    """Receptance of the sleeper (on its bed) at the rail seat [m/N].
+
+    ``beam``: free-free beam on a Winkler bed; ``rigid``: heave + roll of a rigid
+    sleeper of mass m_s L_s and roll inertia m_s L_s^3 / 12 on the same bed;
+    ``mass``: heave only (the textbook mass on a spring-damper).  With
+    ``both-rails`` loading the second, in-phase rail load at ``-z0`` is included.
+    """
+    if track.sleeper_model == "beam":
+        return _beam_sleeper(track, omega)
+    return _rigid_sleeper(track, omega, roll=track.sleeper_model == "rigid")
+
+
+def support_receptance_scalar(track, omega):
+    """Pad in series with the sleeper: ``1/K_pad* + alpha_sleeper`` [m/N]."""
+    return 1.0 / pad_dynamic_stiffness(track, omega) + sleeper_receptance(track, omega)

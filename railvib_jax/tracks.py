@@ -1,0 +1,263 @@
+"""Track parameters as an immutable pytree, their validation, and named presets.
+
+All values are SI: Pa, m^4, kg/m, m, N/m, N s/m, N m^2, and for the ballast bed
+per metre of sleeper N/m^2 and N s/m^2.  Loss factors are dimensionless.
+
+The float fields are pytree leaves (so ``jax.grad`` and ``jax.vmap`` see them);
+``sleeper_model`` and ``sleeper_loading`` are static (part of the tree
+structure).  ``dataclasses.replace(track, pad_stiffness=60e6)`` works and
+re-validates.
+
+Validation runs on construction for concrete values only (Python numbers,
+NumPy arrays, concrete JAX arrays, batched arrays element-wise).  Traced values
+inside ``jit``/``grad``/``vmap`` are not checked, and JAX's own unflattening
+bypasses ``__init__``, so transformations never trigger it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Any
+
+import jax
+import numpy as np
+
+from ._precision import is_concrete
+
+__all__ = [
+    "Track",
+    "FLOAT_FIELDS",
+    "SLEEPER_MODELS",
+    "SLEEPER_LOADINGS",
+    "table1",
+    "uic60",
+    "short_spacing",
+    "light_traffic",
+    "figure_variants",
+]
+
+SLEEPER_MODELS = ("beam", "rigid", "mass")
+SLEEPER_LOADINGS = ("one-rail", "both-rails")
+
+# (field, unit, lower, lower inclusive?, upper, upper inclusive?)
+_RULES: dict[str, tuple[str, float, bool, float, bool]] = {
+    "rail_youngs_modulus": ("Pa", 0.0, False, math.inf, False),
+    "rail_loss_factor": ("-", 0.0, True, 1.0, True),
+    "rail_second_moment": ("m^4", 0.0, False, math.inf, False),
+    "rail_mass_per_length": ("kg/m", 0.0, False, math.inf, False),
+    "sleeper_spacing": ("m", 0.0, False, math.inf, False),
+    "pad_stiffness": ("N/m", 0.0, False, math.inf, False),
+    "pad_loss_factor": ("-", 0.0, True, 1.0, True),
+    "pad_damping": ("N s/m", 0.0, True, math.inf, False),
+    "sleeper_length": ("m", 0.0, False, math.inf, False),
+    "sleeper_mass_per_length": ("kg/m", 0.0, False, math.inf, False),
+    "sleeper_bending_stiffness": ("N m^2", 0.0, False, math.inf, False),
+    "sleeper_loss_factor": ("-", 0.0, True, 1.0, True),
+    "rail_seat": ("m", -math.inf, False, math.inf, False),  # checked against sleeper_length below
+    "ballast_stiffness": ("N/m^2", 0.0, False, math.inf, False),
+    "ballast_damping": ("N s/m^2", 0.0, True, math.inf, False),
+}
+
+
+def _interval(lo, lo_inc, hi, hi_inc) -> str:
+    left = "[" if lo_inc else "("
+    right = "]" if hi_inc else ")"
+    fmt = lambda v: ("inf" if v == math.inf else "-inf" if v == -math.inf else f"{v:g}")  # noqa: E731
+    return f"{left}{fmt(lo)}, {fmt(hi)}{right}"
+
+
+@dataclasses.dataclass(frozen=True)
+class Track:
+    """Vertical track model: Euler-Bernoulli rail on periodic discrete supports.
+
+    Each support is a rail pad in series with a sleeper on a ballast bed
+    (physics.md section 2; Nordborg, Table 1).  Defaults are Table 1.
+
+    Attributes (SI units):
+        rail_youngs_modulus: E [Pa].
+        rail_loss_factor: eta_r [-], bending stiffness E I (1 - i eta_r sign w).
+        rail_second_moment: I [m^4].
+        rail_mass_per_length: m [kg/m].
+        sleeper_spacing: l [m]; supports at x = n l.
+        pad_stiffness: K_p [N/m].
+        pad_loss_factor: eta_p [-].
+        pad_damping: viscous c_p [N s/m] in parallel with the pad spring.
+        sleeper_length: L_s [m].
+        sleeper_mass_per_length: m_s [kg/m].
+        sleeper_bending_stiffness: B_s [N m^2].
+        sleeper_loss_factor: eta_s [-].
+        rail_seat: z0 [m], rail seat measured from the sleeper centre, |z0| <= L_s/2.
+        ballast_stiffness: k_b [N/m^2], Winkler bed stiffness per metre of sleeper.
+        ballast_damping: c_b [N s/m^2], bed viscous damping per metre of sleeper.
+        sleeper_model: "beam" (free-free Euler beam on the bed), "rigid" (heave
+            and roll) or "mass" (heave only). Static.
+        sleeper_loading: "one-rail" (point receptance at z0) or "both-rails"
+            (both rails in phase: alpha(z0|z0) + alpha(z0|-z0)). Static.
+    """
+
+    rail_youngs_modulus: Any = 2.1e11
+    rail_loss_factor: Any = 0.004
+    rail_second_moment: Any = 15.45e-6
+    rail_mass_per_length: Any = 52.0
+    sleeper_spacing: Any = 0.65
+    pad_stiffness: Any = 500e6
+    pad_loss_factor: Any = 0.15
+    pad_damping: Any = 0.0
+    sleeper_length: Any = 2.5
+    sleeper_mass_per_length: Any = 100.0
+    sleeper_bending_stiffness: Any = 4.6e6
+    sleeper_loss_factor: Any = 0.01
+    rail_seat: Any = -0.75
+    ballast_stiffness: Any = 60e6
+    ballast_damping: Any = 60e3
+    sleeper_model: str = "beam"
+    sleeper_loading: str = "one-rail"
+
+    def __post_init__(self):
+        _validate(self)
+
+    # Derived quantities (plain properties: they work on traced leaves too).
+    @property
+    def rail_bending_stiffness(self):
+        """E I [N m^2]."""
+        return self.rail_youngs_modulus * self.rail_second_moment
+
+    @property
+    def sleeper_mass(self):
+        """m_s L_s [kg]."""
+        return self.sleeper_mass_per_length * self.sleeper_length
+
+    def as_dict(self) -> dict[str, Any]:
+        """All fields as a plain dict (floats as Python floats where concrete)."""
+        out = {}
+        for f in dataclasses.fields(self):
+            v = getattr(self, f.name)
+            if f.name in FLOAT_FIELDS and is_concrete(v) and np.ndim(v) == 0:
+                v = float(v)
+            out[f.name] = v
+        return out
+
+
+FLOAT_FIELDS: tuple[str, ...] = tuple(_RULES)
+_STATIC_FIELDS = ("sleeper_model", "sleeper_loading")
+
+
+def _validate(track: Track) -> None:
+    if track.sleeper_model not in SLEEPER_MODELS:
+        raise ValueError(f"sleeper_model={track.sleeper_model!r} is not one of {SLEEPER_MODELS}")
+    if track.sleeper_loading not in SLEEPER_LOADINGS:
+        raise ValueError(f"sleeper_loading={track.sleeper_loading!r} is not one of {SLEEPER_LOADINGS}")
+    values = {}
+    for name, (unit, lo, lo_inc, hi, hi_inc) in _RULES.items():
+        value = getattr(track, name)
+        if not is_concrete(value):
+            continue
+        arr = np.asarray(value)
+        if arr.dtype.kind not in "biuf":
+            raise ValueError(f"{name}={value!r} must be a real number [{unit}]")
+        arr = arr.astype(np.float64)
+        values[name] = arr
+        bad = ~np.isfinite(arr)
+        bad |= (arr < lo) if lo_inc else (arr <= lo)
+        bad |= (arr > hi) if hi_inc else (arr >= hi)
+        if np.any(bad):
+            shown = arr.flat[int(np.argmax(bad.ravel()))]
+            raise ValueError(
+                f"{name}={shown:g} {unit} is outside the allowed range {_interval(lo, lo_inc, hi, hi_inc)} {unit}"
+            )
+    if "rail_seat" in values and "sleeper_length" in values:
+        seat, length = np.broadcast_arrays(values["rail_seat"], values["sleeper_length"])
+        bad = np.abs(seat) > 0.5 * length
+        if np.any(bad):
+            i = int(np.argmax(bad.ravel()))
+            raise ValueError(
+                f"rail_seat={seat.flat[i]:g} m lies outside the sleeper: it must satisfy "
+                f"|rail_seat| <= sleeper_length/2 = {0.5 * length.flat[i]:g} m"
+            )
+
+
+def _flatten(track: Track):
+    children = tuple(getattr(track, n) for n in FLOAT_FIELDS)
+    aux = tuple(getattr(track, n) for n in _STATIC_FIELDS)
+    return children, aux
+
+
+def _flatten_with_keys(track: Track):
+    children = tuple((jax.tree_util.GetAttrKey(n), getattr(track, n)) for n in FLOAT_FIELDS)
+    aux = tuple(getattr(track, n) for n in _STATIC_FIELDS)
+    return children, aux
+
+
+def _unflatten(aux, children) -> Track:
+    # Bypass __init__/validation: JAX rebuilds trees with tracers, None or sentinels.
+    track = object.__new__(Track)
+    for name, value in zip(FLOAT_FIELDS, children):
+        object.__setattr__(track, name, value)
+    for name, value in zip(_STATIC_FIELDS, aux):
+        object.__setattr__(track, name, value)
+    return track
+
+
+jax.tree_util.register_pytree_with_keys(Track, _flatten_with_keys, _unflatten, _flatten)
+
+
+# ---------------------------------------------------------------------------
+# Presets (Nordborg, Table 1 and the variants of Figs. 6-13).
+# ---------------------------------------------------------------------------
+
+
+def table1(**overrides) -> Track:
+    """The seed's Table 1 track (UIC 50 rail with I reduced 25 % for shear, pads 500 MN/m,
+    concrete sleepers 0.65 m apart on ballast 60 MN/m^2, 60 kN s/m^2).  Keyword overrides
+    are field values."""
+    return Track(**overrides)
+
+
+def uic60(**overrides) -> Track:
+    """Table 1 with a UIC 60 rail: m = 60 kg/m, I = 22.5e-6 m^4 (30e-6 reduced by 25 %; Fig. 12)."""
+    return Track(**{"rail_mass_per_length": 60.0, "rail_second_moment": 22.5e-6, **overrides})
+
+
+def short_spacing(**overrides) -> Track:
+    """Table 1 with sleeper spacing l = 0.5 m (Fig. 11)."""
+    return Track(**{"sleeper_spacing": 0.5, **overrides})
+
+
+def light_traffic(**overrides) -> Track:
+    """Ballast for light (local) traffic, k_b = 15 MN/m^2, c_b = 15 kN s/m^2 (Fig. 13, P = 25 kN)."""
+    return Track(**{"ballast_stiffness": 15e6, "ballast_damping": 15e3, **overrides})
+
+
+_PADS = {"pad 500 MN/m": 500e6, "pad 60 MN/m": 60e6, "pad 20 MN/m": 20e6}
+_BALLAST = {
+    "normal": (60e6, 60e3),
+    "soft": (30e6, 30e3),
+    "stiff": (120e6, 120e3),
+}
+
+
+def figure_variants(figure: int) -> dict[str, Track]:
+    """The tracks compared in the seed's Fig. ``figure`` (6-13), keyed by a label.
+
+    Fig. 13 also changes the load (100 kN vs 25 kN): its keys say so, the
+    vehicle is chosen by the caller.
+    """
+    if figure in (6, 7, 8):
+        kb, cb = _BALLAST[{6: "normal", 7: "soft", 8: "stiff"}[figure]]
+        return {label: Track(pad_stiffness=kp, ballast_stiffness=kb, ballast_damping=cb) for label, kp in _PADS.items()}
+    if figure == 9:
+        return {
+            "ballast 120 MN/m^2, 120 kN s/m^2": Track(ballast_stiffness=120e6, ballast_damping=120e3),
+            "ballast 60 MN/m^2, 60 kN s/m^2": Track(),
+            "ballast 30 MN/m^2, 30 kN s/m^2": Track(ballast_stiffness=30e6, ballast_damping=30e3),
+        }
+    if figure == 10:
+        return {"ballast damping 60 kN s/m^2": Track(), "ballast damping 120 kN s/m^2": Track(ballast_damping=120e3)}
+    if figure == 11:
+        return {"l = 0.65 m": Track(), "l = 0.5 m": short_spacing()}
+    if figure == 12:
+        return {"UIC 50": Track(), "UIC 60": uic60()}
+    if figure == 13:
+        return {"P = 100 kN, ballast 60/60": Track(), "P = 25 kN, ballast 15/15": light_traffic()}
+    raise ValueError(f"figure={figure!r} has no track variants: choose one of 6, 7, 8, 9, 10, 11, 12, 13")
