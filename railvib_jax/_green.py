@@ -41,9 +41,10 @@ from ._supports import hysteretic, support_receptance_scalar
 
 __all__ = ["FloquetWaves", "bay_operators", "green_scalar", "point_receptance_scalar", "LIMITING_LOSS"]
 
-#: Loss factor added to the rail's so that a track with every loss set to zero still has a
-#: unique outgoing (decaying) wave choice in its pass bands: the limiting-absorption principle.
-#: Its effect on any result is of relative order 1e-10 / eta_r.
+#: Rail loss factor used in place of an exact zero, so that a track with every loss set to zero
+#: still has a unique outgoing (decaying) wave in its pass bands: the limiting-absorption
+#: principle.  Any nonzero rail loss factor is used as given (the derivative with respect to
+#: it is exact either way).
 LIMITING_LOSS = 1e-10
 
 
@@ -89,7 +90,9 @@ def _decaying_multiplier(c):
 
 def rail_lambda(track, omega):
     """``k^4 = m w^2 / EI*`` [1/m^4] and ``EI*`` [N m^2] with the rail loss factor."""
-    bending = hysteretic(track.rail_bending_stiffness, track.rail_loss_factor + LIMITING_LOSS, omega)
+    eta = track.rail_loss_factor
+    eta = eta + jnp.where(eta == 0.0, LIMITING_LOSS, 0.0)
+    bending = hysteretic(track.rail_bending_stiffness, eta, omega)
     return track.rail_mass_per_length * omega**2 / bending, bending
 
 

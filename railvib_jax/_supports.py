@@ -52,8 +52,8 @@ def _beam_sleeper(track, omega):
     def source_derivative(z, p, right_of_source):
         # d^p/dz^p of sum_sources g(z - zs), evaluated on the given side of every source.
         sign = jnp.where(right_of_source, 1.0, -1.0)
-        dist = jnp.abs(z - sources)[:, None]
-        return jnp.sum(amp * (sign * 1j * kappa) ** p * jnp.exp(1j * kappa * dist))
+        dist = jnp.abs(z - sources)[:, None]  # (sources, 1) against (1, roots)
+        return jnp.sum((amp * (sign * 1j * kappa) ** p)[None, :] * jnp.exp(1j * kappa[None, :] * dist))
 
     decay = jnp.exp(1j * kappa * length)
     ik = 1j * kappa
@@ -66,7 +66,7 @@ def _beam_sleeper(track, omega):
             rhs.append(-source_derivative(z_end, p, right_of_source=not from_left))
     coeffs = jnp.linalg.solve(jnp.stack(rows), jnp.stack(rhs))
     free = coeffs[:2] * jnp.exp(1j * kappa * (z0 + half)) + coeffs[2:] * jnp.exp(1j * kappa * (half - z0))
-    direct = jnp.sum(amp * jnp.exp(1j * kappa * jnp.abs(z0 - sources)[:, None]))
+    direct = jnp.sum(amp[None, :] * jnp.exp(1j * kappa[None, :] * jnp.abs(z0 - sources)[:, None]))
     return direct + jnp.sum(free)
 
 

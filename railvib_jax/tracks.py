@@ -35,6 +35,7 @@ __all__ = [
     "short_spacing",
     "light_traffic",
     "figure_variants",
+    "stack",
 ]
 
 SLEEPER_MODELS = ("beam", "rigid", "mass")
@@ -261,3 +262,18 @@ def figure_variants(figure: int) -> dict[str, Track]:
     if figure == 13:
         return {"P = 100 kN, ballast 60/60": Track(), "P = 25 kN, ballast 15/15": light_traffic()}
     raise ValueError(f"figure={figure!r} has no track variants: choose one of 6, 7, 8, 9, 10, 11, 12, 13")
+
+
+def stack(tracks: list[Track]) -> Track:
+    """Stack tracks of one ``sleeper_model``/``sleeper_loading`` into a batched Track.
+
+    Every float field becomes a 1-d array along a new leading axis, ready for
+    ``jax.vmap(f)(stack(tracks))``.
+    """
+    tracks = list(tracks)
+    if not tracks:
+        raise ValueError("stack: tracks must be a non-empty sequence of Track")
+    structures = {jax.tree_util.tree_structure(t) for t in tracks}
+    if len(structures) != 1:
+        raise ValueError("stack: all tracks must share sleeper_model and sleeper_loading")
+    return jax.tree_util.tree_map(lambda *leaves: np.stack([np.asarray(v, dtype=np.float64) for v in leaves]), *tracks)

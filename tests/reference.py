@@ -36,32 +36,38 @@ def finite_support_green(track, alpha, omega, x, x0, n_supports=400):
     """G(x|x0) on an infinite rail with supports at j l, j = -n/2..n/2 [m/N].
 
     ``alpha`` is the support receptance at ``omega`` [m/N]; ``omega > 0`` or exactly 0.
+    ``x`` and ``x0`` are 1-d (or scalars); returns the matrix ``G[i, k] = G(x_i|x0_k)``
+    from one factorisation (the column axis dropped where ``x0`` is a scalar).
     """
     l = track.sleeper_spacing
     half = n_supports // 2
     xs = l * np.arange(-half, half + 1)
+    scalar_x0 = np.ndim(x0) == 0
     x = np.atleast_1d(np.asarray(x, dtype=float))
+    x0 = np.atleast_1d(np.asarray(x0, dtype=float))
     if omega == 0.0:
         ei = track.rail_youngs_modulus * track.rail_second_moment
-        g0 = lambda r: np.abs(r) ** 3 / (12 * ei)  # noqa: E731  EI w'''' = delta
+        g0 = lambda r: np.abs(r) ** 3 / (12 * ei)  # noqa: E731  (EI w4 = delta)
         n = xs.size
         a = np.zeros((n + 2, n + 2))
-        rhs = np.zeros(n + 2)
-        a[:n, :n] = alpha * np.eye(n) + g0(xs[:, None] - xs[None, :])
+        rhs = np.zeros((n + 2, x0.size))
+        a[:n, :n] = np.real(alpha) * np.eye(n) + g0(xs[:, None] - xs[None, :])
         a[:n, n] = -1.0
         a[:n, n + 1] = -xs
-        rhs[:n] = g0(xs - x0)
+        rhs[:n] = g0(xs[:, None] - x0[None, :])
         a[n, :n] = 1.0  # sum R = 1
         rhs[n] = 1.0
         a[n + 1, :n] = xs  # sum R x_j = x0
         rhs[n + 1] = x0
         sol = np.linalg.solve(a, rhs)
         r, c0, c1 = sol[:n], sol[n], sol[n + 1]
-        return g0(x - x0) - g0(x[:, None] - xs[None, :]) @ r + c0 + c1 * x
-    g = lambda r: free_beam_green(track, omega, r)  # noqa: E731
-    a = alpha * np.eye(xs.size) + g(xs[:, None] - xs[None, :])
-    r = np.linalg.solve(a, g(xs - x0))
-    return g(x - x0) - g(x[:, None] - xs[None, :]) @ r
+        out = g0(x[:, None] - x0[None, :]) - g0(x[:, None] - xs[None, :]) @ r + c0[None, :] + x[:, None] * c1[None, :]
+    else:
+        g = lambda r: free_beam_green(track, omega, r)  # noqa: E731
+        a = alpha * np.eye(xs.size) + g(xs[:, None] - xs[None, :])
+        r = np.linalg.solve(a, g(xs[:, None] - x0[None, :]))
+        out = g(x[:, None] - x0[None, :]) - g(x[:, None] - xs[None, :]) @ r
+    return out[:, 0] if scalar_x0 else out
 
 
 def _lattice_sum(track, omega, x0, theta):

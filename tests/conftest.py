@@ -1,0 +1,37 @@
+"""Test configuration: float64, rank promotion raises, shared helpers."""
+
+import jax
+import numpy as np
+import pytest
+
+jax.config.update("jax_enable_x64", True)
+jax.config.update("jax_numpy_rank_promotion", "raise")
+
+import railvib_jax as rv  # noqa: E402
+
+#: Frequencies [Hz] for checks against independent methods: static, the wheel/track
+#: resonance region, pass and stop bands, the pinned-pinned frequency, high frequencies.
+CHECK_FREQUENCIES_HZ = (0.0, 5.0, 20.0, 50.0, 100.0, 200.0, 350.0, 500.0, 700.0, 900.0, 927.0, 1200.0, 1600.0, 2000.0, 2500.0)
+
+
+def assert_close(actual, desired, rtol, atol=0.0, err_msg=""):
+    """The one closeness check: complex-aware, tolerance stated by the caller's error model."""
+    np.testing.assert_allclose(np.asarray(actual), np.asarray(desired), rtol=rtol, atol=atol, err_msg=err_msg)
+
+
+@pytest.fixture(scope="session")
+def table1():
+    return rv.tracks.table1()
+
+
+def all_test_tracks():
+    """Table 1 and the figure variants, plus the other sleeper models and loadings."""
+    out = {"table1": rv.tracks.table1()}
+    for fig in (6, 7, 8, 9, 11, 12, 13):
+        for label, track in rv.tracks.figure_variants(fig).items():
+            out[f"fig{fig}: {label}"] = track
+    out["rigid sleeper"] = rv.Track(sleeper_model="rigid")
+    out["mass sleeper"] = rv.Track(sleeper_model="mass")
+    out["both rails"] = rv.Track(sleeper_loading="both-rails")
+    out["pad damping"] = rv.Track(pad_damping=2e4)
+    return out

@@ -1,0 +1,246 @@
+"""The periodic Green's function against independent methods and physics identities."""
+
+import dataclasses
+
+import jax
+import numpy as np
+import pytest
+from conftest import CHECK_FREQUENCIES_HZ, all_test_tracks, assert_close
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import railvib_jax as rv
+import reference as ref
+
+L = 0.65  # Table 1 sleeper spacing [m]
+# Over a sleeper, mid-span, and transfer receptances up to 10 bays away (x, x0) [m].
+PAIRS = [(0.0, 0.0), (L / 2, L / 2), (0.1, 0.4), (0.4, 0.1), (0.2 + 3 * L, 0.2), (0.3 + 10 * L, 0.3), (-10 * L, L / 2)]
+
+
+def _ours(track, omega, pairs):
+    x, x0 = np.array(pairs).T
+    return np.asarray(rv.receptance(track, x, x0, omega))
+
+
+@pytest.mark.parametrize("f_hz", CHECK_FREQUENCIES_HZ)
+def test_finite_support_direct_solve(table1, f_hz):
+    """G against an infinite rail with N discrete supports (free-beam Green's function).
+
+    The finite-support answer converges geometrically in N (reflections from the ends of
+    the supported stretch, attenuated by the decay rate, as low as 0.26 dB/m at 2.5 kHz).
+    Its error at N is estimated by the change to 2N; ours must agree with the 2N solution
+    to within that estimate plus the reference's rounding (1e-10 of the point receptance:
+    the free-beam g loses digits to cancellation at small k l).
+    """
+    omega = 2 * np.pi * f_hz
+    alpha = complex(rv.support_receptance(table1, omega))
+    n_small = {0.0: 100}.get(f_hz, 1200 if f_hz >= 1600 else 400)
+    x, x0 = np.array(PAIRS).T
+    ours = _ours(table1, omega, PAIRS)
+    scale = abs(ours[0])
+    idx = np.arange(len(PAIRS))
+    small = ref.finite_support_green(table1, alpha, omega, x, x0, n_small)[idx, idx]
+    big = ref.finite_support_green(table1, alpha, omega, x, x0, 2 * n_small)[idx, idx]
+    truncation = np.abs(small - big)
+    assert np.all(truncation < 1e-6 * scale), f"finite-support reference not converged at {f_hz} Hz"
+    err = np.abs(ours - big)
+    assert np.all(err <= truncation + 1e-10 * scale), (f_hz, err / scale, truncation / scale)
+
+
+@pytest.mark.parametrize("name", list(all_test_tracks()))
+def test_theta_quadrature_all_tracks(name):
+    """G against the dense theta-quadrature of the lattice integral (physics.md section 2).
+
+    The trapezoidal rule on the periodic integrand converges like exp(-n d), d the
+    distance of the nearest pole from the real axis; the error at n is estimated from
+    the change n/2 -> n.
+    """
+    track = all_test_tracks()[name]
+    l = float(track.sleeper_spacing)
+    pairs = [(0.0, 0.0), (l / 2, l / 2), (0.15 * l, 0.7 * l), (0.3 * l + 4 * l, 0.3 * l), (-2 * l, 0.9 * l)]
+    for f_hz in (20.0, 80.0, 400.0, 930.0, 1800.0):
+        omega = 2 * np.pi * f_hz
+        alpha = complex(rv.support_receptance(track, omega))
+        ours = _ours(track, omega, pairs)
+        scale = abs(ours[0])
+        for (x, x0), g in zip(pairs, ours):
+            fine = ref.theta_quadrature_green(track, alpha, omega, x, x0, 2**17)
+            coarse = ref.theta_quadrature_green(track, alpha, omega, x, x0, 2**16)
+            quad_err = abs(fine - coarse)
+            assert quad_err < 1e-7 * scale
+            assert abs(g - fine) <= quad_err + 1e-10 * scale, (name, f_hz, x, x0, g, fine)
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    x=st.floats(-3 * L, 3 * L),
+    x0=st.floats(-3 * L, 3 * L),
+    f_hz=st.floats(0.0, 2500.0),
+)
+def test_reciprocity_periodicity_conjugate(table1, x, x0, f_hz):
+    """G(x|x0) = G(x0|x) = G(x+l|x0+l) and G at -w is the conjugate of G at +w.
+
+    Rounding of the closed form grows like eps * exp(2 |k l|) <= 1e-11 up to 2.5 kHz:
+    the tolerance is 1e-8 of the point receptance.
+    """
+    omega = 2 * np.pi * f_hz
+    g = rv.receptance(table1, np.array([x, x0, x + L, x]), np.array([x0, x, x0 + L, x0]), np.array([omega, omega, omega, -omega]))
+    scale = abs(complex(rv.receptance(table1, x0, x0, omega)))
+    atol = 1e-8 * scale
+    assert_close(g[1], g[0], rtol=0, atol=atol)
+    assert_close(g[2], g[0], rtol=0, atol=atol)
+    assert_close(g[3], np.conj(g[0]), rtol=0, atol=atol)
+
+
+@settings(max_examples=25, deadline=None)
+@given(y=st.floats(0.0, L), f_hz=st.floats(0.0, 2500.0))
+def test_bay_symmetry(table1, y, f_hz):
+    """The point receptance is symmetric about mid-span: G(y|y) = G(l-y|l-y)."""
+    omega = 2 * np.pi * f_hz
+    g = rv.receptance(table1, np.array([y, L - y]), np.array([y, L - y]), omega)
+    assert_close(g[1], g[0], rtol=1e-9)
+
+
+def test_static_limit_continuous():
+    """G(w) -> G(0) as w -> 0: the static case is an ordinary point of the closed form.
+
+    Hysteretic loss (K (1 - i eta sign w)) is discontinuous at w = 0 by definition, so the
+    check uses a track whose losses are all viscous: then G is analytic in w and
+    G(w) - G(0) = -i w dG/dw(0) + O(w^2), i.e. one decade in w gives one decade in the
+    difference (5 % band for the next order).
+    """
+    track = rv.Track(rail_loss_factor=0.0, pad_loss_factor=0.0, sleeper_loss_factor=0.0, pad_damping=2e4)
+    f = np.array([1e-4, 1e-3, 1e-2, 1e-1])
+    pairs = [(0.0, 0.0), (L / 2, L / 2), (0.2 + 2 * L, 0.2)]
+    x, x0 = np.array(pairs).T
+    g0 = np.asarray(rv.receptance(track, x, x0, 0.0))
+    g = np.asarray(rv.receptance(track, x[:, None], x0[:, None], 2 * np.pi * f[None, :]))
+    diff = np.abs(g - g0[:, None])
+    assert np.all(diff[:, 0] < 1e-6 * np.abs(g0[0]))
+    ratio = diff[:, 1:] / diff[:, :-1]
+    assert np.all((ratio > 9.5) & (ratio < 10.5)), ratio
+    assert np.all(np.isfinite(g0)) and np.all(np.abs(g0.imag) < 1e-20)
+    # With hysteretic loss the w -> 0+ limit is the static solution with complex stiffnesses:
+    # its real part is within eta^2 of the static one.
+    table1 = rv.tracks.table1()
+    g0 = np.asarray(rv.receptance(table1, x, x0, 0.0))
+    gp = np.asarray(rv.receptance(table1, x, x0, 1e-6))
+    assert np.all(np.abs(gp.real - g0.real) < 0.15**2 * np.abs(g0))
+
+
+@pytest.mark.parametrize("x0", [0.0, 0.2, L / 2])
+def test_static_equilibrium(table1, x0):
+    """At w = 0 the support forces R_n = G(nl|x0)/alpha_s balance the unit load and its moment."""
+    alpha = float(rv.support_receptance(table1, 0.0).real)
+    n = np.arange(-80, 81)
+    forces = np.asarray(rv.receptance(table1, n * L, x0, 0.0)).real / alpha
+    assert_close(forces.sum(), 1.0, rtol=1e-12)
+    assert_close((forces * n * L).sum(), x0, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("f_hz", [50.0, 200.0, 500.0, 1200.0, 2000.0])
+def test_energy_balance(f_hz):
+    """Input power = power dissipated in the supports, for a rail without internal loss.
+
+    (w/2) Im G(x0|x0) = (w/2) Im(alpha_s) sum_n |G(nl|x0) / alpha_s|^2; the sum over
+    +-1500 bays is converged (checked against +-750).
+    """
+    track = rv.Track(rail_loss_factor=0.0)
+    omega = 2 * np.pi * f_hz
+    x0 = 0.23
+    alpha = complex(rv.support_receptance(track, omega))
+    n = np.arange(-1500, 1501)
+    g = np.asarray(rv.receptance(track, n * track.sleeper_spacing, x0, omega))
+    dissipated = alpha.imag * np.abs(g / alpha) ** 2
+    half = dissipated[750:2251].sum()
+    total = dissipated.sum()
+    assert abs(total - half) < 1e-10 * total
+    injected = complex(rv.receptance(track, x0, x0, omega)).imag
+    assert_close(total, injected, rtol=1e-8)
+
+
+@pytest.mark.parametrize("f_hz", [0.0, 60.0, 300.0, 927.0, 2000.0])
+def test_floquet_roots_solve_k_form_dispersion(table1, f_hz):
+    """cosh(gamma) solves physics.md's quadratic written with sin/sinh of k l (numpy k)."""
+    if f_hz == 0.0:
+        pytest.skip("the k-form has a 0/0 at w = 0; covered by the static tests")
+    omega = 2 * np.pi * f_hz
+    waves = rv.floquet_waves(table1, omega)
+    k, ei = ref.rail_wavenumber(table1, omega)
+    kl = k * L
+    a = 4 * ei * k**3 * complex(rv.support_receptance(table1, omega))
+    cc, ch, s, sh = np.cos(kl), np.cosh(kl), np.sin(kl), np.sinh(kl)
+    c = np.asarray(waves.cosh_gamma)
+    terms = np.abs(np.stack(np.broadcast_arrays(a * c**2, (a * (cc + ch) + s - sh) * c, a * cc * ch + s * ch - sh * cc)))
+    residual = a * c**2 - (a * (cc + ch) + s - sh) * c + a * cc * ch + s * ch - sh * cc
+    assert np.all(np.abs(residual) < 1e-10 * terms.max(axis=0))
+    mu = np.asarray(waves.multiplier)
+    assert np.all(np.abs(mu) < 1) and abs(mu[0]) >= abs(mu[1])
+    assert_close(np.cosh(np.asarray(waves.gamma)), c, rtol=1e-12)
+
+
+@pytest.mark.parametrize("f_hz", [700.0, 1500.0, 2000.0])  # pass bands: slow decay, measurable far field
+def test_decay_rate_against_finite_support(table1, f_hz):
+    """The bay-to-bay ratio of the finite-support solution far from the load -> the multiplier."""
+    omega = 2 * np.pi * f_hz
+    alpha = complex(rv.support_receptance(table1, omega))
+    mu = np.asarray(rv.floquet_waves(table1, omega).multiplier)
+    n = np.array([25, 26])
+    g = ref.finite_support_green(table1, alpha, omega, n * L, 0.0, 1200)
+    contamination = (abs(mu[1]) / abs(mu[0])) ** 25
+    assert contamination < 1e-6
+    assert_close(g[1] / g[0], mu[0], rtol=10 * contamination + 1e-8)
+    expected_db_per_m = -20 * np.log10(abs(g[1] / g[0])) / L
+    assert_close(rv.decay_rate(table1, omega), expected_db_per_m, rtol=1e-5)
+
+
+def test_pinned_pinned_frequency(table1):
+    """k l = pi at f_pp for the lossless rail (numpy wavenumber); Table 1: about 927 Hz."""
+    f_pp = float(rv.pinned_pinned_frequency(table1))
+    k, _ = ref.rail_wavenumber(dataclasses.replace(table1, rail_loss_factor=0.0), 2 * np.pi * f_pp)
+    assert_close(k.real * L, np.pi, rtol=1e-12)
+    assert abs(f_pp - 927.0) < 0.005 * 927.0
+
+
+def test_no_nan_at_singular_points(table1):
+    """w = 0 exactly, a support point, and the pinned-pinned frequency give finite values."""
+    omega = np.array([0.0, 2 * np.pi * float(rv.pinned_pinned_frequency(table1))])
+    g = rv.receptance(table1, np.array([[0.0], [L / 2], [L]]), np.array([[0.0], [L / 2], [0.0]]), omega[None, :])
+    assert np.all(np.isfinite(np.asarray(g)))
+
+
+def test_broadcasting_matches_elementwise(table1):
+    x = np.linspace(-1.0, 2.0, 5)
+    w = 2 * np.pi * np.array([0.0, 100.0, 1000.0])
+    grid = np.asarray(rv.receptance(table1, x[:, None], 0.3, w[None, :]))
+    for i, xi in enumerate(x):
+        for j, wj in enumerate(w):
+            assert grid[i, j] == pytest.approx(complex(rv.receptance(table1, xi, 0.3, wj)), rel=1e-13)
+
+
+def test_vmap_over_tracks_and_jit():
+    pads = np.array([20e6, 60e6, 500e6])
+    batch = rv.tracks.stack([rv.Track(pad_stiffness=kp) for kp in pads])
+    out = jax.jit(jax.vmap(lambda t: rv.receptance(t, 0.0, 0.0, 2 * np.pi * 100.0)))(batch)
+    for i, kp in enumerate(pads):
+        assert complex(out[i]) == pytest.approx(complex(rv.receptance(rv.Track(pad_stiffness=kp), 0.0, 0.0, 2 * np.pi * 100.0)), rel=1e-13)
+
+
+def test_precision_errors(table1):
+    with pytest.raises(rv.PrecisionError, match="float64"):
+        rv.receptance(table1, np.float32(0.1), 0.0, 10.0)
+    jax.config.update("jax_enable_x64", False)
+    try:
+        with pytest.raises(rv.PrecisionError, match="jax_enable_x64"):
+            rv.receptance(table1, 0.1, 0.0, 10.0)
+    finally:
+        jax.config.update("jax_enable_x64", True)
+
+
+def test_bad_inputs(table1):
+    with pytest.raises(ValueError, match="omega.*validated range"):
+        rv.receptance(table1, 0.0, 0.0, 2 * np.pi * 2e4)
+    with pytest.raises(ValueError, match="x must be finite"):
+        rv.receptance(table1, np.nan, 0.0, 1.0)
+    with pytest.raises(TypeError, match="railvib_jax.Track"):
+        rv.receptance({"pad_stiffness": 1e8}, 0.0, 0.0, 1.0)
