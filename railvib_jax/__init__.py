@@ -10,7 +10,14 @@ from ._checks import max_frequency
 from ._coefficients import default_nodes, receptance_coefficients
 from ._green import FloquetWaves
 from ._precision import PrecisionError
-from ._receptance import decay_rate, floquet_waves, pinned_pinned_frequency, receptance, support_receptance
+from ._receptance import (
+    decay_rate,
+    floquet_waves,
+    pinned_pinned_frequency,
+    point_receptance,
+    receptance,
+    support_receptance,
+)
 from .tracks import Track
 
 __all__ = [
@@ -20,6 +27,7 @@ __all__ = [
     "FloquetWaves",
     "support_receptance",
     "receptance",
+    "point_receptance",
     "receptance_coefficients",
     "default_nodes",
     "floquet_waves",

@@ -18,7 +18,14 @@ from . import _green
 from ._checks import check_inputs
 from ._supports import support_receptance_scalar
 
-__all__ = ["support_receptance", "receptance", "floquet_waves", "decay_rate", "pinned_pinned_frequency"]
+__all__ = [
+    "support_receptance",
+    "receptance",
+    "point_receptance",
+    "floquet_waves",
+    "decay_rate",
+    "pinned_pinned_frequency",
+]
 
 
 def _vectorized(scalar_fn, track, *args):
@@ -87,6 +94,38 @@ def receptance(track, x, x0, omega):
     """
     check_inputs("receptance", track, omega, x=x, x0=x0)
     return _receptance(track, x, x0, omega)
+
+
+def _point_scalar(track, x, omega):
+    l = track.sleeper_spacing
+    y = x - jnp.floor(x / l) * l
+    return _green.point_receptance_scalar(_green.bay_operators(track, omega), y)
+
+
+@jax.jit
+def _point_receptance(track, x, omega):
+    return _vectorized(_point_scalar, track, x, omega)
+
+
+def point_receptance(track, x, omega):
+    """Point receptance ``alpha_r(x, w) = G_w(x|x)`` [m/N], periodic in ``x`` with period ``l``.
+
+    The same value as ``receptance(track, x, x, omega)``, from the bilinear form
+    ``phi0(x) . E_d . phi3(-x) / EI*`` (docs/theory.md, eq. T9), about twice as fast.
+
+    Args:
+        track: the track.
+        x: position [m] (any bay), any shape.
+        omega: angular frequency [rad/s], broadcastable with ``x``; use
+            ``point_receptance(t, x[:, None], w[None, :])`` for a position x
+            frequency grid (the frequency-dependent part is computed once per
+            frequency).
+
+    Returns:
+        complex128 array of the broadcast shape [m/N].
+    """
+    check_inputs("point_receptance", track, omega, x=x)
+    return _point_receptance(track, x, omega)
 
 
 @jax.jit

@@ -244,3 +244,11 @@ def test_bad_inputs(table1):
         rv.receptance(table1, np.nan, 0.0, 1.0)
     with pytest.raises(TypeError, match="railvib_jax.Track"):
         rv.receptance({"pad_stiffness": 1e8}, 0.0, 0.0, 1.0)
+
+
+def test_point_receptance_matches_general_form(table1):
+    x = np.array([-0.7, 0.0, 0.1, 0.325, 0.64, 3.3])
+    w = 2 * np.pi * np.array([0.0, 80.0, 927.0, 2400.0])
+    fast = np.asarray(rv.point_receptance(table1, x[:, None], w[None, :]))
+    general = np.asarray(rv.receptance(table1, x[:, None], x[:, None], w[None, :]))
+    assert_close(fast, general, rtol=1e-11)

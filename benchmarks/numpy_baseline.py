@@ -1,0 +1,110 @@
+"""A straightforward NumPy implementation of the same closed-form formulas (benchmark baseline).
+
+Vectorised over frequencies with batched 4x4 NumPy algebra; it mirrors
+``railvib_jax._beam``, ``_supports`` and ``_green`` line by line, without JAX.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+_N = 24
+_C = np.array([[1.0 / math.factorial(4 * j + r) for j in range(_N)] for r in range(4)])
+
+
+def krylov(lam, x):
+    t = lam * x**4
+    acc = [np.full_like(t, _C[r, -1]) for r in range(4)]
+    for j in range(_N - 2, -1, -1):
+        acc = [a * t + _C[r, j] for r, a in enumerate(acc)]
+    return acc[0], x * acc[1], x**2 * acc[2], x**3 * acc[3]
+
+
+def transfer(lam, x):
+    s, t, u, v = krylov(lam, x)
+    return np.stack(
+        [
+            np.stack([s, t, u, v], -1),
+            np.stack([lam * v, s, t, u], -1),
+            np.stack([lam * u, lam * v, s, t], -1),
+            np.stack([lam * t, lam * u, lam * v, s], -1),
+        ],
+        -2,
+    )
+
+
+def support_receptance(tr, w):
+    sgn = np.sign(w)
+    pad = tr.pad_stiffness * (1 - 1j * tr.pad_loss_factor * sgn) - 1j * w * tr.pad_damping
+    bend = tr.sleeper_bending_stiffness * (1 - 1j * tr.sleeper_loss_factor * sgn)
+    bed = tr.ballast_stiffness - 1j * w * tr.ballast_damping
+    lam = (tr.sleeper_mass_per_length * w**2 - bed) / bend
+    q = lam.astype(complex) ** 0.25
+    kap = np.stack([np.where(q.imag >= 0, q, -q), 1j * q], -1)  # (F, 2)
+    amp = 1j / (4 * bend[:, None] * kap**3)
+    half, z0 = tr.sleeper_length / 2, tr.rail_seat
+    dec = np.exp(1j * kap * tr.sleeper_length)
+    ik = 1j * kap
+    rows, rhs = [], []
+    for z_end, left in ((-half, True), (half, False)):
+        sign = -1.0 if left else 1.0
+        for p in (2, 3):
+            rows.append(np.concatenate([ik**p * (1 if left else dec), (-ik) ** p * (dec if left else 1)], -1))
+            rhs.append(-np.sum(amp * (sign * ik) ** p * np.exp(1j * kap * abs(z_end - z0)), -1))
+    c = np.linalg.solve(np.stack(rows, -2), np.stack(rhs, -1)[..., None])[..., 0]
+    free = c[:, :2] * np.exp(1j * kap * (z0 + half)) + c[:, 2:] * np.exp(1j * kap * (half - z0))
+    sleeper = np.sum(amp, -1) + np.sum(free, -1)
+    return 1 / pad + sleeper
+
+
+def bay_projectors(tr, w):
+    eta = tr.rail_loss_factor if tr.rail_loss_factor != 0 else 1e-10
+    ei = tr.rail_youngs_modulus * tr.rail_second_moment * (1 - 1j * eta * np.sign(w))
+    lam = tr.rail_mass_per_length * w**2 / ei
+    alpha = support_receptance(tr, w)
+    l = tr.sleeper_spacing
+    s, t, u, v = krylov(lam, l)
+    inv = 1 / (2 * ei * alpha)
+    b = 2 * s - v * inv
+    d = s * s - lam * u * u + (t * u - v * s) * inv
+    r = np.sqrt(b * b - 4 * d)
+    r = np.where((np.conj(b) * r).real >= 0, r, -r)
+    c1 = 0.5 * (b + r)
+    c = np.stack([c1, d / c1], -1)
+    sq = np.sqrt(c * c - 1)
+    sq = np.where((np.conj(c) * sq).real >= 0, sq, -sq)
+    mu = 1 / (c + sq)
+    eye = np.eye(4, dtype=complex)
+    jump = np.broadcast_to(eye, lam.shape + (4, 4)).copy()
+    jump_inv = jump.copy()
+    jump[..., 3, 0] -= 1 / (alpha * ei)
+    jump_inv[..., 3, 0] += 1 / (alpha * ei)
+    p = jump @ transfer(lam, l)
+    pinv = transfer(lam, -l) @ jump_inv
+    cm = 0.5 * (p + pinv)
+    e_d = 0
+    for j in range(2):
+        other = c[:, 1 - j, None, None]
+        f = (cm - other * eye) / (c[:, j, None, None] - other)
+        m = mu[:, j, None, None]
+        e_d = e_d + (p - eye / m) @ f / (m - 1 / m)
+    return lam, ei, e_d
+
+
+def point_receptance(tr, x, w):
+    """G(x|x) [m/N] for positions x (P,) in [0, l) and frequencies w (F,): shape (P, F)."""
+    lam, ei, e_d = bay_projectors(tr, w)
+    s, t, u, v = krylov(lam[None, :], x[:, None])
+    row = np.stack([s, t, u, v], -1)
+    col = np.stack([-v, u, -t, s], -1)
+    return np.einsum("pfa,fab,pfb->pf", row, e_d, col) / ei[None, :]
+
+
+def coefficients(tr, w, n_max, n_nodes):
+    u, wts = np.polynomial.legendre.leggauss(n_nodes)
+    u, wts = 0.5 * (u + 1), 0.5 * wts
+    alpha = point_receptance(tr, 0.5 * tr.sleeper_spacing * u, w)
+    n = np.arange(-n_max, n_max + 1)
+    return (np.cos(np.pi * n[:, None] * u[None, :]) * wts[None, :]) @ alpha  # (2n+1, F)
