@@ -159,11 +159,10 @@ def test_energy_balance(f_hz):
     assert_close(total, injected, rtol=1e-8)
 
 
-@pytest.mark.parametrize("f_hz", [0.0, 60.0, 300.0, 927.0, 2000.0])
+@pytest.mark.parametrize("f_hz", [1.0, 60.0, 300.0, 927.0, 2000.0])
 def test_floquet_roots_solve_k_form_dispersion(table1, f_hz):
-    """cosh(gamma) solves physics.md's quadratic written with sin/sinh of k l (numpy k)."""
-    if f_hz == 0.0:
-        pytest.skip("the k-form has a 0/0 at w = 0; covered by the static tests")
+    """cosh(gamma) solves physics.md's quadratic written with sin/sinh of k l (numpy k).
+    (The k-form is 0/0 at w = 0 itself; the static case is covered by the static tests.)"""
     omega = 2 * np.pi * f_hz
     waves = rv.floquet_waves(table1, omega)
     k, ei = ref.rail_wavenumber(table1, omega)

@@ -1,0 +1,68 @@
+"""The railvib command line (run in-process through main(); one subprocess for the script)."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from optimise.cli import main
+
+
+def test_targets_json(capsys):
+    assert main(["targets", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert abs(out["a1_static_m_per_N"] + 82.5e-12) < 0.005 * 82.5e-12
+    assert abs(out["sleeper_passing_amplitude_low_speed_m"] - 16.5e-6) < 0.005 * 16.5e-6
+    assert abs(out["pinned_pinned_frequency_hz"] - 927) < 5
+
+
+def test_targets_track_file(tmp_path, capsys):
+    f = tmp_path / "t.toml"
+    f.write_text('preset = "table1"\npad_stiffness = 60e6\nsleeper_model = "rigid"\n')
+    assert main(["targets", "--track", str(f), "--json"]) == 0
+    soft = json.loads(capsys.readouterr().out)
+    assert main(["targets", "--json"]) == 0
+    stiff = json.loads(capsys.readouterr().out)
+    assert abs(soft["a1_static_m_per_N"]) < abs(stiff["a1_static_m_per_N"])  # softer pad: less bay variation
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["targets", "--track", "nope"], "neither a preset"),
+        (["targets", "--track", "missing.toml"], "cannot read"),
+        (["targets", "--load", "-5"], "--load must be a finite number > 0"),
+        (["targets", "--load", "abc"], "--load must be a number"),
+        (["frobnicate"], "invalid choice"),
+    ],
+)
+def test_bad_input_one_line_exit_2(argv, message, capsys):
+    with pytest.raises(SystemExit) as exc:
+        code = main(argv)
+        raise SystemExit(code)
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert message in err and err.count("\n") == 1 and "Traceback" not in err
+
+
+@pytest.mark.parametrize(
+    "content, message",
+    [
+        ("pad_stiffness = -3\n", "pad_stiffness=-3 N/m is outside the allowed range"),
+        ("pad_stifness = 3e8\n", "unknown field 'pad_stifness'"),
+        ("pad_stiffness = 'soft'\n", "must be a number"),
+        ("pad_stiffness = \n", "not valid TOML"),
+    ],
+)
+def test_bad_track_files(tmp_path, content, message, capsys):
+    f = tmp_path / "bad.toml"
+    f.write_text(content)
+    assert main(["targets", "--track", str(f)]) == 2
+    err = capsys.readouterr().err
+    assert message in err and err.count("\n") == 1
+
+
+def test_console_script_runs():
+    out = subprocess.run([sys.executable, "-m", "optimise.cli", "targets"], capture_output=True, text=True, check=True)
+    assert "pinned-pinned" in out.stdout
