@@ -140,8 +140,11 @@ def _col3_of_inverse(lam, x0):
     return jnp.stack([-v, u, -t, s])
 
 
-def _reduce(x, l):
+def reduce_to_bay(x, l):
+    """``x = n l + y`` with ``0 <= y < l`` exactly (the rounding of ``x / l`` corrected)."""
     n = jnp.floor(x / l)
+    y = x - n * l
+    n = jnp.where(y >= l, n + 1, jnp.where(y < 0, n - 1, n))
     return n, x - n * l
 
 
@@ -149,9 +152,9 @@ def green_scalar(track, x, x0, omega):
     """``G_w(x|x0)`` [m/N] for scalar ``x``, ``x0`` [m] and ``omega`` [rad/s]."""
     ops = bay_operators(track, omega)
     l = track.sleeper_spacing
-    n0, x0r = _reduce(x0, l)
+    n0, x0r = reduce_to_bay(x0, l)
     xs = x - n0 * l  # source moved into bay 0 (the track is periodic)
-    nx, y = _reduce(xs, l)
+    nx, y = reduce_to_bay(xs, l)
     nx = jax.lax.stop_gradient(nx)
     right = xs >= x0r
     powers = jnp.exp(jnp.abs(nx) * jnp.log(ops.waves.multiplier))  # mu_j^|N|

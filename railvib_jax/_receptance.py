@@ -97,8 +97,7 @@ def receptance(track, x, x0, omega):
 
 
 def _point_scalar(track, x, omega):
-    l = track.sleeper_spacing
-    y = x - jnp.floor(x / l) * l
+    _, y = _green.reduce_to_bay(x, track.sleeper_spacing)
     return _green.point_receptance_scalar(_green.bay_operators(track, omega), y)
 
 

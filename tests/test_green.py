@@ -73,8 +73,8 @@ def test_theta_quadrature_all_tracks(name):
 
 @settings(max_examples=40, deadline=None)
 @given(
-    x=st.floats(-3 * L, 3 * L),
-    x0=st.floats(-3 * L, 3 * L),
+    x=st.floats(-3 * L, 3 * L) | st.sampled_from([k * L for k in range(-3, 4)]),
+    x0=st.floats(-3 * L, 3 * L) | st.sampled_from([k * L for k in range(-3, 4)]),
     f_hz=st.floats(0.0, 2500.0),
 )
 def test_reciprocity_periodicity_conjugate(table1, x, x0, f_hz):
@@ -199,6 +199,16 @@ def test_pinned_pinned_frequency(table1):
     k, _ = ref.rail_wavenumber(dataclasses.replace(table1, rail_loss_factor=0.0), 2 * np.pi * f_pp)
     assert_close(k.real * L, np.pi, rtol=1e-12)
     assert abs(f_pp - 927.0) < 0.005 * 927.0
+
+
+@pytest.mark.parametrize("k", [1, 2, 3, 4, 5, 7, 10, 13, 100])
+def test_points_on_supports_from_rounding(table1, k):
+    """x0 = k l computed in floating point may land a hair below a support: same answer."""
+    x0 = k * L
+    shifted = np.nextafter(x0, -np.inf)
+    g = rv.receptance(table1, np.array([x0, shifted, x0 + L]), np.array([x0, shifted, x0]), 2 * np.pi * 300.0)
+    assert_close(g[1], g[0], rtol=1e-9)
+    assert_close(g[2], rv.receptance(table1, L, 0.0, 2 * np.pi * 300.0), rtol=1e-9)
 
 
 def test_no_nan_at_singular_points(table1):
