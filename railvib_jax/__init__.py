@@ -5,10 +5,11 @@ Pure functions of a :class:`Track` pytree, in SI units, time dependence
 Enable float64 before use: ``jax.config.update("jax_enable_x64", True)``.
 """
 
-from . import tracks
+from . import tracks, vehicles
 from ._checks import max_frequency
 from ._coefficients import default_nodes, receptance_coefficients
 from ._green import FloquetWaves
+from ._parametric import ParametricResponse, parametric_response, sleeper_passing_amplitude
 from ._precision import PrecisionError
 from ._receptance import (
     decay_rate,
@@ -23,6 +24,10 @@ from .tracks import Track
 __all__ = [
     "Track",
     "tracks",
+    "vehicles",
+    "parametric_response",
+    "sleeper_passing_amplitude",
+    "ParametricResponse",
     "PrecisionError",
     "FloquetWaves",
     "support_receptance",

@@ -1,0 +1,123 @@
+"""Spatial Fourier transform of G and the velocity-dependent moving-point coefficients.
+
+    G^_w(kappa; x0) = int G_w(x|x0) exp(-i kappa x) dx                     (seed Appendix A1)
+
+in closed form: the bay integrals of the Floquet representation (docs/theory.md, T9) are
+
+    int_a^b phi0(y) exp(-s y) dy = [s^3, s^2, s, 1] (Phi(b) e^{-sb} - Phi(a) e^{-sa}) / (lam - kappa^4),
+    s = i kappa,                                                           (T11)
+
+(``Phi' = B Phi`` with the companion matrix ``B``), and the sum over bays is a geometric
+series per wave, ``sum_N (mu_j e^{-i kappa l})^N``.  Where ``lam - kappa^4`` is small the
+0/0 of (T11) is avoided by Gauss-Legendre quadrature of the same (entire) integrand.
+
+The moving-point coefficients at finite speed (seed eqs. 4, 6):
+
+    a_n(w0; v) = (1/2pi) int dkappa  g_n(w0 + v kappa, kappa),
+    g_n(w, kappa) = (1/l) int_0^l exp(-i (kappa - k_n) xi) G^_w(-kappa; xi) dxi,        (T12)
+
+which tend to the low-velocity ``a_n(w0)`` as ``v -> 0`` (Fourier inversion at zero offset).
+The kappa-integral is evaluated with Gauss-Legendre nodes in ``theta``, ``kappa = c tan theta``,
+over ``|kappa| <= K``, ``K = min(1000/m, 0.9 (w_max - |w0|) / v)`` so that every frequency
+``w0 + v kappa`` stays in the validated range; the integrand decays like ``1/(EI kappa^4)``, so
+the omitted tail is below ``2 / (3 EI K^3)`` (1e-15 m/N for Table 1 at 500 km/h).
+"""
+
+from __future__ import annotations
+
+import functools
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from . import _green
+from ._beam import K_X_MAX, krylov, transfer_matrix
+
+__all__ = ["transform_scalar", "moving_coefficients_scalar", "default_kappa_nodes"]
+
+_SMALL = 1e-3  # |lam - kappa^4| l^4 below this: quadrature instead of (T11)
+_FALLBACK_NODES = 16
+
+
+def default_kappa_nodes() -> int:
+    """Wavenumber nodes of the kappa-integral (T12); converged to about 1e-6 (relative) for the parametric
+    problem on Table 1 at speeds up to 500 km/h (tests/test_velocity.py)."""
+    return 512
+
+
+@functools.lru_cache(maxsize=None)
+def _gl(n):
+    u, w = np.polynomial.legendre.leggauss(n)
+    return 0.5 * (u + 1.0), 0.5 * w
+
+
+def _bay_integral(lam, kappa, a, b):
+    """``int_a^b phi0(y) exp(-i kappa y) dy`` (4-vector), closed form with a quadrature fallback."""
+    s = 1j * kappa
+    den = lam - kappa**4
+    u, w = _gl(_FALLBACK_NODES)
+    scale = jnp.maximum(jnp.abs(b - a), 1e-300)
+    small = jnp.abs(den) * scale**4 < _SMALL
+    safe_den = jnp.where(small, 1.0, den)
+    row = jnp.stack([s**3, s**2, s, jnp.ones_like(s)])
+    closed = row @ (transfer_matrix(lam, b) * jnp.exp(-s * b) - transfer_matrix(lam, a) * jnp.exp(-s * a)) / safe_den
+    y = a + (b - a) * u
+    sv, tv, uv, vv = krylov(lam, y)
+    quad = (b - a) * (jnp.stack([sv, tv, uv, vv], axis=-1) * (w * jnp.exp(-s * y))[:, None]).sum(axis=0)
+    return jnp.where(small, quad, closed)
+
+
+def transform_scalar(track, ops, kappa, xi):
+    """``G^_w(kappa; xi)`` [m^2/N] for ``0 <= xi < l`` from precomputed bay operators."""
+    l = track.sleeper_spacing
+    lam = ops.lam
+    psi_full = _bay_integral(lam, kappa, 0.0, l)
+    psi_right = _bay_integral(lam, kappa, xi, l)
+    psi_left = _bay_integral(lam, kappa, 0.0, xi)
+    mu = ops.waves.multiplier
+    q = mu * jnp.exp(-1j * kappa * l)
+    r = mu * jnp.exp(1j * kappa * l)
+    e_d = ops.decaying[0] + ops.decaying[1]
+    e_g = ops.growing[0] + ops.growing[1]
+    right = psi_right @ e_d + psi_full @ jnp.einsum("j,jab->ab", q / (1.0 - q), ops.decaying)
+    left = psi_left @ e_g + psi_full @ jnp.einsum("j,jab->ab", r / (1.0 - r), ops.growing)
+    s, t, u, v = krylov(lam, xi)
+    col = jnp.stack([-v, u, -t, s])
+    return (right - left) @ col / ops.bending
+
+
+def transform_any_scalar(track, kappa, x0, omega):
+    """``G^_w(kappa; x0)`` for any ``x0``: ``G^(kappa; y + p l) = exp(-i kappa p l) G^(kappa; y)``."""
+    n0, y = _green.reduce_to_bay(x0, track.sleeper_spacing)
+    ops = _green.bay_operators(track, omega)
+    return jnp.exp(-1j * kappa * n0 * track.sleeper_spacing) * transform_scalar(track, ops, kappa, y)
+
+
+def moving_coefficients_scalar(track, omega, speed, n_max: int, n_kappa: int):
+    """Velocity-dependent ``a_{-n_max..n_max}(w0; v)`` [m/N] (T12) at one ``omega`` [rad/s]."""
+    l = track.sleeper_spacing
+    u_t, w_t = np.polynomial.legendre.leggauss(n_kappa)
+    c = 2.0 * np.pi / l  # mapping scale [1/m]: the first bay harmonic
+    omega_max = (K_X_MAX / l) ** 2 * jnp.sqrt(track.rail_bending_stiffness / track.rail_mass_per_length)
+    k_top = jnp.minimum(1000.0, 0.9 * (omega_max - jnp.abs(omega)) / speed)
+    theta_top = jnp.arctan(k_top / c)
+    theta = theta_top * u_t
+    w_theta = theta_top * w_t
+    kappa = c * jnp.tan(theta)
+    jac = c / jnp.cos(theta) ** 2
+    u_x, w_x = _gl(24)
+    u_x = np.concatenate([0.5 * u_x, 0.5 + 0.5 * u_x])  # two panels on the bay
+    w_x = np.concatenate([0.5 * w_x, 0.5 * w_x])
+    xi = l * u_x
+    n = np.arange(-n_max, n_max + 1)
+    k_n = 2.0 * np.pi * n / l
+
+    def per_kappa(kap):
+        ops = _green.bay_operators(track, omega + speed * kap)
+        g_hat = jax.vmap(lambda x: transform_scalar(track, ops, -kap, x))(xi)  # (n_xi,)
+        phase = jnp.exp(-1j * (kap - k_n[:, None]) * xi[None, :])  # (2n+1, n_xi)
+        return (phase * (w_x * g_hat)[None, :]).sum(axis=1)  # (1/l) int dxi -> mean over u
+
+    values = jax.lax.map(per_kappa, kappa, batch_size=64)  # (n_kappa, 2n+1)
+    return (w_theta * jac) @ values / (2.0 * np.pi)

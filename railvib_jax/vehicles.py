@@ -1,0 +1,332 @@
+"""Vehicle models: static load and dynamic receptance at the wheel/rail contact point.
+
+Each vehicle is an immutable pytree with
+
+* ``static_load`` ``P = M_veh g`` [N], the weight felt by the track (Nordborg 2.2.1: the
+  static load is separate from the dynamics);
+* ``dynamic_stiffness(omega)`` = ``1/alpha_veh(omega)`` [N/m], the contact-point dynamic
+  stiffness including the contact spring, written so that it is finite (zero) at
+  ``omega = 0``;
+* ``contact_compliance`` = ``1/k_H`` [m/N] (0 for a rigid contact), so that the wheel
+  displacement is ``y_w = y_r + F / k_H`` for a contact force ``F`` on the rail.
+
+Conventions: exp(-i w t), y upwards, receptance = displacement / force on the body
+(a free mass has ``alpha = -1/(M w^2)``).
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import math
+import pathlib
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ._precision import is_concrete
+
+__all__ = [
+    "RigidWheel",
+    "WheelBogie",
+    "TabulatedVehicle",
+    "rigid_wheel",
+    "wheel_with_bogie",
+    "tabulated",
+    "from_csv",
+    "hertz_contact_stiffness",
+    "seed_wheel",
+    "light_traffic_wheel",
+    "GRAVITY",
+]
+
+#: Standard gravity [m/s^2] (CGPM 1901), for converting masses to static loads.
+GRAVITY = 9.80665
+
+
+def _check_positive(name, value, unit, allow_zero=False):
+    if not is_concrete(value):
+        return
+    arr = np.asarray(value, dtype=np.float64)
+    bad = ~np.isfinite(arr) | ((arr < 0) if allow_zero else (arr <= 0))
+    if np.any(bad):
+        shown = arr.flat[int(np.argmax(bad.ravel()))]
+        interval = "[0, inf)" if allow_zero else "(0, inf)"
+        raise ValueError(f"{name}={shown:g} {unit} is outside the allowed range {interval} {unit}")
+
+
+def _series_contact(wheel_stiffness, contact_stiffness, rigid_contact):
+    """Wheel dynamic stiffness in series with the contact spring (finite at w = 0)."""
+    if rigid_contact:
+        return wheel_stiffness
+    return wheel_stiffness * contact_stiffness / (wheel_stiffness + contact_stiffness)
+
+
+def _register(cls, data_fields, meta_fields):
+    return jax.tree_util.register_dataclass(cls, data_fields=data_fields, meta_fields=meta_fields)
+
+
+@dataclasses.dataclass(frozen=True)
+class RigidWheel:
+    """Rigid wheel of mass ``mass`` [kg], optionally with a linearised contact spring.
+
+    ``1/alpha_veh = -M w^2`` (rigid contact) or ``(-M w^2) k_H / (k_H - M w^2)``.
+    """
+
+    mass: Any
+    static_load: Any
+    contact_stiffness: Any = 1.0  # [N/m]; ignored when rigid_contact
+    rigid_contact: bool = True
+
+    def __post_init__(self):
+        _check_positive("mass", self.mass, "kg")
+        _check_positive("static_load", self.static_load, "N")
+        if not self.rigid_contact:
+            _check_positive("contact_stiffness", self.contact_stiffness, "N/m")
+
+    def wheel_dynamic_stiffness(self, omega):
+        """``1/alpha_wheel`` [N/m] without the contact spring."""
+        return -self.mass * omega**2 + 0j
+
+    def dynamic_stiffness(self, omega):
+        return _series_contact(self.wheel_dynamic_stiffness(omega), self.contact_stiffness, self.rigid_contact)
+
+    @property
+    def contact_compliance(self):
+        return 0.0 if self.rigid_contact else 1.0 / self.contact_stiffness
+
+    def max_frequency_hz(self):
+        return math.inf
+
+
+_register(RigidWheel, ["mass", "static_load", "contact_stiffness"], ["rigid_contact"])
+
+
+@dataclasses.dataclass(frozen=True)
+class WheelBogie:
+    """Wheel mass, primary suspension (spring and viscous damper) and a bogie mass above it.
+
+    ``1/alpha_wheel = -w^2 [M_w + Z_1 M_b / (Z_1 - M_b w^2)]``, ``Z_1 = k_1 - i w c_1``
+    (two degrees of freedom; the secondary suspension isolates the car body and is
+    omitted).  Optionally in series with a contact spring.
+    """
+
+    wheel_mass: Any
+    primary_stiffness: Any
+    primary_damping: Any
+    bogie_mass: Any
+    static_load: Any
+    contact_stiffness: Any = 1.0
+    rigid_contact: bool = True
+
+    def __post_init__(self):
+        _check_positive("wheel_mass", self.wheel_mass, "kg")
+        _check_positive("primary_stiffness", self.primary_stiffness, "N/m")
+        _check_positive("primary_damping", self.primary_damping, "N s/m", allow_zero=True)
+        _check_positive("bogie_mass", self.bogie_mass, "kg")
+        _check_positive("static_load", self.static_load, "N")
+        if not self.rigid_contact:
+            _check_positive("contact_stiffness", self.contact_stiffness, "N/m")
+
+    def wheel_dynamic_stiffness(self, omega):
+        z1 = self.primary_stiffness - 1j * omega * self.primary_damping
+        return -(omega**2) * (self.wheel_mass + z1 * self.bogie_mass / (z1 - self.bogie_mass * omega**2))
+
+    def dynamic_stiffness(self, omega):
+        return _series_contact(self.wheel_dynamic_stiffness(omega), self.contact_stiffness, self.rigid_contact)
+
+    @property
+    def contact_compliance(self):
+        return 0.0 if self.rigid_contact else 1.0 / self.contact_stiffness
+
+    def max_frequency_hz(self):
+        return math.inf
+
+
+_register(
+    WheelBogie,
+    ["wheel_mass", "primary_stiffness", "primary_damping", "bogie_mass", "static_load", "contact_stiffness"],
+    ["rigid_contact"],
+)
+
+
+@dataclasses.dataclass(frozen=True)
+class TabulatedVehicle:
+    """A measured contact-point receptance, tabulated against frequency.
+
+    The dynamic stiffness ``D = 1/alpha`` is interpolated with a C1 cubic Hermite spline
+    (Catmull-Rom slopes, one-sided at the ends) in frequency, which is smooth and
+    differentiable in ``omega`` and in the table values.  Below the first tabulated
+    frequency ``f_1`` the wheel is taken as mass-like, ``D(w) = D(w_1) (w / w_1)^2``, so
+    ``D(0) = 0``; above the last one the public solvers refuse to evaluate.
+
+    Attributes:
+        frequencies_hz: tabulated frequencies [Hz], strictly increasing, > 0.
+        receptance_real, receptance_imag: the receptance [m/N] at those frequencies.
+        static_load: [N].
+    """
+
+    frequencies_hz: Any
+    receptance_real: Any
+    receptance_imag: Any
+    static_load: Any
+    contact_stiffness: Any = 1.0
+    rigid_contact: bool = True
+
+    def __post_init__(self):
+        _check_positive("static_load", self.static_load, "N")
+        if not self.rigid_contact:
+            _check_positive("contact_stiffness", self.contact_stiffness, "N/m")
+        if all(is_concrete(v) for v in (self.frequencies_hz, self.receptance_real, self.receptance_imag)):
+            f = np.asarray(self.frequencies_hz, dtype=np.float64)
+            re = np.asarray(self.receptance_real, dtype=np.float64)
+            im = np.asarray(self.receptance_imag, dtype=np.float64)
+            if f.ndim != 1 or f.size < 2 or re.shape != f.shape or im.shape != f.shape:
+                raise ValueError("tabulated receptance: need at least 2 rows of frequency_hz, real, imag (equal lengths)")
+            if not (np.all(np.isfinite(f)) and np.all(np.isfinite(re)) and np.all(np.isfinite(im))):
+                raise ValueError("tabulated receptance: every frequency and receptance value must be finite")
+            if f[0] <= 0 or np.any(np.diff(f) <= 0):
+                raise ValueError(f"tabulated receptance: frequency_hz must be > 0 and strictly increasing, got {f[:4]}...")
+            if np.any(re**2 + im**2 == 0):
+                raise ValueError("tabulated receptance: a receptance of exactly 0 m/N cannot be inverted")
+
+    def wheel_dynamic_stiffness(self, omega):
+        f_tab = jnp.asarray(self.frequencies_hz)
+        d_tab = 1.0 / (jnp.asarray(self.receptance_real) + 1j * jnp.asarray(self.receptance_imag))
+        f = jnp.abs(omega) / (2 * jnp.pi)
+        # Catmull-Rom slopes (one-sided at the ends).
+        df = jnp.diff(f_tab)
+        dd = jnp.diff(d_tab) / df
+        slopes = jnp.concatenate([dd[:1], 0.5 * (dd[1:] + dd[:-1]), dd[-1:]])
+        i = jnp.clip(jnp.searchsorted(f_tab, f, side="right") - 1, 0, f_tab.size - 2)
+        h = df[i]
+        t = (jnp.clip(f, f_tab[0], f_tab[-1]) - f_tab[i]) / h
+        h00, h10, h01, h11 = 2 * t**3 - 3 * t**2 + 1, t**3 - 2 * t**2 + t, -2 * t**3 + 3 * t**2, t**3 - t**2
+        inside = h00 * d_tab[i] + h10 * h * slopes[i] + h01 * d_tab[i + 1] + h11 * h * slopes[i + 1]
+        below = d_tab[0] * (f / f_tab[0]) ** 2
+        d = jnp.where(f < f_tab[0], below, inside)
+        return jnp.where(omega < 0, jnp.conj(d), d)
+
+    def dynamic_stiffness(self, omega):
+        return _series_contact(self.wheel_dynamic_stiffness(omega), self.contact_stiffness, self.rigid_contact)
+
+    @property
+    def contact_compliance(self):
+        return 0.0 if self.rigid_contact else 1.0 / self.contact_stiffness
+
+    def max_frequency_hz(self):
+        return float(np.max(np.asarray(self.frequencies_hz)))
+
+
+_register(
+    TabulatedVehicle,
+    ["frequencies_hz", "receptance_real", "receptance_imag", "static_load", "contact_stiffness"],
+    ["rigid_contact"],
+)
+
+Vehicle = RigidWheel | WheelBogie | TabulatedVehicle
+
+
+def _contact_fields(contact_stiffness):
+    if contact_stiffness is None:
+        return {"contact_stiffness": 1.0, "rigid_contact": True}
+    return {"contact_stiffness": contact_stiffness, "rigid_contact": False}
+
+
+def rigid_wheel(mass, static_load, contact_stiffness=None) -> RigidWheel:
+    """Rigid wheel: mass [kg], static load [N], contact stiffness [N/m] (``None`` = rigid contact).
+
+    Example:
+        >>> from railvib_jax import vehicles
+        >>> w = vehicles.rigid_wheel(600.0, 100e3)
+        >>> float(w.dynamic_stiffness(0.0).real), float(w.dynamic_stiffness(10.0).real)
+        (-0.0, -60000.0)
+    """
+    return RigidWheel(mass=mass, static_load=static_load, **_contact_fields(contact_stiffness))
+
+
+def wheel_with_bogie(
+    wheel_mass, primary_stiffness, primary_damping, bogie_mass, static_load, contact_stiffness=None
+) -> WheelBogie:
+    """Wheel [kg] + primary suspension [N/m, N s/m] + bogie mass [kg] (per wheel), static load [N]."""
+    return WheelBogie(
+        wheel_mass=wheel_mass,
+        primary_stiffness=primary_stiffness,
+        primary_damping=primary_damping,
+        bogie_mass=bogie_mass,
+        static_load=static_load,
+        **_contact_fields(contact_stiffness),
+    )
+
+
+def tabulated(frequencies_hz, receptance, static_load, contact_stiffness=None) -> TabulatedVehicle:
+    """A vehicle from a table of complex contact-point receptances [m/N] at frequencies [Hz]."""
+    rec = np.asarray(receptance)
+    return TabulatedVehicle(
+        frequencies_hz=np.asarray(frequencies_hz, dtype=np.float64),
+        receptance_real=np.ascontiguousarray(rec.real, dtype=np.float64),
+        receptance_imag=np.ascontiguousarray(rec.imag, dtype=np.float64),
+        static_load=static_load,
+        **_contact_fields(contact_stiffness),
+    )
+
+
+def from_csv(path, static_load, contact_stiffness=None) -> TabulatedVehicle:
+    """Read a measured receptance from CSV with header
+    ``frequency_hz,receptance_real_m_per_N,receptance_imag_m_per_N`` (one row per frequency)."""
+    path = pathlib.Path(path)
+    try:
+        with path.open(newline="") as fh:
+            reader = csv.DictReader(fh)
+            need = {"frequency_hz", "receptance_real_m_per_N", "receptance_imag_m_per_N"}
+            if reader.fieldnames is None or not need <= set(reader.fieldnames):
+                raise ValueError(f"{path}: the CSV header must contain {', '.join(sorted(need))}")
+            rows = [(float(r["frequency_hz"]), float(r["receptance_real_m_per_N"]), float(r["receptance_imag_m_per_N"])) for r in reader]
+    except OSError as exc:
+        raise ValueError(f"{path}: cannot read the file ({exc.strerror or exc})") from None
+    except (TypeError, KeyError) as exc:
+        raise ValueError(f"{path}: malformed row ({exc})") from None
+    if not rows:
+        raise ValueError(f"{path}: no data rows")
+    f, re, im = (np.array(c) for c in zip(*rows))
+    return tabulated(f, re + 1j * im, static_load, contact_stiffness)
+
+
+def hertz_contact_stiffness(static_load, wheel_radius=0.46, rail_head_radius=0.30, youngs_modulus=2.1e11, poisson_ratio=0.3):
+    """Linearised Hertz contact stiffness ``k_H = dP/d(delta) = 3 P / (2 delta)`` [N/m].
+
+    Hertz point contact (K. L. Johnson, *Contact Mechanics*, 1985, section 4.2) of a wheel
+    of rolling radius ``R_w`` on a rail head of transverse radius ``R_r`` [m], both steel,
+    in the circular-contact approximation with the equivalent radius ``R_e = sqrt(R_w R_r)``
+    (Johnson section 4.2, with the ellipticity correction set to 1; within a few per cent for
+    ``1/3 < R_w/R_r < 3``):
+
+        delta = (9 P^2 / (16 E*^2 R_e))^(1/3),   E* = E / (2 (1 - nu^2)).
+
+    Example (100 kN, 0.46 m wheel, 0.30 m rail head):
+        >>> round(float(hertz_contact_stiffness(100e3)) / 1e9, 3)
+        1.437
+    """
+    for name, value, unit in (
+        ("static_load", static_load, "N"),
+        ("wheel_radius", wheel_radius, "m"),
+        ("rail_head_radius", rail_head_radius, "m"),
+        ("youngs_modulus", youngs_modulus, "Pa"),
+    ):
+        _check_positive(name, value, unit)
+    e_star = youngs_modulus / (2.0 * (1.0 - poisson_ratio**2))
+    r_e = jnp.sqrt(wheel_radius * rail_head_radius)
+    delta = (9.0 * static_load**2 / (16.0 * e_star**2 * r_e)) ** (1.0 / 3.0)
+    return 1.5 * static_load / delta
+
+
+def seed_wheel(contact_stiffness=None) -> RigidWheel:
+    """The seed's vehicle: a rigid 600 kg wheel under P = 100 kN (Nordborg section 3)."""
+    return rigid_wheel(600.0, 100e3, contact_stiffness)
+
+
+def light_traffic_wheel(contact_stiffness=None) -> RigidWheel:
+    """The seed's light (local) traffic case: a rigid 600 kg wheel under P = 25 kN (Fig. 13)."""
+    return rigid_wheel(600.0, 25e3, contact_stiffness)
