@@ -34,9 +34,10 @@ __all__ = [
     "NEAR_SINGULAR_MARGIN",
 ]
 
-#: Harmonics N (m = -N..N) kept by default: 2|x_1| changes by < 1e-6 (relative) from N = 3 to
-#: N = 10 for every track of the seed's Figs. 6-13 at f_s = 5-150 Hz (tests/test_parametric.py).
-DEFAULT_HARMONICS = 3
+#: Harmonics N (m = -N..N) kept by default: 2|x_1| differs by < 1e-6 (relative) from N = 10
+#: for every track of the seed's Figs. 6-13 at f_s = 5-150 Hz (measured worst case: N = 3:
+#: 3.4e-5, N = 4: 2.0e-6, N = 5: 4.3e-7; tests/test_parametric.py).
+DEFAULT_HARMONICS = 5
 
 #: ``near_singular`` is set when an eigenvalue of A lies within this distance of 1, i.e. when
 #: the truncated system amplifies by more than 1/margin = 1000 (a resonance with Q > 1000,
@@ -57,7 +58,9 @@ class ParametricResponse(NamedTuple):
             m = 1..N (peak amplitude ``2 |F_m|``).
         frequencies_hz: ``m f_s`` for m = 1..N [Hz].
         spectral_radius: max |eigenvalue| of A [-] (the iteration converges iff < 1).
-        near_singular: an eigenvalue of A within NEAR_SINGULAR_MARGIN of 1 (parametric
+        singularity_margin: ``min |1 - eigenvalue of A|`` [-]; 1/margin bounds the
+            amplification of the truncated system.
+        near_singular: ``singularity_margin < NEAR_SINGULAR_MARGIN`` (parametric
             instability of the truncated system).
         iterations: iterations used by the ``iteration`` solver (0 otherwise).
         converged: the solver's convergence test passed (always True for ``direct`` and
@@ -70,6 +73,7 @@ class ParametricResponse(NamedTuple):
     contact_force: jax.Array
     frequencies_hz: jax.Array
     spectral_radius: jax.Array
+    singularity_margin: jax.Array
     near_singular: jax.Array
     iterations: jax.Array
     converged: jax.Array
@@ -103,7 +107,7 @@ def _solve(track, vehicle, speed, n_harmonics, solver, low_velocity, max_iterati
     eye = jnp.eye(2 * n + 1, dtype=amat.dtype)
     eig = jnp.linalg.eigvals(amat)
     spectral_radius = jnp.max(jnp.abs(eig))
-    near_singular = jnp.min(jnp.abs(1.0 - eig)) < NEAR_SINGULAR_MARGIN
+    margin = jnp.min(jnp.abs(1.0 - eig))
     iterations = jnp.array(0)
     converged = jnp.array(True)
     if solver == "direct":
@@ -114,12 +118,14 @@ def _solve(track, vehicle, speed, n_harmonics, solver, low_velocity, max_iterati
         def step(carry, _):
             x, done, count = carry
             new = amat @ x + b
-            small = jnp.linalg.norm(new - x) <= tolerance * jnp.linalg.norm(new)
+            size = jnp.linalg.norm(new)
+            small = jnp.isfinite(size) & (jnp.linalg.norm(new - x) <= tolerance * size)
             x = jnp.where(done, x, new)
             count = jnp.where(done, count, count + 1)
             return (x, done | small, count), None
 
         (x, converged, iterations), _ = jax.lax.scan(step, (b, jnp.array(False), jnp.array(0)), None, length=max_iterations)
+        converged = converged & (spectral_radius < 1.0)
     else:  # three-term closed form, seed eq. 17: x_1 = -P a_1(0) / (1 + a_0(W_1) D(W_1))
         x1 = -vehicle.static_load * static[2 * n + 1] / (1.0 + table[1, 2 * n] * d[n + 1])
         x0 = -vehicle.static_load * static[2 * n]
@@ -134,7 +140,8 @@ def _solve(track, vehicle, speed, n_harmonics, solver, low_velocity, max_iterati
         contact_force=force,
         frequencies_hz=w1 * np.arange(1, n + 1) / (2.0 * jnp.pi),
         spectral_radius=spectral_radius,
-        near_singular=near_singular,
+        singularity_margin=margin,
+        near_singular=margin < NEAR_SINGULAR_MARGIN,
         iterations=iterations,
         converged=converged,
     )
@@ -200,7 +207,8 @@ def parametric_response(
         n_harmonics: N, the highest harmonic of ``f_s = v / l`` kept (static).
         solver: ``"direct"`` (LU solve of ``(I - A) x = b``), ``"iteration"`` (the seed's
             ``x^{k+1} = A x^k + b``; converges only if the spectral radius of A is < 1,
-            i.e. below the wheel/track resonance) or ``"three-term"`` (seed eq. 17).
+            i.e. when every kept harmonic ``N f_s`` lies below the wheel/track resonance;
+            check ``converged``) or ``"three-term"`` (seed eq. 17).
         low_velocity: use the seed's low-velocity coefficients ``a_n(w)`` (eq. 7, default)
             or the velocity-dependent ones (eq. 6; see :func:`moving_receptance_coefficients`).
         max_iterations, tolerance: for ``solver="iteration"`` (relative update norm).
@@ -225,9 +233,16 @@ def parametric_response(
     from ._velocity import default_kappa_nodes
 
     n_kappa = default_kappa_nodes() if n_kappa is None else int(n_kappa)
-    return _solve_jit(
+    result = _solve_jit(
         track, vehicle, speed, int(n_harmonics), solver, low_velocity, int(max_iterations), float(tolerance), n_nodes, n_kappa
     )
+    if solver == "iteration" and is_concrete(result.converged) and not bool(np.all(result.converged)):
+        raise ValueError(
+            f"parametric_response: the iteration did not converge (spectral radius of A = "
+            f"{float(np.max(result.spectral_radius)):.3g}; it must be < 1, i.e. every harmonic below the "
+            "wheel/track resonance): use solver='direct'"
+        )
+    return result
 
 
 def sleeper_passing_amplitude(track, vehicle, speed, n_harmonics: int = DEFAULT_HARMONICS):

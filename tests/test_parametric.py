@@ -1,0 +1,260 @@
+"""The parametric solver x = A x + b (Nordborg eq. 15) and the vehicle models."""
+
+import dataclasses
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from conftest import assert_close
+
+import railvib_jax as rv
+from railvib_jax import vehicles
+from railvib_jax.tracks import FLOAT_FIELDS
+
+SEED = vehicles.seed_wheel()
+
+
+def _all_figure_tracks():
+    out = {"table1": rv.tracks.table1()}
+    for fig in range(6, 14):
+        for label, track in rv.tracks.figure_variants(fig).items():
+            out[f"fig{fig}: {label}"] = track
+    return out
+
+
+@pytest.mark.slow
+def test_truncation_convergence_and_default():
+    """2|x_1| for N = 1..6 against N = 10 on every figure track at f_s = 5-150 Hz: the default
+    N is the smallest with a worst relative change below 1e-6."""
+    worst = {}
+    fs = np.linspace(5.0, 150.0, 30)
+    for track in _all_figure_tracks().values():
+        speeds = fs * float(track.sleeper_spacing)
+        f = lambda n: np.asarray(jax.vmap(lambda v: rv.parametric_response(track, SEED, v, n).rail_amplitude[0])(speeds))  # noqa: E731
+        ref = f(10)
+        for n in range(1, 7):
+            worst[n] = max(worst.get(n, 0.0), float(np.max(np.abs(f(n) - ref) / ref)))
+    converged = min(n for n in worst if worst[n] < 1e-6)
+    assert converged == rv._parametric.DEFAULT_HARMONICS, worst
+    assert worst[1] > worst[3] > worst[5]  # truncation error falls with N
+
+
+def test_low_speed_limit(table1):
+    """2|x_1| -> 2 P |a_1(0)| as v -> 0; the dynamic correction is O(v^2) (a_0 M W^2 terms)."""
+    a1 = complex(rv.receptance_coefficients(table1, 0.0, 1)[2])
+    target = 2 * SEED.static_load * abs(a1)
+    dev = [abs(float(rv.sleeper_passing_amplitude(table1, SEED, v)) - target) / target for v in (0.05, 0.5)]
+    assert dev[0] < 1e-5
+    assert 50 < dev[1] / dev[0] < 150  # a factor 10 in speed: ~100 in the deviation
+
+
+def test_iteration_matches_direct_below_resonance(table1):
+    """The seed's iteration converges when every kept harmonic N f_s is below the wheel/track
+    resonance (about 60 Hz): with N = 5, f_s <= 6 Hz."""
+    for v in (2.0, 4.0):
+        it = rv.parametric_response(table1, SEED, v, solver="iteration")
+        direct = rv.parametric_response(table1, SEED, v)
+        assert bool(it.converged) and float(it.spectral_radius) < 1
+        # Stopped when |x_k - x_k-1| <= tol |x|: the remaining error is at most
+        # rho / (1 - rho) tol |x| <= tol |x| for rho <= 1/2.
+        rho = float(it.spectral_radius)
+        bound = max(rho / (1 - rho), 1.0) * 1e-12 * float(np.linalg.norm(direct.x))
+        assert np.max(np.abs(np.asarray(it.x) - np.asarray(direct.x))) <= bound
+    traced = jax.jit(lambda v: rv.parametric_response(table1, SEED, v, solver="iteration"))(45.0)
+    assert float(traced.spectral_radius) > 1 and not bool(traced.converged)
+    with pytest.raises(ValueError, match="did not converge"):
+        rv.parametric_response(table1, SEED, 45.0, solver="iteration")
+
+
+def test_three_term_close_to_full_at_low_speed(table1):
+    """Eq. 17 neglects a_{+-2} and the harmonics; at f_s <= 15 Hz it is within 0.1 %."""
+    for v in (1.0, 5.0, 10.0):
+        full = rv.parametric_response(table1, SEED, v)
+        three = rv.parametric_response(table1, SEED, v, solver="three-term")
+        assert abs(float(three.rail_amplitude[0] / full.rail_amplitude[0]) - 1) < 1e-3
+
+
+def test_conjugate_structure_and_outputs(table1):
+    r = rv.parametric_response(table1, SEED, 30.0)
+    n = rv._parametric.DEFAULT_HARMONICS
+    x = np.asarray(r.x)
+    assert_close(x[::-1], np.conj(x), rtol=1e-10)
+    assert abs(x[n].imag) < 1e-12 * abs(x[n])
+    assert_close(r.frequencies_hz, 30.0 / 0.65 * np.arange(1, n + 1), rtol=1e-14)
+    # Rigid contact: the wheel moves with the rail; the force is the wheel's inertia M W^2 x.
+    assert_close(r.wheel_amplitude, r.rail_amplitude, rtol=1e-14)
+    w = 2 * np.pi * np.asarray(r.frequencies_hz)
+    assert_close(r.contact_force, SEED.mass * w**2 * x[n + 1 :], rtol=1e-12)
+
+
+def test_contact_spring_wheel_displacement(table1):
+    k_h = float(vehicles.hertz_contact_stiffness(100e3))
+    veh = vehicles.seed_wheel(contact_stiffness=k_h)
+    r = rv.parametric_response(table1, veh, 30.0)
+    n = rv._parametric.DEFAULT_HARMONICS
+    w = 2 * np.pi * np.asarray(r.frequencies_hz)
+    x = np.asarray(r.x)[n + 1 :]
+    y_wheel = x + np.asarray(r.contact_force) / k_h
+    # The wheel (a free mass) obeys -M w^2 y_w = -F (force on the wheel is minus the force on the rail).
+    assert_close(-SEED.mass * w**2 * y_wheel, -np.asarray(r.contact_force), rtol=1e-10)
+    assert_close(r.wheel_amplitude, 2 * np.abs(y_wheel), rtol=1e-12)
+
+
+def test_vmap_over_speeds_equals_loop(table1):
+    speeds = np.linspace(2.0, 90.0, 100)
+    batched = jax.jit(jax.vmap(lambda v: rv.parametric_response(table1, SEED, v).rail_amplitude))(speeds)
+    for i in (0, 37, 99):
+        assert_close(batched[i], rv.parametric_response(table1, SEED, speeds[i]).rail_amplitude, rtol=1e-12)
+    loop = np.array([rv.parametric_response(table1, SEED, v).rail_amplitude for v in speeds])
+    assert_close(batched, loop, rtol=1e-12)
+
+
+def test_vmap_over_tracks(table1):
+    pads = [20e6, 60e6, 500e6]
+    batch = rv.tracks.stack([dataclasses.replace(table1, pad_stiffness=k) for k in pads])
+    out = jax.vmap(lambda t: rv.parametric_response(t, SEED, 40.0).rail_amplitude[0])(batch)
+    for i, k in enumerate(pads):
+        assert float(out[i]) == pytest.approx(float(rv.sleeper_passing_amplitude(dataclasses.replace(table1, pad_stiffness=k), SEED, 40.0)), rel=1e-12)
+
+
+def test_instability_flag():
+    """Clear for every figure track and both seed vehicles at f_s = 5-150 Hz (smallest margin
+    measured: 0.15); set for an unphysically heavy wheel (50 t) on an undamped track, whose
+    wheel/track resonance makes I - A singular."""
+    for track in _all_figure_tracks().values():
+        speeds = np.linspace(5.0, 150.0, 8) * float(track.sleeper_spacing)
+        for veh in (SEED, vehicles.light_traffic_wheel()):
+            r = jax.vmap(lambda v: rv.parametric_response(track, veh, v))(speeds)
+            assert not np.any(np.asarray(r.near_singular)) and float(np.min(r.singularity_margin)) > 0.1
+    undamped = rv.Track(rail_loss_factor=0.0, pad_loss_factor=0.0, sleeper_loss_factor=0.0, ballast_damping=0.0, sleeper_model="mass")
+    heavy = vehicles.rigid_wheel(5e4, 100e3)
+    margin = jax.jit(jax.vmap(lambda v: rv.parametric_response(undamped, heavy, v).singularity_margin))
+    speeds = np.linspace(1.0, 100.0, 2000)
+    coarse = np.asarray(margin(speeds))
+    v0 = speeds[np.argmin(coarse)]
+    fine_speeds = np.linspace(v0 - 0.1, v0 + 0.1, 4001)
+    fine = np.asarray(margin(fine_speeds))
+    assert fine.min() < rv._parametric.NEAR_SINGULAR_MARGIN
+    flagged = rv.parametric_response(undamped, heavy, fine_speeds[np.argmin(fine)])
+    assert bool(flagged.near_singular)
+
+
+def _q(track, vehicle, v):
+    r = rv.parametric_response(track, vehicle, v)
+    return jnp.concatenate([r.rail_amplitude[:2], jnp.real(r.contact_force[:1]), jnp.imag(r.contact_force[:1])])
+
+
+_qj = jax.jit(_q)
+_jac = jax.jit(jax.jacrev(_q, argnums=(0, 1)))
+
+
+def _with_leaf(tree, index, value):
+    leaves, treedef = jax.tree_util.tree_flatten(tree)
+    leaves[index] = value
+    return jax.tree_util.tree_unflatten(treedef, leaves)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("speed", [10.0, 39.0, 80.0])  # below, at (~60 Hz) and above the resonance
+def test_gradients_track_and_vehicle_against_finite_differences(table1, speed):
+    """Every float leaf of track and vehicle (mass, load, contact stiffness); error model as in
+    test_gradients.py: step chosen among 1e-3..1e-5 by estimated truncation + measured noise."""
+    veh = vehicles.seed_wheel(contact_stiffness=1.4e9)
+    jt, jv = _jac(table1, veh, speed)
+    f0 = np.asarray(_qj(table1, veh, speed))
+    fscale = np.max(np.abs(f0))
+    for tree, grads, names in ((table1, jt, FLOAT_FIELDS), (veh, jv, ("mass", "static_load", "contact_stiffness"))):
+        leaves = jax.tree_util.tree_leaves(tree)
+        gleaves = jax.tree_util.tree_leaves(grads)
+        for i, (p, name) in enumerate(zip(leaves, names)):
+            p = float(p)
+            s = abs(p) if p != 0 else 1e4
+
+            def ev(step, tree=tree, i=i, p=p, s=s):
+                args = (_with_leaf(tree, i, p + step * s), veh) if tree is table1 else (table1, _with_leaf(tree, i, p + step * s))
+                return np.asarray(_qj(*args, speed))
+
+            noise = max(np.max(np.abs(ev(k * 1e-14) - f0)) for k in (-1, 1))
+            noise = max(noise, 1e-16 * fscale)
+            best = None
+            for h in (1e-3, 1e-4, 1e-5):
+                d1 = (ev(h) - ev(-h)) / (2 * h)
+                d2 = (ev(2 * h) - ev(-2 * h)) / (4 * h)
+                # |d2 - d1| estimates 3 c h^2; the factor 2 covers the next-order terms.
+                tol = 2 * np.max(np.abs(d2 - d1)) + 2 * noise / h
+                if best is None or tol < best[0]:
+                    best = (tol, d1)
+            tol, d1 = best
+            ad = np.asarray(gleaves[i]) * s
+            assert np.max(np.abs(ad - d1)) <= tol, (name, speed, ad, d1, tol)
+
+
+def test_bad_inputs(table1):
+    with pytest.raises(ValueError, match="speed=-3 m/s must be > 0"):
+        rv.parametric_response(table1, SEED, -3.0)
+    with pytest.raises(ValueError, match="n_harmonics"):
+        rv.parametric_response(table1, SEED, 10.0, 0)
+    with pytest.raises(ValueError, match="solver"):
+        rv.parametric_response(table1, SEED, 10.0, solver="magic")
+    with pytest.raises(ValueError, match="above the valid range"):
+        rv.parametric_response(table1, SEED, 2000.0)
+    with pytest.raises(TypeError, match="vehicle"):
+        rv.parametric_response(table1, "wheel", 10.0)
+    with pytest.raises(ValueError, match="mass=-1 kg"):
+        vehicles.rigid_wheel(-1.0, 1e5)
+    with pytest.raises(ValueError, match="static_load"):
+        vehicles.rigid_wheel(600.0, 0.0)
+
+
+# --- vehicles -------------------------------------------------------------------------------
+
+
+def test_hertz_stiffness_against_force_law():
+    """k_H = dP/d(delta) of P = (4/3) E* sqrt(R_e) delta^(3/2), by central differences."""
+    e_star = 2.1e11 / (2 * (1 - 0.3**2))
+    r_e = np.sqrt(0.46 * 0.30)
+    force = lambda d: 4 / 3 * e_star * np.sqrt(r_e) * d**1.5  # noqa: E731
+    delta = (3 * 100e3 / (4 * e_star * np.sqrt(r_e))) ** (2 / 3)
+    assert force(delta) == pytest.approx(100e3, rel=1e-12)
+    h = 1e-6 * delta
+    fd = (force(delta + h) - force(delta - h)) / (2 * h)
+    assert float(vehicles.hertz_contact_stiffness(100e3)) == pytest.approx(fd, rel=1e-9)
+
+
+def test_wheel_bogie_limits():
+    """Stiff primary: wheel and bogie move together (mass M_w + M_b); soft primary: wheel alone."""
+    w = 2 * np.pi * 80.0
+    stiff = vehicles.wheel_with_bogie(600.0, 1e13, 0.0, 1500.0, 1e5)
+    soft = vehicles.wheel_with_bogie(600.0, 1.0, 0.0, 1500.0, 1e5)
+    assert complex(stiff.dynamic_stiffness(w)) == pytest.approx(-2100.0 * w**2, rel=1e-4)  # M_b w^2 / k_1 = 4e-5
+    assert complex(soft.dynamic_stiffness(w)) == pytest.approx(-600.0 * w**2, rel=1e-6)
+    assert complex(stiff.dynamic_stiffness(0.0)) == 0
+
+
+def test_tabulated_vehicle_interpolation_and_csv(tmp_path, table1):
+    """A table sampled from the 2-DOF model reproduces it between the samples (C1 cubic:
+    error O(h^3) in the slopes), and a CSV round trip gives the same parametric response."""
+    model = vehicles.wheel_with_bogie(600.0, 1.2e6, 8e3, 1500.0, 1e5)
+    f = np.linspace(1.0, 1500.0, 600)
+    rec = 1 / np.asarray(jax.vmap(model.dynamic_stiffness)(2 * np.pi * f))
+    table = vehicles.tabulated(f, rec, 1e5)
+    fq = np.array([33.3, 61.7, 247.1, 901.3])
+    exact = np.asarray(jax.vmap(model.dynamic_stiffness)(2 * np.pi * fq))
+    assert_close(jax.vmap(table.dynamic_stiffness)(2 * np.pi * fq), exact, rtol=1e-4)
+    assert complex(table.dynamic_stiffness(0.0)) == 0
+    path = tmp_path / "wheel.csv"
+    with path.open("w") as fh:
+        fh.write("frequency_hz,receptance_real_m_per_N,receptance_imag_m_per_N\n")
+        for fi, ri in zip(f, rec):
+            fh.write(f"{float(fi)!r},{float(ri.real)!r},{float(ri.imag)!r}\n")
+    loaded = vehicles.from_csv(path, 1e5)
+    a = rv.parametric_response(table1, loaded, 30.0).rail_amplitude
+    b = rv.parametric_response(table1, table, 30.0).rail_amplitude
+    assert_close(a, b, rtol=1e-14)
+    with pytest.raises(ValueError, match="above the valid range"):
+        rv.parametric_response(table1, loaded, 200.0)  # 5 f_s > 1500 Hz
+    bad = tmp_path / "bad.csv"
+    bad.write_text("f,re\n1,2\n")
+    with pytest.raises(ValueError, match="header"):
+        vehicles.from_csv(bad, 1e5)
