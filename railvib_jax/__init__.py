@@ -11,6 +11,8 @@ from ._coefficients import default_nodes, receptance_coefficients
 from ._green import FloquetWaves
 from ._parametric import ParametricResponse, parametric_response, sleeper_passing_amplitude
 from ._precision import PrecisionError
+from ._roughness import RoughnessResponse, roughness_response
+from ._velocity import moving_receptance_coefficients, receptance_transform
 from ._receptance import (
     decay_rate,
     floquet_waves,
@@ -28,6 +30,10 @@ __all__ = [
     "parametric_response",
     "sleeper_passing_amplitude",
     "ParametricResponse",
+    "roughness_response",
+    "RoughnessResponse",
+    "receptance_transform",
+    "moving_receptance_coefficients",
     "PrecisionError",
     "FloquetWaves",
     "support_receptance",

@@ -53,10 +53,11 @@ def krylov(lam, x):
         Tuple of four complex arrays: S [-], T [m], U [m^2], V [m^3].
     """
     x = jnp.asarray(x)
-    t = lam * x**4
-    acc = jnp.asarray(_COEFFS[:, -1]).reshape((4,) + (1,) * jnp.ndim(t))
+    t = (lam * x**4)[None, ...]  # leading axis for the four series, explicit ranks
+    shape = (4,) + (1,) * (t.ndim - 1)
+    acc = jnp.asarray(_COEFFS[:, -1]).reshape(shape)
     for j in range(_N_TERMS - 2, -1, -1):
-        acc = acc * t + _COEFFS[:, j].reshape((4,) + (1,) * jnp.ndim(t))
+        acc = acc * t + _COEFFS[:, j].reshape(shape)
     return acc[0], x * acc[1], x**2 * acc[2], x**3 * acc[3]
 
 

@@ -95,8 +95,8 @@ def _solve(track, vehicle, speed, n_harmonics, solver, low_velocity, max_iterati
     m = np.arange(-n, n + 1)
     omegas = w1 * np.arange(0, n + 1)
     table = _coefficient_table(track, omegas, 2 * n, low_velocity, speed, n_nodes, n_kappa)  # (N+1, 4N+1)
-    # a_j(W_-n) = conj(a_j(W_n)) (real-valued time signals; a_j = a_-j).
-    full = jnp.concatenate([jnp.conj(table[:0:-1]), table], axis=0)  # rows n = -N..N
+    # a_j(-W) = conj(a_-j(W)) (real-valued time signals; a_j = a_-j only in the low-velocity limit).
+    full = jnp.concatenate([jnp.conj(table[:0:-1, ::-1]), table], axis=0)  # rows n = -N..N
     static = table[0]  # a_j(0), j = -2N..2N
     d = jax.vmap(vehicle.dynamic_stiffness)(w1 * m)  # D(W_n)
     # A[m, n] = -a_{m-n}(W_n) D(W_n); column index n, a index (m - n) + 2N.

@@ -34,7 +34,13 @@ import numpy as np
 from . import _green
 from ._beam import K_X_MAX, krylov, transfer_matrix
 
-__all__ = ["transform_scalar", "moving_coefficients_scalar", "default_kappa_nodes"]
+__all__ = [
+    "transform_scalar",
+    "moving_coefficients_scalar",
+    "default_kappa_nodes",
+    "receptance_transform",
+    "moving_receptance_coefficients",
+]
 
 _SMALL = 1e-3  # |lam - kappa^4| l^4 below this: quadrature instead of (T11)
 _FALLBACK_NODES = 16
@@ -121,3 +127,44 @@ def moving_coefficients_scalar(track, omega, speed, n_max: int, n_kappa: int):
 
     values = jax.lax.map(per_kappa, kappa, batch_size=64)  # (n_kappa, 2n+1)
     return (w_theta * jac) @ values / (2.0 * np.pi)
+
+
+@jax.jit
+def _transform(track, kappa, x0, omega):
+    return jnp.vectorize(functools.partial(transform_any_scalar, track))(kappa, x0, omega)
+
+
+def receptance_transform(track, kappa, x0, omega):
+    """Spatial Fourier transform ``G^_w(kappa; x0) = int G_w(x|x0) exp(-i kappa x) dx`` [m^2/N].
+
+    Closed form (seed Appendix A1; docs/theory.md T11).  ``kappa`` [1/m] real, ``x0`` [m]
+    any position, ``omega`` [rad/s]; all broadcast.
+    """
+    from ._checks import check_inputs
+
+    check_inputs("receptance_transform", track, omega, kappa=kappa, x0=x0)
+    return _transform(track, kappa, x0, omega)
+
+
+@functools.partial(jax.jit, static_argnames=("n_max", "n_kappa"))
+def _moving(track, omega, speed, n_max, n_kappa):
+    fn = lambda w, v: moving_coefficients_scalar(track, w, v, n_max, n_kappa)  # noqa: E731
+    return jnp.vectorize(fn, signature="(),()->(n)")(omega, speed)
+
+
+def moving_receptance_coefficients(track, omega, speed, n_max: int, n_kappa: int | None = None):
+    """Velocity-dependent moving-point coefficients ``a_{-n_max..n_max}(omega; v)`` [m/N].
+
+    ``y_v(t) = sum_n a_n(w0; v) exp(-i (w0 + W_n) t)`` is the rail displacement under a unit
+    force ``exp(-i w0 t)`` moving at ``speed`` v [m/s] (seed eqs. 4, 6; docs/theory.md T12);
+    they tend to :func:`receptance_coefficients` as v -> 0 (for hysteretic losses at
+    ``omega = 0``, to the static solution with complex stiffnesses: see docs/theory.md).
+    """
+    from ._checks import check_inputs
+
+    if not isinstance(n_max, (int, np.integer)) or n_max < 0:
+        raise ValueError(f"moving_receptance_coefficients: n_max={n_max!r} must be an integer >= 0")
+    check_inputs("moving_receptance_coefficients", track, omega, speed=speed)
+    if np.any(np.asarray(speed) <= 0):
+        raise ValueError(f"moving_receptance_coefficients: speed={float(np.min(speed)):g} m/s must be > 0")
+    return _moving(track, omega, speed, int(n_max), default_kappa_nodes() if n_kappa is None else int(n_kappa))
