@@ -2,6 +2,7 @@
 
 Subcommands:
     railvib targets   the seed paper's validation targets for a track (a_1(0), 2 P |a_1(0)|, f_pp)
+    railvib figures   the seed's Figs. 4-13 as PNG + CSV (and a velocity comparison)
 """
 
 from __future__ import annotations
@@ -38,6 +39,9 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--track", default="table1", help="preset name or TOML file of Track fields [SI] (default: table1)")
     t.add_argument("--load", type=_positive_float("--load"), default=100e3, help="static wheel load P [N] (default: 100e3)")
     t.add_argument("--json", action="store_true", help="print the result as JSON on stdout")
+    from railvib_jax.figures import build_parser as figures_parser
+
+    figures_parser(sub.add_parser("figures", help="write the seed's Figs. 4-13 (PNG, CSV) into a folder"))
     return parser
 
 
@@ -81,6 +85,11 @@ def main(argv=None) -> int:
     from .tracks_io import load_track
 
     try:
+        if args.command == "figures":
+            from railvib_jax.figures import main as figures_main
+
+            argv_f = ["--out", args.out] + (["--no-velocity"] if args.no_velocity else [])
+            return figures_main(argv_f)
         if args.command == "targets":
             result = targets(load_track(args.track), args.load)
             if args.json:

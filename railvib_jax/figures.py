@@ -1,0 +1,191 @@
+"""The seed's figures, reproduced: PNG + CSV per figure and a summary.json of the numbers
+quoted in docs/figures.md.
+
+    python -m railvib_jax.figures --out figures        (or: railvib figures --out figures)
+
+Fig. 4: static point receptance through a bay.  Fig. 5: wheel and rail response to a
+roughness of wavelength l and amplitude 16.5 um.  Figs. 6-13: wheel (= rail) displacement
+at the sleeper-passing frequency against f_s = v/l for the seed's track variants.
+``velocity``: the velocity-dependent solution against the low-velocity one up to 500 km/h.
+Levels are dB re 1 um (peak displacement); frequencies in Hz.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import pathlib
+import sys
+
+import numpy as np
+
+__all__ = ["make_figures", "main"]
+
+DB_REF_M = 1e-6  # displacement level reference [m]
+FS_HZ = np.geomspace(5.0, 150.0, 120)
+
+
+def _db(x):
+    return 20.0 * np.log10(np.asarray(x) / DB_REF_M)
+
+
+def _write_csv(path, header, columns):
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(header)
+        for row in zip(*columns):
+            w.writerow([f"{v:.10g}" for v in row])
+
+
+def _parametric_curve(track, vehicle):
+    import jax
+
+    import railvib_jax as rv
+
+    speeds = FS_HZ * float(track.sleeper_spacing)
+    return np.asarray(jax.vmap(lambda v: rv.parametric_response(track, vehicle, v).rail_amplitude[0])(speeds))
+
+
+def _peak(curve):
+    i = int(np.argmax(curve))
+    return float(FS_HZ[i]), float(_db(curve[i]))
+
+
+def make_figures(out, include_velocity=True, progress=print) -> dict:
+    """Write the figures into ``out`` (created); return the summary dict."""
+    import jax
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    import railvib_jax as rv
+    from railvib_jax import tracks, vehicles
+
+    out = pathlib.Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    summary = {"db_reference_m": DB_REF_M}
+    t1 = tracks.table1()
+    seed = vehicles.seed_wheel()
+    l = float(t1.sleeper_spacing)
+
+    # Fig. 4 ------------------------------------------------------------------------------
+    progress("fig 4: static receptance through a bay")
+    x = np.linspace(0.0, l, 201)
+    g = np.asarray(rv.point_receptance(t1, x, 0.0)).real
+    a = np.asarray(rv.receptance_coefficients(t1, 0.0, 1)).real
+    _write_csv(out / "fig04.csv", ["x_over_l", "receptance_m_per_N", "two_term_fourier_m_per_N"], [x / l, g, a[1] + 2 * a[2] * np.cos(2 * np.pi * x / l)])
+    fig, ax = plt.subplots(figsize=(6, 4))
+    ax.plot(x / l, g * 1e9, label="G_0(x|x)")
+    ax.plot(x / l, (a[1] + 2 * a[2] * np.cos(2 * np.pi * x / l)) * 1e9, "--", label="a_0 + 2 a_1 cos(k_1 x)")
+    ax.set(xlabel="position in the bay x/l [-]", ylabel="static point receptance [1e-9 m/N]", title="Fig. 4: Table 1, pads 500 MN/m, 0 Hz")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(out / "fig04.png", dpi=120)
+    plt.close(fig)
+    summary["fig4"] = {"a0_m_per_N": float(a[1]), "a1_m_per_N": float(a[2]), "variation_percent": float(100 * (g.max() - g.min()) / a[1])}
+
+    # Fig. 5 ------------------------------------------------------------------------------
+    progress("fig 5: roughness vs parametric excitation")
+    r0 = 16.5e-6
+    speeds = FS_HZ * l
+    rough = jax.vmap(lambda v: rv.roughness_response(t1, seed, r0, l, v))(speeds)
+    param = np.asarray(jax.vmap(lambda v: rv.parametric_response(t1, seed, v).rail_amplitude[0])(speeds))
+    rw, rr = np.asarray(rough.wheel_amplitude), np.asarray(rough.rail_amplitude)
+    _write_csv(out / "fig05.csv", ["f0_hz", "wheel_m", "rail_m", "parametric_2x1_m"], [FS_HZ, rw, rr, param])
+    fig, ax = plt.subplots(figsize=(6, 4))
+    ax.semilogx(FS_HZ, _db(rw), label="wheel, roughness")
+    ax.semilogx(FS_HZ, _db(rr), "--", label="rail, roughness")
+    ax.semilogx(FS_HZ, _db(param), ":", label="parametric 2|x_1|")
+    ax.set(xlabel="f0 = v / lambda0 [Hz]", ylabel="displacement [dB re 1 um]", title="Fig. 5: lambda0 = l = 0.65 m, r0 = 16.5 um, 600 kg wheel")
+    ax.legend()
+    ax.grid(True, which="both", alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(out / "fig05.png", dpi=120)
+    plt.close(fig)
+    cross = FS_HZ[np.argmin(np.abs(_db(rw) - _db(rr))[(FS_HZ > 20) & (FS_HZ < 120)]) + np.argmax(FS_HZ > 20)]
+    below = FS_HZ < 0.7 * cross
+    summary["fig5"] = {
+        "rail_equals_wheel_hz": float(cross),
+        "rail_below_wheel_below_crossing": bool(np.all(rr[below] < rw[below])),
+        "max_relative_difference_wheel_vs_parametric": float(np.max(np.abs(rw / param - 1))),
+    }
+
+    # Figs. 6-13 --------------------------------------------------------------------------
+    for fig_no in range(6, 14):
+        progress(f"fig {fig_no}: parametric excitation, track variants")
+        variants = tracks.figure_variants(fig_no)
+        curves = {}
+        for label, track in variants.items():
+            vehicle = vehicles.light_traffic_wheel() if "25 kN" in label else seed
+            curves[label] = _parametric_curve(track, vehicle)
+        labels = list(curves)
+        _write_csv(out / f"fig{fig_no:02d}.csv", ["fs_hz"] + [f"{k} [m]" for k in labels], [FS_HZ] + [curves[k] for k in labels])
+        fig, ax = plt.subplots(figsize=(6, 4))
+        for style, label in zip(("-", "--", ":"), labels):
+            ax.semilogx(FS_HZ, _db(curves[label]), style, label=label)
+        ax.set(xlabel="sleeper-passing frequency f_s = v/l [Hz]", ylabel="2|x_1| [dB re 1 um]", title=f"Fig. {fig_no}: parametric excitation")
+        ax.legend(fontsize=8)
+        ax.grid(True, which="both", alpha=0.3)
+        fig.tight_layout()
+        fig.savefig(out / f"fig{fig_no:02d}.png", dpi=120)
+        plt.close(fig)
+        entry = {}
+        for label in labels:
+            f_peak, l_peak = _peak(curves[label])
+            c = curves[label]
+            entry[label] = {
+                "resonance_hz": f_peak,
+                "peak_db": l_peak,
+                "level_db_at_20hz": float(np.interp(20.0, FS_HZ, _db(c))),
+                "level_db_at_100hz": float(np.interp(100.0, FS_HZ, _db(c))),
+            }
+        summary[f"fig{fig_no}"] = entry
+
+    if include_velocity:
+        progress("velocity: velocity-dependent vs low-velocity coefficients up to 500 km/h")
+        kmh = np.array([50.0, 100.0, 150.0, 200.0, 250.0, 300.0, 400.0, 500.0])
+        ratio = []
+        for v in kmh / 3.6:
+            exact = float(rv.parametric_response(t1, seed, v, low_velocity=False).rail_amplitude[0])
+            low = float(rv.parametric_response(t1, seed, v).rail_amplitude[0])
+            ratio.append(exact / low)
+        ratio = np.array(ratio)
+        _write_csv(out / "velocity.csv", ["speed_km_per_h", "fs_hz", "ratio_velocity_dependent_to_low_velocity"], [kmh, kmh / 3.6 / l, ratio])
+        fig, ax = plt.subplots(figsize=(6, 4))
+        ax.plot(kmh, 20 * np.log10(ratio), "o-")
+        ax.set(xlabel="train speed [km/h]", ylabel="2|x_1| velocity-dependent / low-velocity [dB]", title="Table 1, 600 kg / 100 kN")
+        ax.grid(True, alpha=0.3)
+        fig.tight_layout()
+        fig.savefig(out / "velocity.png", dpi=120)
+        plt.close(fig)
+        summary["velocity"] = {f"{k:g} km/h": float(20 * np.log10(r)) for k, r in zip(kmh, ratio)}
+
+    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    return summary
+
+
+def build_parser(parser=None):
+    parser = parser or argparse.ArgumentParser(prog="python -m railvib_jax.figures", description=__doc__.splitlines()[0])
+    parser.add_argument("--out", default="railvib-figures", help="output folder (created) [default: railvib-figures]")
+    parser.add_argument("--no-velocity", action="store_true", help="skip the slower velocity-dependent comparison")
+    return parser
+
+
+def main(argv=None) -> int:
+    import jax
+
+    jax.config.update("jax_enable_x64", True)
+    args = build_parser().parse_args(argv)
+    out = pathlib.Path(args.out)
+    if out.exists() and not out.is_dir():
+        print(f"railvib: error: --out {str(out)!r} exists and is not a folder", file=sys.stderr)
+        return 2
+    make_figures(out, include_velocity=not args.no_velocity, progress=lambda m: print(m, file=sys.stderr, flush=True))
+    print(f"wrote figures 4-13 (PNG, CSV) and summary.json to {out}/")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,95 @@
+"""Spatial transform of G, velocity-dependent coefficients, and the roughness comparison."""
+
+import numpy as np
+import pytest
+from conftest import assert_close
+
+import railvib_jax as rv
+
+L = 0.65
+
+
+@pytest.mark.parametrize("f_hz", [0.0, 300.0, 1200.0])
+@pytest.mark.parametrize("x0", [0.0, 0.2, 0.2 + 3 * L])
+def test_transform_against_numerical_fourier_integral(table1, f_hz, x0):
+    """G^(kappa; x0) against the trapezoidal Fourier integral of G over +-80 bays: the truncated
+    tails are below exp(-decay * 52 m) and the trapezoid error (G' jumps at the supports and the
+    load, so O(h^2)) is estimated by halving h."""
+    omega = 2 * np.pi * f_hz
+    kappa = np.array([0.0, 1.3, -4.0, 9.7, 25.0])
+    ours = np.asarray(rv.receptance_transform(table1, kappa, x0, omega))
+
+    def numeric(n):
+        x = np.linspace(x0 - 80 * L, x0 + 80 * L, n)
+        g = np.asarray(rv.receptance(table1, x, x0, omega))
+        return np.array([np.trapezoid(g * np.exp(-1j * k * x), x) for k in kappa])
+
+    coarse, fine = numeric(80_001), numeric(160_001)
+    err = np.abs(fine - coarse) / 3  # O(h^2): the fine error is a third of the change
+    scale = np.max(np.abs(ours))
+    assert np.all(np.abs(ours - fine) <= 2 * err + 1e-12 * scale)
+
+
+def test_moving_coefficients_low_velocity_limit(table1):
+    """a_n(w0; v) -> a_n(w0) as v -> 0 (w0 != 0; at w0 = 0 hysteretic loss makes the limit the
+    static solution with complex stiffnesses).  Quadrature error: the change n_kappa -> 2 n_kappa."""
+    omega = 2 * np.pi * 300.0
+    low = np.asarray(rv.receptance_coefficients(table1, omega, 2))
+    a = np.asarray(rv.moving_receptance_coefficients(table1, omega, 1e-3, 2))
+    b = np.asarray(rv.moving_receptance_coefficients(table1, omega, 1e-3, 2, n_kappa=1024))
+    quad = np.max(np.abs(a - b))
+    assert quad < 1e-6 * abs(low[2])
+    assert np.max(np.abs(b - low)) < 2 * quad + 1e-6 * abs(low[2])
+
+
+def test_moving_coefficients_viscous_static_limit():
+    """With viscous losses only, the moving static load's coefficients tend to a_n(0)."""
+    track = rv.Track(rail_loss_factor=0.0, pad_loss_factor=0.0, sleeper_loss_factor=0.0, pad_damping=1e5)
+    low = np.asarray(rv.receptance_coefficients(track, 0.0, 1))
+    a = np.asarray(rv.moving_receptance_coefficients(track, 0.0, 1e-3, 1))
+    assert np.max(np.abs(a - low)) < 1e-5 * abs(low[1])
+
+
+def test_moving_coefficients_real_signal_symmetry(table1):
+    """a_m(-w0; v) = conj(a_-m(w0; v)): a real force gives a real response."""
+    w = 2 * np.pi * 80.0
+    plus = np.asarray(rv.moving_receptance_coefficients(table1, w, 40.0, 2))
+    minus = np.asarray(rv.moving_receptance_coefficients(table1, -w, 40.0, 2))
+    assert_close(minus, np.conj(plus[::-1]), rtol=1e-9)
+    assert abs(plus[1] - plus[3]) > 1e-3 * abs(plus[1])  # the motion breaks a_1 = a_-1
+
+
+def test_parametric_velocity_option_close_to_low_velocity(table1):
+    """The velocity-dependent solution differs from the low-velocity one by < 1 dB up to
+    500 km/h for Table 1 (docs/figures.md) and agrees at walking pace."""
+    veh = rv.vehicles.seed_wheel()
+    for v in (2.0, 139.0):
+        exact = float(rv.parametric_response(table1, veh, v, low_velocity=False).rail_amplitude[0])
+        low = float(rv.parametric_response(table1, veh, v).rail_amplitude[0])
+        limit = 0.005 if v == 2.0 else 0.12  # 0.005: the hysteretic offset at w0 = 0 (~0.1 %)
+        assert abs(exact / low - 1) < limit
+
+
+def test_roughness_identity(table1):
+    """Seed 3.1: r0 = 2 P |a_1(0)|, alpha_r = a_0, alpha_w = alpha_veh, no contact spring: the
+    wheel response equals the three-term parametric one (eq. 17) at f0 = f_s."""
+    veh = rv.vehicles.seed_wheel()
+    a1 = complex(rv.receptance_coefficients(table1, 0.0, 1)[2])
+    r0 = 2 * veh.static_load * abs(a1)
+    for v in (5.0, 39.0, 80.0):
+        rough = rv.roughness_response(table1, veh, r0, L, v)
+        three = rv.parametric_response(table1, veh, v, solver="three-term")
+        assert_close(rough.wheel_amplitude, three.rail_amplitude[0], rtol=1e-12)
+        # Force balance: the wheel (free mass) is pushed up by F0.
+        w0 = 2 * np.pi * v / L
+        assert_close(-veh.mass * w0**2 * complex(rough.wheel), complex(rough.contact_force), rtol=1e-12)
+
+
+def test_roughness_contact_spring_lowers_force(table1):
+    veh_rigid = rv.vehicles.seed_wheel()
+    veh_spring = rv.vehicles.seed_wheel(contact_stiffness=float(rv.vehicles.hertz_contact_stiffness(100e3)))
+    f_r = abs(complex(rv.roughness_response(table1, veh_rigid, 1e-5, 0.05, 40.0).contact_force))
+    f_s = abs(complex(rv.roughness_response(table1, veh_spring, 1e-5, 0.05, 40.0).contact_force))
+    assert f_s < f_r
+    with pytest.raises(ValueError, match="wavelength=-1 m must be > 0"):
+        rv.roughness_response(table1, veh_rigid, 1e-5, -1.0, 40.0)
