@@ -26,11 +26,11 @@ __all__ = ["receptance_coefficients", "default_nodes"]
 def default_nodes(n_max: int) -> int:
     """Gauss-Legendre nodes on the half bay for harmonics up to ``n_max``.
 
-    Measured (tests/test_coefficients.py): at 2.5 kHz on Table 1, 12 nodes give
-    ``a_0..a_6`` to 1e-14 of ``|a_0|`` and 16 nodes ``a_8``; the default adds a
-    margin of 2 nodes per harmonic to 16.
+    Measured (tests/test_coefficients.py): on Table 1 up to 2.5 kHz, 12 nodes give
+    ``a_0..a_6`` to 1e-14 of ``|a_0|``, and ``a_0..a_10`` need 22 nodes (2e-15; 18 nodes:
+    5e-10); the default is ``12 + n_max``.
     """
-    return 16 + 2 * int(n_max)
+    return 12 + int(n_max)
 
 
 @functools.lru_cache(maxsize=None)

@@ -169,4 +169,5 @@ def green_scalar(track, x, x0, omega):
 def point_receptance_scalar(ops: BayOperators, x):
     """``G(x|x)`` [m/N] for ``0 <= x < l`` from precomputed bay operators."""
     e_d = ops.decaying[0] + ops.decaying[1]
-    return _row0(ops.lam, x) @ e_d @ _col3_of_inverse(ops.lam, x) / ops.bending
+    s, t, u, v = krylov(ops.lam, x)  # one evaluation serves phi0(x) and phi3(-x)
+    return jnp.stack([s, t, u, v]) @ e_d @ jnp.stack([-v, u, -t, s]) / ops.bending
