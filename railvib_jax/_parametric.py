@@ -223,8 +223,8 @@ def parametric_response(
         >>> import jax; jax.config.update("jax_enable_x64", True)
         >>> from railvib_jax import parametric_response, tracks, vehicles
         >>> r = parametric_response(tracks.table1(), vehicles.seed_wheel(), speed=1.0)
-        >>> round(float(r.rail_amplitude[0]) * 1e6, 2)  # [um]; low-speed limit 2 P |a_1(0)|
-        16.48
+        >>> round(float(r.rail_amplitude[0]) * 1e6, 2)  # [um]; 2 P |a_1(0)| = 16.48 as v -> 0
+        16.49
     """
     _check_parametric(
         "parametric_response", track, vehicle, speed, n_harmonics, solver, low_velocity, max_iterations, tolerance

@@ -259,8 +259,8 @@ def rigid_wheel(mass, static_load, contact_stiffness=None) -> RigidWheel:
     Example:
         >>> from railvib_jax import vehicles
         >>> w = vehicles.rigid_wheel(600.0, 100e3)
-        >>> float(w.dynamic_stiffness(0.0).real), float(w.dynamic_stiffness(10.0).real)
-        (-0.0, -60000.0)
+        >>> complex(w.dynamic_stiffness(0.0)) == 0, float(w.dynamic_stiffness(10.0).real)  # [N/m]
+        (True, -60000.0)
     """
     return RigidWheel(mass=mass, static_load=static_load, **_contact_fields(contact_stiffness))
 
