@@ -1,6 +1,7 @@
 """The ``railvib`` command line: thin argparse front-end over importable pure functions.
 
 Subcommands:
+    railvib optimise  recommend a track construction for a line's speeds (the main job)
     railvib targets   the seed paper's validation targets for a track (a_1(0), 2 P |a_1(0)|, f_pp)
     railvib figures   the seed's Figs. 4-13 as PNG + CSV (and a velocity comparison)
 """
@@ -42,6 +43,9 @@ def build_parser() -> argparse.ArgumentParser:
     from railvib_jax.figures import build_parser as figures_parser
 
     figures_parser(sub.add_parser("figures", help="write the seed's Figs. 4-13 (PNG, CSV) into a folder"))
+    from .cli_optimise import add_optimise_parser
+
+    add_optimise_parser(sub)
     return parser
 
 
@@ -78,6 +82,88 @@ def _print_targets(result):
     print(f"decay rate [dB/m]  = {rates}")
 
 
+def _table(report) -> str:
+    obj = report["objective"]
+    lines = [f"{'variable':<26}{'baseline':>14}{'recommended':>14}  binds"]
+    binds = {c["name"]: c for c in report["constraints"]}
+    for name in report["variables"]:
+        b, r = report["baseline_track"][name], report["recommended_track"][name]
+        c = binds[f"bounds:{name}"]
+        lines.append(f"{name:<26}{b:>14.4g}{r:>14.4g}  {c['at'] + ' bound' if c['binds'] else ''}")
+    d = binds["static_rail_deflection"]
+    lines.append(
+        f"{'static deflection [mm]':<26}{d['baseline_value'] * 1e3:>14.3f}{d['value'] * 1e3:>14.3f}  "
+        f"limit {d['limit'] * 1e3:g} mm{' (binds)' if d['binds'] else ''}"
+    )
+    lines.append(
+        f"{obj['aggregation']} level of the {obj['description']} [{obj['unit']}]: "
+        f"{obj['baseline_db']:.2f} -> {obj['recommended_db']:.2f}  (reduction {obj['reduction_db']:.2f} dB)"
+    )
+    sens = ", ".join(f"{k} {v:+.2f}" for k, v in report["sensitivities_db_per_doubling"].items())
+    lines.append(f"sensitivities at the recommendation [dB per doubling]: {sens}")
+    return "\n".join(lines)
+
+
+def _optimise(args) -> int:
+    import numpy as np
+
+    from .cli_optimise import build_vehicle, parse_bounds, parse_speeds, read_traffic
+    from .problem import make_problem
+    from .run import run_optimisation
+    from .tracks_io import load_track
+
+    base = load_track(args.track)
+    vehicle = build_vehicle(args)
+    speeds = parse_speeds(args.speeds)
+    weights = load_scale = None
+    if args.aggregate == "traffic":
+        if args.traffic is None:
+            raise ValueError("--aggregate traffic needs --traffic FILE.csv")
+        speeds, weights, loads = read_traffic(args.traffic, True)
+        load_scale = None if loads is None else loads / float(vehicle.static_load)
+    elif args.traffic is not None:
+        raise ValueError("--traffic is only used with --aggregate traffic")
+    if not 1 <= args.starts <= 64:
+        raise ValueError(f"--starts {args.starts} must be in [1, 64]")
+    if not 1 <= args.steps <= 5000:
+        raise ValueError(f"--steps {args.steps} must be in [1, 5000]")
+    out = __import__("pathlib").Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out {str(out)!r} exists and is not a folder")
+    variables = tuple(v.strip() for v in args.vary.split(",") if v.strip())
+    problem = make_problem(
+        base,
+        vehicle,
+        speeds,
+        variables=variables,
+        bounds=parse_bounds(args.bounds),
+        objective=args.objective,
+        aggregation=args.aggregate,
+        weights=weights,
+        load_scale=load_scale,
+        max_deflection=args.max_deflection * 1e-3,
+    )
+    print(
+        f"optimising {', '.join(variables)} over {speeds.size} speeds "
+        f"{speeds.min() * 3.6:g}-{speeds.max() * 3.6:g} km/h ({args.starts} starts, <= {args.steps} steps)",
+        file=sys.stderr,
+        flush=True,
+    )
+
+    def progress(step, value):
+        if step == 1 or step % 10 == 0:
+            print(f"  step {step:4d}: best objective {value:8.3f} dB", file=sys.stderr, flush=True)
+
+    report = run_optimisation(problem, args.out, n_starts=args.starts, max_steps=args.steps, progress=progress)
+    if args.json:
+        print(json.dumps(report, indent=2))
+    else:
+        print(_table(report))
+        print(f"wrote report.json, levels.csv, levels.png, convergence.png to {args.out}/")
+    del np
+    return 0
+
+
 def main(argv=None) -> int:
     jax.config.update("jax_enable_x64", True)
     parser = build_parser()
@@ -85,6 +171,8 @@ def main(argv=None) -> int:
     from .tracks_io import load_track
 
     try:
+        if args.command == "optimise":
+            return _optimise(args)
         if args.command == "figures":
             from railvib_jax.figures import main as figures_main
 

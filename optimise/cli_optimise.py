@@ -1,0 +1,129 @@
+"""Argument parsing for ``railvib optimise`` (all validation happens before any work)."""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+import pathlib
+
+import numpy as np
+
+from .problem import AGGREGATIONS, DEFAULT_VARIABLES, OBJECTIVES
+
+__all__ = ["add_optimise_parser", "parse_speeds", "parse_bounds", "read_traffic", "build_vehicle"]
+
+
+def parse_speeds(text: str) -> np.ndarray:
+    """``START:STOP:STEP`` or a single speed, in km/h -> speeds [m/s]."""
+    parts = text.split(":")
+    try:
+        values = [float(p) for p in parts]
+    except ValueError:
+        raise ValueError(f"--speeds {text!r}: expected START:STOP:STEP in km/h, e.g. 70:250:5") from None
+    if len(values) == 1:
+        kmh = np.array(values)
+    elif len(values) == 3:
+        start, stop, step = values
+        if not all(math.isfinite(v) for v in values):
+            raise ValueError(f"--speeds {text!r}: values must be finite")
+        if step <= 0:
+            raise ValueError(f"--speeds {text!r}: STEP must be > 0 km/h")
+        if stop < start:
+            raise ValueError(f"--speeds {text!r}: the range is reversed (STOP < START)")
+        kmh = np.arange(start, stop + 0.5 * step, step)
+    else:
+        raise ValueError(f"--speeds {text!r}: expected START:STOP:STEP in km/h, e.g. 70:250:5")
+    if kmh.size == 0:
+        raise ValueError(f"--speeds {text!r}: the speed range is empty")
+    if np.any(kmh <= 0):
+        raise ValueError(f"--speeds {text!r}: speeds must be > 0 km/h")
+    if kmh.size > 400:
+        raise ValueError(f"--speeds {text!r}: {kmh.size} speeds; at most 400")
+    return kmh / 3.6
+
+
+def parse_bounds(items) -> dict:
+    out = {}
+    for item in items or []:
+        for part in item.split(","):
+            if not part:
+                continue
+            try:
+                name, rng = part.split("=")
+                lo, hi = (float(v) for v in rng.split(":"))
+            except ValueError:
+                raise ValueError(f"--bounds {part!r}: expected FIELD=LOW:HIGH in SI units, e.g. pad_stiffness=30e6:800e6") from None
+            out[name.strip()] = (lo, hi)
+    return out
+
+
+def read_traffic(path: str, speeds_given: bool):
+    """Traffic mix CSV: ``speed_km_per_h,share[,static_load_N]`` -> (speeds m/s, weights, loads N|None)."""
+    p = pathlib.Path(path)
+    try:
+        with p.open(newline="") as fh:
+            reader = csv.DictReader(fh)
+            if reader.fieldnames is None or not {"speed_km_per_h", "share"} <= set(reader.fieldnames):
+                raise ValueError(f"--traffic {path!r}: the CSV header must contain speed_km_per_h,share[,static_load_N]")
+            rows = list(reader)
+    except OSError as exc:
+        raise ValueError(f"--traffic {path!r}: cannot read the file ({exc.strerror or exc})") from None
+    if not rows:
+        raise ValueError(f"--traffic {path!r}: no data rows")
+    try:
+        kmh = np.array([float(r["speed_km_per_h"]) for r in rows])
+        share = np.array([float(r["share"]) for r in rows])
+        loads = np.array([float(r["static_load_N"]) for r in rows]) if "static_load_N" in rows[0] and rows[0]["static_load_N"] else None
+    except (TypeError, ValueError):
+        raise ValueError(f"--traffic {path!r}: every value must be a number") from None
+    if np.any(kmh <= 0) or np.any(share < 0) or not share.sum() > 0:
+        raise ValueError(f"--traffic {path!r}: speeds must be > 0 km/h and shares >= 0, not all zero")
+    if loads is not None and np.any(loads <= 0):
+        raise ValueError(f"--traffic {path!r}: static_load_N must be > 0")
+    return kmh / 3.6, share, loads
+
+
+def build_vehicle(args):
+    from railvib_jax import vehicles
+
+    presets = {"seed": (600.0, 100e3), "light-traffic": (600.0, 25e3)}
+    mass, load = presets[args.vehicle]
+    mass = args.wheel_mass if args.wheel_mass is not None else mass
+    load = args.load if args.load is not None else load
+    contact = None
+    if args.contact_stiffness is not None:
+        if args.contact_stiffness == "hertz":
+            contact = float(vehicles.hertz_contact_stiffness(load))
+        else:
+            try:
+                contact = float(args.contact_stiffness)
+            except ValueError:
+                raise ValueError(f"--contact-stiffness {args.contact_stiffness!r}: a number in N/m or 'hertz'") from None
+            if not (math.isfinite(contact) and contact > 0):
+                raise ValueError(f"--contact-stiffness {args.contact_stiffness!r} must be > 0 N/m")
+    for name, value, unit in (("--wheel-mass", mass, "kg"), ("--load", load, "N")):
+        if not (math.isfinite(value) and value > 0):
+            raise ValueError(f"{name} {value:g} {unit} must be > 0")
+    return vehicles.rigid_wheel(mass, load, contact)
+
+
+def add_optimise_parser(sub):
+    p = sub.add_parser("optimise", help="recommend a track construction for a line's speeds (the main job)")
+    p.add_argument("--speeds", default="50:250:5", help="train speeds START:STOP:STEP [km/h] (default 50:250:5)")
+    p.add_argument("--track", default="table1", help="baseline track: preset or TOML of Track fields [SI] (default table1)")
+    p.add_argument("--vehicle", choices=["seed", "light-traffic"], default="seed", help="rigid 600 kg wheel under 100 kN (seed) or 25 kN")
+    p.add_argument("--wheel-mass", type=float, default=None, help="unsprung wheel mass [kg] (overrides --vehicle)")
+    p.add_argument("--load", type=float, default=None, help="static wheel load, also the design load of the deflection limit [N]")
+    p.add_argument("--contact-stiffness", default=None, help="linearised contact stiffness [N/m] or 'hertz' (default: rigid contact)")
+    p.add_argument("--vary", default=",".join(DEFAULT_VARIABLES), help=f"design variables, comma-separated Track fields (default {','.join(DEFAULT_VARIABLES)})")
+    p.add_argument("--bounds", action="append", help="FIELD=LOW:HIGH in SI units (repeatable, or comma-separated)")
+    p.add_argument("--max-deflection", type=float, default=2.0, help="static rail deflection limit under the design load [mm] (default 2)")
+    p.add_argument("--objective", choices=list(OBJECTIVES), default="displacement", help="quantity at f_s: displacement (contact point, dB re 1 um, default), wheel (dB re 1 um), force (dB re 1 N)")
+    p.add_argument("--aggregate", choices=list(AGGREGATIONS), default="smoothmax", help="over speeds: smoothmax (default, 1 dB temperature), energy mean, or traffic (needs --traffic)")
+    p.add_argument("--traffic", default=None, help="CSV speed_km_per_h,share[,static_load_N]: speeds, weights and loads of the traffic mix")
+    p.add_argument("--starts", type=int, default=4, help="optimiser starts in parallel (default 4)")
+    p.add_argument("--steps", type=int, default=150, help="maximum optimiser steps (default 150)")
+    p.add_argument("--out", default="railvib-out", help="output folder for report.json, levels.csv and plots (default railvib-out)")
+    p.add_argument("--json", action="store_true", help="print report.json on stdout instead of the table")
+    return p

@@ -1,0 +1,131 @@
+"""The main job: optimise a track over a line's speeds and write the evidence.
+
+``run_optimisation`` is what ``railvib optimise`` calls; it returns the report dict and writes
+``report.json``, ``levels.csv``, ``levels.png`` and ``convergence.png`` into ``out``.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import json
+import pathlib
+import time
+
+import jax.numpy as jnp
+import numpy as np
+
+from .optimizer import optimise, sensitivities
+from .problem import BOUND_REASONS, OBJECTIVES, DesignProblem
+
+__all__ = ["run_optimisation", "vehicle_to_dict"]
+
+
+def vehicle_to_dict(vehicle) -> dict:
+    out = {"model": type(vehicle).__name__}
+    for f in dataclasses.fields(vehicle):
+        v = getattr(vehicle, f.name)
+        out[f.name] = v if isinstance(v, (bool, str)) else (np.asarray(v).tolist())
+    return out
+
+
+def _plots(out, problem, base_levels, rec_levels, history, unit):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    kmh = problem.speeds * 3.6
+    fig, ax = plt.subplots(figsize=(7, 4))
+    ax.plot(kmh, base_levels, label="baseline")
+    ax.plot(kmh, rec_levels, label="recommended")
+    ax.set(xlabel="train speed [km/h]", ylabel=f"{OBJECTIVES[problem.objective][0]} [{unit}]", title="level at the sleeper-passing frequency")
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(out / "levels.png", dpi=120)
+    plt.close(fig)
+    fig, ax = plt.subplots(figsize=(6, 3.5))
+    ax.plot(np.arange(1, history.size + 1), history)
+    ax.set(xlabel="optimiser step", ylabel=f"best penalised objective [{unit}]", title="convergence")
+    ax.grid(True, alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(out / "convergence.png", dpi=120)
+    plt.close(fig)
+
+
+def run_optimisation(problem: DesignProblem, out, *, n_starts=4, max_steps=150, progress=None) -> dict:
+    t0 = time.perf_counter()
+    result = optimise(problem, n_starts=n_starts, max_steps=max_steps, progress=progress)
+    recommended = problem.to_track(jnp.asarray(result.u))
+    recommended = dataclasses.replace(problem.base, **{n: float(getattr(recommended, n)) for n in problem.variables})
+    base_levels = np.asarray(problem.levels(problem.base, n_harmonics=5))
+    rec_levels = np.asarray(problem.levels(recommended, n_harmonics=5))
+    base_agg = float(problem.aggregate(jnp.asarray(base_levels)))
+    rec_agg = float(problem.aggregate(jnp.asarray(rec_levels)))
+    if rec_agg > base_agg:  # never recommend a worse design than the baseline
+        recommended, rec_levels, rec_agg = problem.base, base_levels, base_agg
+    defl = float(problem.deflection_ratio(recommended)) * problem.max_deflection
+    base_defl = float(problem.deflection_ratio(problem.base)) * problem.max_deflection
+    sens = sensitivities(problem, problem.to_u(recommended))
+    unit = OBJECTIVES[problem.objective][1]
+    constraints = [
+        {
+            "name": "static_rail_deflection",
+            "unit": "m",
+            "limit": problem.max_deflection,
+            "value": defl,
+            "baseline_value": base_defl,
+            "binds": bool(defl >= 0.99 * problem.max_deflection),
+        }
+    ]
+    for name, lo, hi in zip(problem.variables, problem.lower, problem.upper):
+        value = float(getattr(recommended, name))
+        at = "lower" if value <= lo * 1.01 else "upper" if value >= hi / 1.01 else None
+        constraints.append(
+            {"name": f"bounds:{name}", "unit": "SI", "limit": [float(lo), float(hi)], "value": value, "binds": at is not None, "at": at}
+        )
+    report = {
+        "baseline_track": problem.base.as_dict(),
+        "recommended_track": recommended.as_dict(),
+        "vehicle": vehicle_to_dict(problem.vehicle),
+        "speeds_m_per_s": problem.speeds.tolist(),
+        "speeds_km_per_h": (problem.speeds * 3.6).tolist(),
+        "baseline_levels_db": base_levels.tolist(),
+        "recommended_levels_db": rec_levels.tolist(),
+        "objective": {
+            "quantity": problem.objective,
+            "description": OBJECTIVES[problem.objective][0],
+            "unit": unit,
+            "reference": problem.reference,
+            "aggregation": problem.aggregation,
+            "smoothness_db": problem.smoothness_db,
+            "baseline_db": base_agg,
+            "recommended_db": rec_agg,
+            "reduction_db": base_agg - rec_agg,
+        },
+        "variables": list(problem.variables),
+        "bounds": {n: {"low": float(lo), "high": float(hi), "reason": BOUND_REASONS.get(n, "user-given")} for n, lo, hi in zip(problem.variables, problem.lower, problem.upper)},
+        "constraints": constraints,
+        "sensitivities_db_per_doubling": sens,
+        "optimiser": {
+            "method": "projected Adam (optax) in log-space, multi-start (vmap)",
+            "starts": result.starts,
+            "steps": result.steps,
+            "converged": result.converged,
+            "criterion": "best penalised objective changed < 0.01 dB over 15 steps",
+            "model_evaluations": result.evaluations,
+            "wall_time_s": time.perf_counter() - t0,
+            "history_db": result.history_db.tolist(),
+        },
+    }
+    out = pathlib.Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "report.json").write_text(json.dumps(report, indent=2) + "\n")
+    with open(out / "levels.csv", "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["speed_km_per_h", "speed_m_per_s", "fs_baseline_hz", "fs_recommended_hz", f"baseline_level_{unit.replace(' ', '_')}", f"recommended_level_{unit.replace(' ', '_')}"])
+        for v, b, r in zip(problem.speeds, base_levels, rec_levels):
+            w.writerow([f"{v * 3.6:.6g}", f"{v:.6g}", f"{v / float(problem.base.sleeper_spacing):.6g}", f"{v / float(recommended.sleeper_spacing):.6g}", f"{b:.6f}", f"{r:.6f}"])
+    _plots(out, problem, base_levels, rec_levels, result.history_db, unit)
+    return report
