@@ -4,12 +4,12 @@
 starts together with ``vmap``.  Convergence: the best penalised objective over all starts has
 changed by less than ``tol_db`` over the last ``patience`` steps (or ``max_steps`` is reached).
 The recommendation is the best *feasible* design seen at any step (static deflection within
-the limit); the baseline is kept if no feasible design improves on it.
+the limit); the baseline is the first start, so a feasible baseline is never beaten by a worse
+recommendation.  If no feasible design is seen, ValueError.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from typing import Callable, NamedTuple
 
@@ -20,7 +20,7 @@ import optax
 
 from .problem import DesignProblem
 
-__all__ = ["OptimiserResult", "optimise", "make_step", "sensitivities", "TRACE_COUNT"]
+__all__ = ["OptimiserResult", "optimise", "make_step", "TRACE_COUNT"]
 
 #: Number of times the optimiser step has been traced (tests assert it stays at one per problem).
 TRACE_COUNT = {"step": 0}
@@ -28,6 +28,7 @@ TRACE_COUNT = {"step": 0}
 
 class OptimiserResult(NamedTuple):
     u: np.ndarray  # best feasible design, scaled
+    sensitivities_db_per_doubling: dict  # at u, from the compiled step's gradient
     objective_db: float  # its aggregated level (optimiser's harmonics)
     history_db: np.ndarray  # best penalised objective per step
     steps: int
@@ -50,7 +51,7 @@ def make_step(problem: DesignProblem, learning_rate: float):
         feasible = jax.vmap(lambda ui: problem.deflection_ratio(problem.to_track(ui)) <= 1.0)(u)
         updates, state = jax.vmap(tx.update)(grads, state, u)
         new_u = jnp.clip(optax.apply_updates(u, updates), 0.0, 1.0)  # projection onto the bounds
-        return new_u, state, values, feasible
+        return new_u, state, values, feasible, grads
 
     return jax.jit(init), jax.jit(step)
 
@@ -88,7 +89,7 @@ def optimise(
     n = 0
     for n in range(1, max_steps + 1):
         u_prev = np.asarray(u)
-        u, state, values, feasible = step(u, state)
+        u, state, values, feasible, _ = step(u, state)
         values, feasible = np.asarray(values), np.asarray(feasible)
         # values/feasible belong to u_prev (evaluated before the update).
         for i in np.flatnonzero(feasible):
@@ -100,12 +101,21 @@ def optimise(
         if n > patience and abs(history[-1 - patience] - history[-1]) < tol_db:
             converged = True
             break
-    if best_u is None:  # nothing feasible was visited: keep the baseline
-        best_u = base_u
-        best_val = float(problem.penalised(jnp.asarray(base_u)))
+    if best_u is None:
+        raise ValueError(
+            "no design within the bounds meets the static deflection limit "
+            f"({problem.max_deflection * 1e3:g} mm): raise --max-deflection or widen the stiffness bounds"
+        )
     evaluations = n * n_starts * problem.speeds.size
+    # Sensitivities at the recommendation from the same compiled step (its gradient is the
+    # objective's where the design is feasible: the penalty and its slope vanish there).
+    rep = jnp.asarray(np.repeat(np.asarray(best_u)[None, :], n_starts, axis=0))
+    grads = np.asarray(step(rep, init(rep))[4][0])
+    span = np.log(problem.upper) - np.log(problem.lower)
+    sens = {name: float(np.log(2.0) * g / w) for name, g, w in zip(problem.variables, grads, span)}
     return OptimiserResult(
         u=np.asarray(best_u),
+        sensitivities_db_per_doubling=sens,
         objective_db=best_val,
         history_db=np.array(history),
         steps=n,
@@ -113,22 +123,3 @@ def optimise(
         evaluations=evaluations,
         starts=n_starts,
     )
-
-
-def sensitivities(problem: DesignProblem, u) -> dict[str, float]:
-    """dB of the aggregated level per doubling of each design variable at ``u``:
-    ``ln 2 * dL/d(ln p)`` (default harmonics, no penalty)."""
-    track = problem.to_track(jnp.asarray(u))
-    fine = dataclasses.replace(problem, n_harmonics=5)
-
-    def level_of_log(logp):
-        leaves, treedef = jax.tree_util.tree_flatten(track)
-        from railvib_jax.tracks import FLOAT_FIELDS
-
-        for name, lp in zip(problem.variables, logp):
-            leaves[FLOAT_FIELDS.index(name)] = jnp.exp(lp)
-        return fine.aggregate(fine.levels(jax.tree_util.tree_unflatten(treedef, leaves)))
-
-    logp = jnp.log(jnp.array([getattr(track, n) for n in problem.variables]))
-    grad = np.asarray(jax.grad(level_of_log)(logp))
-    return {name: float(np.log(2.0) * g) for name, g in zip(problem.variables, grad)}

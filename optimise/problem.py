@@ -18,6 +18,7 @@ import jax.numpy as jnp
 import numpy as np
 
 import railvib_jax as rv
+from railvib_jax._parametric import parametric_amplitudes
 from railvib_jax.tracks import FLOAT_FIELDS, Track
 
 __all__ = [
@@ -114,7 +115,10 @@ class DesignProblem:
     def to_track(self, u):
         """Design vector ``u`` in [0, 1]^V (log-scaled between the bounds) -> Track."""
         lo, hi = np.log(self.lower), np.log(self.upper)
-        values = jnp.exp(lo + jnp.clip(u, 0.0, 1.0) * (hi - lo))
+        # Clamp with where (not clip): the gradient stays 1 on the bounds themselves, where
+        # projected designs sit, instead of jnp.clip's 1/2.
+        u = jnp.where(u < 0.0, 0.0, jnp.where(u > 1.0, 1.0, u))
+        values = jnp.exp(lo + u * (hi - lo))
         leaves, treedef = jax.tree_util.tree_flatten(self.base)
         for name, value in zip(self.variables, values):
             leaves[FLOAT_FIELDS.index(name)] = value
@@ -130,10 +134,8 @@ class DesignProblem:
         n = self.n_harmonics if n_harmonics is None else n_harmonics
 
         def one(v, scale):
-            r = rv.parametric_response(track, self.vehicle, v, n)
-            amp = {"displacement": r.rail_amplitude[0], "wheel": r.wheel_amplitude[0], "force": 2.0 * jnp.abs(r.contact_force[0])}[
-                self.objective
-            ]
+            rail, wheel, force = parametric_amplitudes(track, self.vehicle, v, n)
+            amp = {"displacement": rail[0], "wheel": wheel[0], "force": 2.0 * jnp.abs(force[0])}[self.objective]
             return 20.0 * jnp.log10(scale * amp / self.reference)
 
         return jax.vmap(one)(jnp.asarray(self.speeds), jnp.asarray(self.load_scale))

@@ -12,10 +12,11 @@ import json
 import pathlib
 import time
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .optimizer import optimise, sensitivities
+from .optimizer import optimise
 from .problem import BOUND_REASONS, OBJECTIVES, DesignProblem
 
 __all__ = ["run_optimisation", "vehicle_to_dict"]
@@ -59,15 +60,14 @@ def run_optimisation(problem: DesignProblem, out, *, n_starts=4, max_steps=150, 
     result = optimise(problem, n_starts=n_starts, max_steps=max_steps, progress=progress)
     recommended = problem.to_track(jnp.asarray(result.u))
     recommended = dataclasses.replace(problem.base, **{n: float(getattr(recommended, n)) for n in problem.variables})
-    base_levels = np.asarray(problem.levels(problem.base, n_harmonics=5))
-    rec_levels = np.asarray(problem.levels(recommended, n_harmonics=5))
+    levels = jax.jit(problem.levels)
+    base_levels = np.asarray(levels(problem.base))
+    rec_levels = np.asarray(levels(recommended))
     base_agg = float(problem.aggregate(jnp.asarray(base_levels)))
     rec_agg = float(problem.aggregate(jnp.asarray(rec_levels)))
-    if rec_agg > base_agg:  # never recommend a worse design than the baseline
-        recommended, rec_levels, rec_agg = problem.base, base_levels, base_agg
     defl = float(problem.deflection_ratio(recommended)) * problem.max_deflection
     base_defl = float(problem.deflection_ratio(problem.base)) * problem.max_deflection
-    sens = sensitivities(problem, problem.to_u(recommended))
+    sens = result.sensitivities_db_per_doubling
     unit = OBJECTIVES[problem.objective][1]
     constraints = [
         {
@@ -76,6 +76,7 @@ def run_optimisation(problem: DesignProblem, out, *, n_starts=4, max_steps=150, 
             "limit": problem.max_deflection,
             "value": defl,
             "baseline_value": base_defl,
+            "baseline_feasible": bool(base_defl <= problem.max_deflection),
             "binds": bool(defl >= 0.99 * problem.max_deflection),
         }
     ]

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import math
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 
@@ -55,9 +56,9 @@ def krylov(lam, x):
     x = jnp.asarray(x)
     t = (lam * x**4)[None, ...]  # leading axis for the four series, explicit ranks
     shape = (4,) + (1,) * (t.ndim - 1)
-    acc = jnp.asarray(_COEFFS[:, -1]).reshape(shape)
-    for j in range(_N_TERMS - 2, -1, -1):
-        acc = acc * t + _COEFFS[:, j].reshape(shape)
+    coeffs = jnp.asarray(_COEFFS[:, ::-1].T.copy()).reshape((_N_TERMS,) + shape)  # highest power first
+    # Horner as a rolled loop: the same arithmetic, a much smaller program to compile.
+    acc = jax.lax.fori_loop(1, _N_TERMS, lambda j, acc: acc * t + coeffs[j], jnp.broadcast_to(coeffs[0], t.shape[:0] + shape) * jnp.ones_like(t))
     return acc[0], x * acc[1], x**2 * acc[2], x**3 * acc[3]
 
 

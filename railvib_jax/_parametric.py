@@ -88,7 +88,7 @@ def _coefficient_table(track, omegas, n_coef, low_velocity, speed, n_nodes, n_ka
     return jax.vmap(fn)(omegas)
 
 
-def _solve(track, vehicle, speed, n_harmonics, solver, low_velocity, max_iterations, tolerance, n_nodes, n_kappa):
+def _solve(track, vehicle, speed, n_harmonics, solver, low_velocity, max_iterations, tolerance, n_nodes, n_kappa, diagnostics=True):
     n = n_harmonics
     l = track.sleeper_spacing
     w1 = 2.0 * jnp.pi * speed / l
@@ -105,9 +105,12 @@ def _solve(track, vehicle, speed, n_harmonics, solver, low_velocity, max_iterati
     amat = -a_mn * d[None, :]
     b = -vehicle.static_load * static[2 * n - n : 2 * n + n + 1]
     eye = jnp.eye(2 * n + 1, dtype=amat.dtype)
-    eig = jnp.linalg.eigvals(amat)
-    spectral_radius = jnp.max(jnp.abs(eig))
-    margin = jnp.min(jnp.abs(1.0 - eig))
+    if diagnostics:
+        eig = jnp.linalg.eigvals(amat)
+        spectral_radius = jnp.max(jnp.abs(eig))
+        margin = jnp.min(jnp.abs(1.0 - eig))
+    else:  # the eigenvalues cost more to compile and differentiate than the solve itself
+        spectral_radius = margin = jnp.array(jnp.nan)
     iterations = jnp.array(0)
     converged = jnp.array(True)
     if solver == "direct":
@@ -147,7 +150,15 @@ def _solve(track, vehicle, speed, n_harmonics, solver, low_velocity, max_iterati
     )
 
 
-_solve_jit = jax.jit(_solve, static_argnums=(3, 4, 5, 6, 8, 9))
+_solve_jit = jax.jit(_solve, static_argnums=(3, 4, 5, 6, 8, 9, 10))
+
+
+def parametric_amplitudes(track, vehicle, speed, n_harmonics: int = DEFAULT_HARMONICS):
+    """Fast path for objectives (no input checks, no eigenvalue diagnostics): ``(rail_amplitude,
+    wheel_amplitude, contact_force)`` of :func:`parametric_response`, direct solver, low velocity.
+    Callers must validate their inputs (the optimiser does, in ``make_problem``)."""
+    r = _solve(track, vehicle, speed, int(n_harmonics), "direct", True, 1, 1e-12, default_nodes(2 * n_harmonics), 1, False)
+    return r.rail_amplitude, r.wheel_amplitude, r.contact_force
 
 
 def _check_parametric(function_name, track, vehicle, speed, n_harmonics, solver, low_velocity, max_iterations, tolerance):
