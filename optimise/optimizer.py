@@ -11,6 +11,7 @@ recommendation.  If no feasible design is seen, ValueError.
 from __future__ import annotations
 
 import math
+import time
 from typing import Callable, NamedTuple
 
 import jax
@@ -35,11 +36,15 @@ class OptimiserResult(NamedTuple):
     converged: bool
     evaluations: int  # model evaluations (design x speed), gradients counted as one each
     starts: int
+    first_step_s: float  # compile + first step
+    mean_step_s: float  # later steps
 
 
 def make_step(problem: DesignProblem, learning_rate: float):
     """(init, step) for projected Adam on the penalised objective, vmapped over starts."""
-    tx = optax.adam(learning_rate)
+    # Step size decays 3 % per step (0.05 -> 0.002 over 100 steps): large moves first, then a
+    # settled optimum instead of Adam's oscillation around it.
+    tx = optax.adam(optax.exponential_decay(learning_rate, transition_steps=1, decay_rate=0.97, end_value=1e-3))
     value_and_grad = jax.value_and_grad(problem.penalised)
 
     def init(u):
@@ -87,10 +92,13 @@ def optimise(
     history = []
     converged = False
     n = 0
+    timings = []
     for n in range(1, max_steps + 1):
         u_prev = np.asarray(u)
+        t0 = time.perf_counter()
         u, state, values, feasible, _ = step(u, state)
         values, feasible = np.asarray(values), np.asarray(feasible)
+        timings.append(time.perf_counter() - t0)
         # values/feasible belong to u_prev (evaluated before the update).
         for i in np.flatnonzero(feasible):
             if values[i] < best_val:
@@ -122,4 +130,6 @@ def optimise(
         converged=converged,
         evaluations=evaluations,
         starts=n_starts,
+        first_step_s=timings[0],
+        mean_step_s=float(np.mean(timings[1:])) if len(timings) > 1 else 0.0,
     )

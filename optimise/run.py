@@ -40,7 +40,7 @@ def _plots(out, problem, base_levels, rec_levels, history, unit):
     fig, ax = plt.subplots(figsize=(7, 4))
     ax.plot(kmh, base_levels, label="baseline")
     ax.plot(kmh, rec_levels, label="recommended")
-    ax.set(xlabel="train speed [km/h]", ylabel=f"{OBJECTIVES[problem.objective][0]} [{unit}]", title="level at the sleeper-passing frequency")
+    ax.set(xlabel="train speed [km/h]", ylabel=f"{problem.objective} level [{unit}]", title=f"{OBJECTIVES[problem.objective][0]} at f_s")
     ax.grid(True, alpha=0.3)
     ax.legend()
     fig.tight_layout()
@@ -117,6 +117,8 @@ def run_optimisation(problem: DesignProblem, out, *, n_starts=4, max_steps=150, 
             "criterion": "best penalised objective changed < 0.01 dB over 15 steps",
             "model_evaluations": result.evaluations,
             "wall_time_s": time.perf_counter() - t0,
+            "first_step_s_compile_included": result.first_step_s,
+            "mean_step_s": result.mean_step_s,
             "history_db": result.history_db.tolist(),
         },
     }

@@ -1,0 +1,126 @@
+"""The track-design optimiser and `railvib optimise`."""
+
+import json
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import railvib_jax as rv
+from optimise import optimizer
+from optimise.cli import main
+from optimise.problem import make_problem
+
+SPEEDS = np.arange(80.0, 161.0, 10.0) / 3.6
+
+
+def _problem(**kw):
+    kw.setdefault("variables", ("ballast_stiffness", "ballast_damping"))
+    return make_problem(rv.tracks.table1(), rv.vehicles.seed_wheel(), SPEEDS, **kw)
+
+
+def test_step_compiles_once():
+    problem = _problem()
+    before = optimizer.TRACE_COUNT["step"]
+    result = optimizer.optimise(problem, n_starts=2, max_steps=12, patience=100)
+    assert result.steps == 12
+    assert optimizer.TRACE_COUNT["step"] - before == 1
+
+
+@pytest.mark.slow
+def test_optimum_against_brute_force_grid():
+    """Two variables: within 0.2 dB of a 48 x 48 grid's best (same objective), with fewer evaluations."""
+    problem = _problem()
+    result = optimizer.optimise(problem, n_starts=2, max_steps=150)
+    g = np.linspace(0.0, 1.0, 48)
+    grid = jnp.asarray(np.stack(np.meshgrid(g, g, indexing="ij"), -1).reshape(-1, 2))
+    values = np.asarray(jax.jit(jax.vmap(lambda u: problem.aggregate(problem.levels(problem.to_track(u)))))(grid))
+    feasible = np.asarray(jax.jit(jax.vmap(lambda u: problem.deflection_ratio(problem.to_track(u))))(grid)) <= 1
+    best = np.min(np.where(feasible, values, np.inf))
+    assert result.objective_db <= best + 0.2
+    assert result.evaluations * 10 < grid.shape[0] * SPEEDS.size
+
+
+def test_deflection_limit_never_violated_and_binds():
+    problem = _problem(variables=("pad_stiffness", "ballast_stiffness"), max_deflection=1.2e-3)
+    result = optimizer.optimise(problem, n_starts=2, max_steps=60)
+    ratio = float(problem.deflection_ratio(problem.to_track(jnp.asarray(result.u))))
+    assert ratio <= 1.0 and ratio > 0.97  # softening is limited by the deflection: it binds
+    with pytest.raises(ValueError, match="no design within the bounds meets"):
+        optimizer.optimise(_problem(max_deflection=1e-5), n_starts=1, max_steps=3)
+
+
+def test_sensitivities_against_finite_differences():
+    problem = _problem()
+    result = optimizer.optimise(problem, n_starts=1, max_steps=1)
+    u = result.u
+    span = np.log(problem.upper) - np.log(problem.lower)
+    f = jax.jit(lambda u: problem.aggregate(problem.levels(problem.to_track(u))))
+    for i, name in enumerate(problem.variables):
+        h = 1e-4
+        du = np.zeros_like(u)
+        du[i] = h
+        lo = max(u[i] - h, 0.0)
+        hi = min(u[i] + h, 1.0)
+        d = (float(f(jnp.asarray(u - (u[i] - lo) * (du / h)))) - float(f(jnp.asarray(u + (hi - u[i]) * (du / h))))) / (lo - hi)
+        fd = np.log(2.0) * d / span[i]
+        assert result.sensitivities_db_per_doubling[name] == pytest.approx(fd, rel=1e-3, abs=1e-4)
+
+
+def test_cli_end_to_end(tmp_path, capsys):
+    out = tmp_path / "run"
+    argv = ["optimise", "--speeds", "80:160:20", "--vary", "pad_stiffness,ballast_damping", "--steps", "25", "--starts", "2", "--out", str(out), "--json"]
+    assert main(argv) == 0
+    report = json.loads(capsys.readouterr().out)
+    for key in (
+        "baseline_track", "recommended_track", "vehicle", "speeds_m_per_s", "baseline_levels_db",
+        "recommended_levels_db", "objective", "constraints", "sensitivities_db_per_doubling",
+    ):
+        assert key in report
+    assert set(report["recommended_track"]) >= set(rv.tracks.FLOAT_FIELDS)
+    assert len(report["recommended_levels_db"]) == len(report["speeds_m_per_s"]) == 5
+    assert report["objective"]["reduction_db"] >= 0
+    defl = [c for c in report["constraints"] if c["name"] == "static_rail_deflection"][0]
+    assert defl["value"] <= defl["limit"]
+    assert json.loads((out / "report.json").read_text()) == report
+    for name in ("levels.csv", "levels.png", "convergence.png"):
+        assert (out / name).stat().st_size > 0
+    # The recommendation really is better when re-evaluated with the full default solver.
+    rec = rv.Track(**{k: v for k, v in report["recommended_track"].items()})
+    base = rv.tracks.table1()
+    amp = lambda t: np.array([float(rv.sleeper_passing_amplitude(t, rv.vehicles.seed_wheel(), v)) for v in report["speeds_m_per_s"]])  # noqa: E731
+    assert np.max(amp(rec)) < np.max(amp(base))
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["--bounds", "pad_stiffness=-5e6:800e6"], "0 < LOW < HIGH"),
+        (["--speeds", "250:50:5"], "reversed"),
+        (["--speeds", "50:250:0"], "STEP must be > 0"),
+        (["--speeds", "fast"], "START:STOP:STEP"),
+        (["--vary", "pad_stifness"], "unknown track field 'pad_stifness'"),
+        (["--track", "missing.toml"], "cannot read"),
+        (["--max-deflection", "-1"], "--max-deflection must be > 0"),
+        (["--aggregate", "traffic"], "needs --traffic"),
+        (["--traffic", "nofile.csv", "--aggregate", "traffic"], "cannot read"),
+        (["--load", "-3"], "--load -3 N must be > 0"),
+        (["--speeds", "50:9000:50"], "above the valid range"),
+    ],
+)
+def test_cli_bad_input(tmp_path, capsys, argv, message):
+    out = tmp_path / "never"
+    assert main(["optimise", "--out", str(out)] + argv) == 2
+    err = capsys.readouterr().err
+    assert message in err and err.count("\n") == 1 and "Traceback" not in err
+    assert not out.exists()
+
+
+def test_traffic_mix(tmp_path, capsys):
+    f = tmp_path / "traffic.csv"
+    f.write_text("speed_km_per_h,share,static_load_N\n80,0.5,100000\n120,0.3,100000\n160,0.2,60000\n")
+    out = tmp_path / "t"
+    assert main(["optimise", "--aggregate", "traffic", "--traffic", str(f), "--vary", "ballast_damping", "--steps", "10", "--starts", "1", "--out", str(out), "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["objective"]["aggregation"] == "traffic" and len(report["speeds_m_per_s"]) == 3
