@@ -124,3 +124,18 @@ def test_traffic_mix(tmp_path, capsys):
     assert main(["optimise", "--aggregate", "traffic", "--traffic", str(f), "--vary", "ballast_damping", "--steps", "10", "--starts", "1", "--out", str(out), "--json"]) == 0
     report = json.loads(capsys.readouterr().out)
     assert report["objective"]["aggregation"] == "traffic" and len(report["speeds_m_per_s"]) == 3
+
+
+def test_research_use_grad_and_vmap():
+    """The README's research example: grad of the objective w.r.t. the track, vmap over designs."""
+    problem = make_problem(rv.tracks.table1(), rv.vehicles.seed_wheel(), jnp.arange(80.0, 161.0, 20.0) / 3.6)
+    objective = jax.jit(lambda t: problem.aggregate(problem.levels(t)))
+    g = jax.grad(lambda t: problem.aggregate(problem.levels(t)))(rv.tracks.table1())
+    assert all(np.isfinite(float(v)) for v in jax.tree_util.tree_leaves(g))
+    pads = (60e6, 500e6)
+    batched = jax.vmap(lambda t: problem.aggregate(problem.levels(t)))(rv.tracks.stack([rv.Track(pad_stiffness=k) for k in pads]))
+    for i, k in enumerate(pads):
+        assert float(batched[i]) == pytest.approx(float(objective(rv.Track(pad_stiffness=k))), rel=1e-12)
+    h = 1e-4
+    fd = (float(objective(rv.Track(pad_stiffness=500e6 * (1 + h)))) - float(objective(rv.Track(pad_stiffness=500e6 * (1 - h))))) / (2 * h * 500e6)
+    assert float(g.pad_stiffness) == pytest.approx(fd, rel=1e-4)
