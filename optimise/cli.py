@@ -4,6 +4,7 @@ Subcommands:
     railvib optimise  recommend a track construction for a line's speeds (the main job)
     railvib targets   the seed paper's validation targets for a track (a_1(0), 2 P |a_1(0)|, f_pp)
     railvib figures   the seed's Figs. 4-13 as PNG + CSV (and a velocity comparison)
+    railvib sweep     a grid of track fields x speeds into a resumable Zarr store
 """
 
 from __future__ import annotations
@@ -43,9 +44,10 @@ def build_parser() -> argparse.ArgumentParser:
     from railvib_jax.figures import build_parser as figures_parser
 
     figures_parser(sub.add_parser("figures", help="write the seed's Figs. 4-13 (PNG, CSV) into a folder"))
-    from .cli_optimise import add_optimise_parser
+    from .cli_optimise import add_optimise_parser, add_sweep_parser
 
     add_optimise_parser(sub)
+    add_sweep_parser(sub)
     return parser
 
 
@@ -164,6 +166,40 @@ def _optimise(args) -> int:
     return 0
 
 
+def _sweep(args) -> int:
+    import pathlib
+
+    from .cli_optimise import build_vehicle, parse_speeds
+    from .sweep import parse_axis, plot_sweep, run_sweep
+    from .tracks_io import load_track
+
+    axes = [parse_axis(v) for v in args.vary]
+    base = load_track(args.track)
+    vehicle = build_vehicle(args)
+    speeds = parse_speeds(args.speeds)
+    shard = (0, 1)
+    if args.shard is not None:
+        try:
+            i, n = (int(v) for v in args.shard.split("/"))
+        except ValueError:
+            raise ValueError(f"--shard {args.shard!r}: expected INDEX/COUNT, e.g. 0/2") from None
+        if not (n >= 1 and 0 <= i < n):
+            raise ValueError(f"--shard {args.shard!r}: need 0 <= INDEX < COUNT")
+        shard = (i, n)
+    elif jax.process_count() > 1:  # after jax.distributed.initialize()
+        shard = (jax.process_index(), jax.process_count())
+    out = pathlib.Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out {str(out)!r} exists and is not a folder")
+    n_points = int(__import__("numpy").prod([len(a.values) for a in axes])) * speeds.size
+    print(f"sweep: {' x '.join(f'{a.name}[{len(a.values)}]' for a in axes)} x {speeds.size} speeds = {n_points} points on {jax.device_count()} device(s)", file=sys.stderr, flush=True)
+    summary = run_sweep(base, vehicle, axes, speeds, out, objective=args.objective, shard=shard, progress=lambda m: print(m, file=sys.stderr, flush=True))
+    if shard == (0, 1) and plot_sweep(out, out.with_suffix(".png")):
+        print(f"heat map: {out.with_suffix('.png')}")
+    print(f"sweep store: {out} ({summary['computed']} units computed this run; xarray.open_zarr('{out}'))")
+    return 0
+
+
 def main(argv=None) -> int:
     jax.config.update("jax_enable_x64", True)
     parser = build_parser()
@@ -173,6 +209,8 @@ def main(argv=None) -> int:
     try:
         if args.command == "optimise":
             return _optimise(args)
+        if args.command == "sweep":
+            return _sweep(args)
         if args.command == "figures":
             from railvib_jax.figures import main as figures_main
 

@@ -11,7 +11,7 @@ import numpy as np
 
 from .problem import AGGREGATIONS, DEFAULT_VARIABLES, OBJECTIVES
 
-__all__ = ["add_optimise_parser", "parse_speeds", "parse_bounds", "read_traffic", "build_vehicle"]
+__all__ = ["add_optimise_parser", "add_sweep_parser", "parse_speeds", "parse_bounds", "read_traffic", "build_vehicle"]
 
 
 def parse_speeds(text: str) -> np.ndarray:
@@ -108,18 +108,31 @@ def build_vehicle(args):
     return vehicles.rigid_wheel(mass, load, contact)
 
 
-def add_optimise_parser(sub):
-    p = sub.add_parser("optimise", help="recommend a track construction for a line's speeds (the main job)")
-    p.add_argument("--speeds", default="50:250:5", help="train speeds START:STOP:STEP [km/h] (default 50:250:5)")
+def add_common_arguments(p, speeds_default):
+    p.add_argument("--speeds", default=speeds_default, help=f"train speeds START:STOP:STEP [km/h] (default {speeds_default})")
     p.add_argument("--track", default="table1", help="baseline track: preset or TOML of Track fields [SI] (default table1)")
     p.add_argument("--vehicle", choices=["seed", "light-traffic"], default="seed", help="rigid 600 kg wheel under 100 kN (seed) or 25 kN")
     p.add_argument("--wheel-mass", type=float, default=None, help="unsprung wheel mass [kg] (overrides --vehicle)")
     p.add_argument("--load", type=float, default=None, help="static wheel load, also the design load of the deflection limit [N]")
     p.add_argument("--contact-stiffness", default=None, help="linearised contact stiffness [N/m] or 'hertz' (default: rigid contact)")
+    p.add_argument("--objective", choices=list(OBJECTIVES), default="displacement", help="quantity at f_s: displacement (contact point, dB re 1 um, default), wheel (dB re 1 um), force (dB re 1 N)")
+
+
+def add_sweep_parser(sub):
+    p = sub.add_parser("sweep", help="evaluate a grid of track fields x speeds into a Zarr store (resumable)")
+    p.add_argument("--vary", action="append", required=True, help="FIELD=START:STOP:COUNT[:log] in SI units (repeatable: one grid axis each)")
+    add_common_arguments(p, "50:250:10")
+    p.add_argument("--out", default="sweep.zarr", help="Zarr store (a folder; xarray.open_zarr reads it); resumed if it exists")
+    p.add_argument("--shard", default=None, help="INDEX/COUNT: compute every COUNT-th unit starting at INDEX (one process of several)")
+    return p
+
+
+def add_optimise_parser(sub):
+    p = sub.add_parser("optimise", help="recommend a track construction for a line's speeds (the main job)")
+    add_common_arguments(p, "50:250:5")
     p.add_argument("--vary", default=",".join(DEFAULT_VARIABLES), help=f"design variables, comma-separated Track fields (default {','.join(DEFAULT_VARIABLES)})")
     p.add_argument("--bounds", action="append", help="FIELD=LOW:HIGH in SI units (repeatable, or comma-separated)")
     p.add_argument("--max-deflection", type=float, default=2.0, help="static rail deflection limit under the design load [mm] (default 2)")
-    p.add_argument("--objective", choices=list(OBJECTIVES), default="displacement", help="quantity at f_s: displacement (contact point, dB re 1 um, default), wheel (dB re 1 um), force (dB re 1 N)")
     p.add_argument("--aggregate", choices=list(AGGREGATIONS), default="smoothmax", help="over speeds: smoothmax (default, 1 dB temperature), energy mean, or traffic (needs --traffic)")
     p.add_argument("--traffic", default=None, help="CSV speed_km_per_h,share[,static_load_N]: speeds, weights and loads of the traffic mix")
     p.add_argument("--starts", type=int, default=4, help="optimiser starts in parallel (default 4)")

@@ -126,6 +126,7 @@ def test_traffic_mix(tmp_path, capsys):
     assert report["objective"]["aggregation"] == "traffic" and len(report["speeds_m_per_s"]) == 3
 
 
+@pytest.mark.slow
 def test_research_use_grad_and_vmap():
     """The README's research example: grad of the objective w.r.t. the track, vmap over designs."""
     problem = make_problem(rv.tracks.table1(), rv.vehicles.seed_wheel(), jnp.arange(80.0, 161.0, 20.0) / 3.6)
