@@ -126,6 +126,7 @@ def _open_store(path, axes, speeds_kmh, meta, n_units, unit_shape):
         attributes={"_ARRAY_DIMENSIONS": dims, "units": "m"},
     )
     group.create_array("unit_done", shape=(n_units,), chunks=(n_units,), dtype="bool", fill_value=False, attributes={"_ARRAY_DIMENSIONS": ["unit"]})
+    group.attrs["ready"] = True  # other processes wait for this before opening the store
     return group
 
 
@@ -159,6 +160,15 @@ def run_sweep(base, vehicle, axes, speeds, out, *, objective="displacement", n_h
         "vehicle": {"mass": float(vehicle.mass), "static_load": float(vehicle.static_load)},
         "n_harmonics": n_harmonics,
     }
+    if index > 0:  # process 0 creates the store: wait until it says it is ready
+        deadline = time.time() + 120.0
+        while time.time() < deadline:
+            attrs = pathlib.Path(out) / ".zattrs"
+            if attrs.exists() and json.loads(attrs.read_text() or "{}").get("ready"):
+                break
+            time.sleep(0.2)
+        else:
+            raise ValueError(f"--shard {index}/{count}: the store {str(out)!r} was not created by process 0 within 120 s")
     group = _open_store(out, axes, speeds_kmh, meta, n_units, unit_shape)
     done = np.asarray(group["unit_done"][:])
     mine = [u for u in range(n_units) if u % count == index and not done[u]]

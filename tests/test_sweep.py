@@ -1,0 +1,103 @@
+"""`railvib sweep`: chunked, resumable, xarray-readable, device-sharded."""
+
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import xarray as xr
+
+import railvib_jax as rv
+from optimise.cli import main
+from optimise.sweep import parse_axis, run_sweep
+
+AXES = ["--vary", "pad_stiffness=20e6:1e9:6:log", "--vary", "ballast_damping=15e3:200e3:4"]
+SPEEDS = ["--speeds", "60:200:35"]
+
+
+def _sweep(out, *extra):
+    return main(["sweep", *AXES, *SPEEDS, "--out", str(out), *extra])
+
+
+def test_values_and_xarray(tmp_path, capsys):
+    out = tmp_path / "s.zarr"
+    assert _sweep(out) == 0
+    ds = xr.open_zarr(out)
+    assert ds["level_db"].dims == ("pad_stiffness", "ballast_damping", "speed_km_per_h")
+    assert ds["level_db"].shape == (6, 4, 5) and not np.any(np.isnan(ds["level_db"].values))
+    i, j, k = 2, 3, 1
+    track = rv.Track(pad_stiffness=float(ds.pad_stiffness[i]), ballast_damping=float(ds.ballast_damping[j]))
+    amp = float(rv.parametric_response(track, rv.vehicles.seed_wheel(), float(ds.speed_km_per_h[k]) / 3.6, 3).rail_amplitude[0])
+    assert float(ds["level_db"][i, j, k]) == pytest.approx(20 * np.log10(amp / 1e-6), abs=1e-9)
+    assert (tmp_path / "s.png").stat().st_size > 0
+    # A finished sweep is not recomputed.
+    capsys.readouterr()
+    assert _sweep(out) == 0
+    assert "nothing to compute" in capsys.readouterr().err
+
+
+def test_killed_sweep_resumes(tmp_path):
+    axes = [parse_axis("pad_stiffness=20e6:1e9:6:log"), parse_axis("ballast_damping=15e3:200e3:4")]
+    speeds = np.array([60.0, 130.0, 200.0]) / 3.6
+    base, veh = rv.tracks.table1(), rv.vehicles.seed_wheel()
+    killed = tmp_path / "k.zarr"
+    with pytest.raises(KeyboardInterrupt):
+        run_sweep(base, veh, axes, speeds, killed, stop_after=2, progress=lambda m: None)
+    partial = xr.open_zarr(killed)
+    assert int(partial["unit_done"].sum()) == 2 and np.isnan(partial["level_db"].values).any()
+    summary = run_sweep(base, veh, axes, speeds, killed, progress=lambda m: None)
+    assert summary["computed"] == 4
+    whole = tmp_path / "w.zarr"
+    run_sweep(base, veh, axes, speeds, whole, progress=lambda m: None)
+    np.testing.assert_array_equal(xr.open_zarr(killed)["level_db"].values, xr.open_zarr(whole)["level_db"].values)
+
+
+def _run(args, env=None):
+    return subprocess.run([sys.executable, "-m", "optimise.cli", *args], capture_output=True, text=True, env=env, check=True)
+
+
+@pytest.mark.slow
+def test_two_devices_and_two_processes_match_one(tmp_path):
+    one = tmp_path / "one.zarr"
+    _run(["sweep", *AXES, *SPEEDS, "--out", str(one)])
+    env = dict(os.environ, XLA_FLAGS="--xla_force_host_platform_device_count=2")
+    two_dev = tmp_path / "two_dev.zarr"
+    proc = _run(["sweep", *AXES, *SPEEDS, "--out", str(two_dev)], env=env)
+    assert "2 device(s)" in proc.stderr
+    shards = tmp_path / "shards.zarr"
+    # Two processes at once, each with half of the units; process 1 waits for process 0's store.
+    procs = [
+        subprocess.Popen([sys.executable, "-m", "optimise.cli", "sweep", *AXES, *SPEEDS, "--out", str(shards), "--shard", f"{i}/2"])
+        for i in (1, 0)
+    ]
+    assert [p.wait() for p in procs] == [0, 0]
+    ref = xr.open_zarr(one)["level_db"].values
+    np.testing.assert_allclose(xr.open_zarr(two_dev)["level_db"].values, ref, rtol=1e-12)
+    np.testing.assert_allclose(xr.open_zarr(shards)["level_db"].values, ref, rtol=1e-12)
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--vary", "pad_stiffness=20e6:1e9"], "START:STOP:COUNT"),
+        (["--vary", "pad_stifness=1:2:3"], "unknown track field"),
+        (["--vary", "pad_stiffness=-1:1e9:4:log"], "log axis needs"),
+        (["--vary", "pad_stiffness=-1:1e9:4"], "pad_stiffness=-1"),
+        (["--vary", "pad_stiffness=1e7:1e9:4", "--speeds", "200:60:10"], "reversed"),
+        (["--vary", "pad_stiffness=1e7:1e9:4", "--shard", "3/2"], "INDEX < COUNT"),
+    ],
+)
+def test_bad_input(tmp_path, capsys, args, message):
+    out = tmp_path / "never.zarr"
+    assert main(["sweep", *args, "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err
+    assert not out.exists()
+
+
+def test_different_sweep_in_same_store_is_refused(tmp_path, capsys):
+    out = tmp_path / "s.zarr"
+    assert main(["sweep", "--vary", "pad_stiffness=1e7:1e9:3:log", "--speeds", "100", "--out", str(out)]) == 0
+    assert main(["sweep", "--vary", "pad_stiffness=1e7:1e9:4:log", "--speeds", "100", "--out", str(out)]) == 2
+    assert "different sweep" in capsys.readouterr().err
