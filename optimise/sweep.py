@@ -164,8 +164,11 @@ def run_sweep(base, vehicle, axes, speeds, out, *, objective="displacement", n_h
         deadline = time.time() + 120.0
         while time.time() < deadline:
             attrs = pathlib.Path(out) / ".zattrs"
-            if attrs.exists() and json.loads(attrs.read_text() or "{}").get("ready"):
-                break
+            try:
+                if attrs.exists() and json.loads(attrs.read_text() or "{}").get("ready"):
+                    break
+            except json.JSONDecodeError:  # being written
+                pass
             time.sleep(0.2)
         else:
             raise ValueError(f"--shard {index}/{count}: the store {str(out)!r} was not created by process 0 within 120 s")
