@@ -86,8 +86,25 @@ def _register(cls, data_fields, meta_fields):
     jax.tree_util.register_pytree_with_keys(cls, flatten_with_keys, unflatten, flatten)
 
 
+class _Contact:
+    """Shared by the vehicle models: the contact spring in series and the valid range."""
+
+    def dynamic_stiffness(self, omega):
+        """``1/alpha_veh`` [N/m] at the contact point, the contact spring included (0 at w = 0)."""
+        return _series_contact(self.wheel_dynamic_stiffness(omega), self.contact_stiffness, self.rigid_contact)
+
+    @property
+    def contact_compliance(self):
+        """``1/k_H`` [m/N] (0 for a rigid contact)."""
+        return 0.0 if self.rigid_contact else 1.0 / self.contact_stiffness
+
+    def max_frequency_hz(self):
+        """Highest frequency [Hz] at which the model is defined."""
+        return math.inf
+
+
 @dataclasses.dataclass(frozen=True)
-class RigidWheel:
+class RigidWheel(_Contact):
     """Rigid wheel of mass ``mass`` [kg], optionally with a linearised contact spring.
 
     ``1/alpha_veh = -M w^2`` (rigid contact) or ``(-M w^2) k_H / (k_H - M w^2)``.
@@ -108,22 +125,14 @@ class RigidWheel:
         """``1/alpha_wheel`` [N/m] without the contact spring."""
         return -self.mass * omega**2 + 0j
 
-    def dynamic_stiffness(self, omega):
-        return _series_contact(self.wheel_dynamic_stiffness(omega), self.contact_stiffness, self.rigid_contact)
 
-    @property
-    def contact_compliance(self):
-        return 0.0 if self.rigid_contact else 1.0 / self.contact_stiffness
-
-    def max_frequency_hz(self):
-        return math.inf
 
 
 _register(RigidWheel, ["mass", "static_load", "contact_stiffness"], ["rigid_contact"])
 
 
 @dataclasses.dataclass(frozen=True)
-class WheelBogie:
+class WheelBogie(_Contact):
     """Wheel mass, primary suspension (spring and viscous damper) and a bogie mass above it.
 
     ``1/alpha_wheel = -w^2 [M_w + Z_1 M_b / (Z_1 - M_b w^2)]``, ``Z_1 = k_1 - i w c_1``
@@ -152,15 +161,7 @@ class WheelBogie:
         z1 = self.primary_stiffness - 1j * omega * self.primary_damping
         return -(omega**2) * (self.wheel_mass + z1 * self.bogie_mass / (z1 - self.bogie_mass * omega**2))
 
-    def dynamic_stiffness(self, omega):
-        return _series_contact(self.wheel_dynamic_stiffness(omega), self.contact_stiffness, self.rigid_contact)
 
-    @property
-    def contact_compliance(self):
-        return 0.0 if self.rigid_contact else 1.0 / self.contact_stiffness
-
-    def max_frequency_hz(self):
-        return math.inf
 
 
 _register(
@@ -171,7 +172,7 @@ _register(
 
 
 @dataclasses.dataclass(frozen=True)
-class TabulatedVehicle:
+class TabulatedVehicle(_Contact):
     """A measured contact-point receptance, tabulated against frequency.
 
     The dynamic stiffness ``D = 1/alpha`` is interpolated with a C1 cubic Hermite spline
@@ -227,12 +228,6 @@ class TabulatedVehicle:
         d = jnp.where(f < f_tab[0], below, inside)
         return jnp.where(omega < 0, jnp.conj(d), d)
 
-    def dynamic_stiffness(self, omega):
-        return _series_contact(self.wheel_dynamic_stiffness(omega), self.contact_stiffness, self.rigid_contact)
-
-    @property
-    def contact_compliance(self):
-        return 0.0 if self.rigid_contact else 1.0 / self.contact_stiffness
 
     def max_frequency_hz(self):
         return float(np.max(np.asarray(self.frequencies_hz)))
