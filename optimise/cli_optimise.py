@@ -115,7 +115,7 @@ def add_common_arguments(p, speeds_default):
     p.add_argument("--wheel-mass", type=float, default=None, help="unsprung wheel mass [kg] (overrides --vehicle)")
     p.add_argument("--load", type=float, default=None, help="static wheel load, also the design load of the deflection limit [N]")
     p.add_argument("--contact-stiffness", default=None, help="linearised contact stiffness [N/m] or 'hertz' (default: rigid contact)")
-    p.add_argument("--objective", choices=list(OBJECTIVES), default="displacement", help="quantity at f_s: displacement (contact point, dB re 1 um, default), wheel (dB re 1 um), force (dB re 1 N)")
+    p.add_argument("--objective", choices=list(OBJECTIVES), default="displacement", help="quantity at f_s: displacement (contact point, dB re 1 um, default), wheel (dB re 1 um), force (contact force, dB re 1 N), ballast_force (total force into the ballast, dB re 1 N)")
 
 
 def add_sweep_parser(sub):

@@ -18,6 +18,7 @@ import jax.numpy as jnp
 import numpy as np
 
 import railvib_jax as rv
+from railvib_jax._ballast import ballast_force_harmonics
 from railvib_jax._parametric import parametric_amplitudes
 from railvib_jax.tracks import FLOAT_FIELDS, Track
 
@@ -62,6 +63,7 @@ OBJECTIVES = {
     "displacement": ("contact-point (rail under the wheel) displacement 2|x_1|", "dB re 1 um", 1e-6),
     "wheel": ("wheel displacement at f_s", "dB re 1 um", 1e-6),
     "force": ("dynamic contact force 2|F_1|", "dB re 1 N", 1.0),
+    "ballast_force": ("dynamic force into the ballast 2|B_1| (all sleepers)", "dB re 1 N", 1.0),
 }
 AGGREGATIONS = ("smoothmax", "energy", "traffic")
 
@@ -134,6 +136,9 @@ class DesignProblem:
         n = self.n_harmonics if n_harmonics is None else n_harmonics
 
         def one(v, scale):
+            if self.objective == "ballast_force":
+                amp = 2.0 * jnp.abs(ballast_force_harmonics(track, self.vehicle, v, n, 1)[1])
+                return 20.0 * jnp.log10(scale * amp / self.reference)
             rail, wheel, force = parametric_amplitudes(track, self.vehicle, v, n)
             amp = {"displacement": rail[0], "wheel": wheel[0], "force": 2.0 * jnp.abs(force[0])}[self.objective]
             return 20.0 * jnp.log10(scale * amp / self.reference)

@@ -33,6 +33,8 @@ import numpy as np
 import railvib_jax as rv
 from railvib_jax.tracks import FLOAT_FIELDS
 
+from railvib_jax._ballast import ballast_force_harmonics
+
 from .problem import OBJECTIVES
 
 __all__ = ["Axis", "parse_axis", "run_sweep", "EVALUATIONS_PER_BATCH"]
@@ -85,6 +87,8 @@ def _evaluate_fn(base, vehicle, speeds, names, objective, n_harmonics):
         track = jax.tree_util.tree_unflatten(treedef, leaves)
 
         def one_speed(v):
+            if objective == "ballast_force":
+                return 20.0 * jnp.log10(2.0 * jnp.abs(ballast_force_harmonics(track, vehicle, v, n_harmonics, 1)[1]) / reference)
             rail, wheel, force = rv._parametric.parametric_amplitudes(track, vehicle, v, n_harmonics)
             amp = {"displacement": rail[0], "wheel": wheel[0], "force": 2.0 * jnp.abs(force[0])}[objective]
             return 20.0 * jnp.log10(amp / reference)

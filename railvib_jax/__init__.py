@@ -6,6 +6,7 @@ Enable float64 before use: ``jax.config.update("jax_enable_x64", True)``.
 """
 
 from . import tracks, vehicles
+from ._ballast import ballast_force
 from ._checks import max_frequency
 from ._coefficients import default_nodes, receptance_coefficients
 from ._green import FloquetWaves
@@ -29,6 +30,7 @@ __all__ = [
     "vehicles",
     "parametric_response",
     "sleeper_passing_amplitude",
+    "ballast_force",
     "ParametricResponse",
     "roughness_response",
     "RoughnessResponse",

@@ -140,3 +140,16 @@ def test_research_use_grad_and_vmap():
     h = 1e-4
     fd = (float(objective(rv.Track(pad_stiffness=500e6 * (1 + h)))) - float(objective(rv.Track(pad_stiffness=500e6 * (1 - h))))) / (2 * h * 500e6)
     assert float(g.pad_stiffness) == pytest.approx(fd, rel=1e-4)
+
+
+@pytest.mark.slow
+def test_ballast_force_objective(tmp_path, capsys):
+    out = tmp_path / "b"
+    argv = ["optimise", "--objective", "ballast_force", "--vary", "ballast_stiffness", "--speeds", "80:160:40", "--steps", "15", "--starts", "1", "--out", str(out), "--json"]
+    assert main(argv) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["objective"]["unit"] == "dB re 1 N" and report["objective"]["reduction_db"] >= 0
+    b = rv.ballast_force(rv.tracks.table1(), rv.vehicles.seed_wheel(), 100 / 3.6)
+    assert np.isfinite(complex(b))
+    with pytest.raises(ValueError, match="speed"):
+        rv.ballast_force(rv.tracks.table1(), rv.vehicles.seed_wheel(), -1.0)

@@ -34,3 +34,20 @@ def test_moving_wheel_time_domain(speed):
     assert abs(2 * abs(fine_w) / float(low.wheel_amplitude[0]) - 1) < 1e-3
     phase_lag = abs(np.angle(complex(low.x[n + 1]) / fine_r))
     assert phase_lag > 0.01  # the velocity effect is real and the time-domain model sees it
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("speed", [15.0, 30.0])
+def test_ballast_force_time_domain(speed):
+    """The total force into the ballast at f_s (T13) against the time-domain sum of the bed
+    spring and damper forces of every sleeper.  Tolerance 2e-3 on |B_1|: the model's
+    discretisation error (below 2e-4, see above) plus the low-velocity approximation's
+    amplitude error (below 1e-3 at these speeds)."""
+    from railvib_jax._ballast import ballast_force_harmonics
+
+    veh = rv.vehicles.rigid_wheel(600.0, 100e3, contact_stiffness=K_H)
+    _, _, b_td = td.moving_wheel_harmonic(TRACK, 600.0, 100e3, K_H, speed, return_ballast=True)
+    b = np.asarray(ballast_force_harmonics(TRACK, veh, speed, rv._parametric.DEFAULT_HARMONICS, 1))
+    assert abs(abs(b[1]) / abs(b_td) - 1) < 2e-3
+    assert abs(np.angle(b[1] / b_td)) < 0.1  # same phase but for the low-velocity lag
+    assert abs(b[0] + 100e3) < 1e-6 * 100e3  # B_0 = -P: static equilibrium of the support reactions

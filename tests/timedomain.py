@@ -46,9 +46,11 @@ def moving_wheel_harmonic(
     start_bay=25,
     settle_bays=14,
     measure_bays=12,
+    return_ballast=False,
 ):
     """Complex amplitudes x_1 [m] (seed eq. 12 convention, y = sum x_m e^{-i W_m t}) of the wheel
-    and of the rail at the contact point, at W_1 = 2 pi v / l.  Track fields used: rail E, I, m,
+    and of the rail at the contact point, at W_1 = 2 pi v / l (and, with ``return_ballast``,
+    of the total force of all sleepers on the ballast [N]).  Track fields used: rail E, I, m,
     l, pad stiffness and damping, sleeper mass (m_s L_s), ballast stiffness and damping times L_s
     (all loss factors must be zero: the time-domain model is viscous)."""
     assert track.sleeper_model == "mass" and track.sleeper_loading == "one-rail"
@@ -121,7 +123,8 @@ def moving_wheel_harmonic(
     v = np.zeros(ndof)
     acc = np.zeros(ndof)
     n_steps = (settle_bays + measure_bays) * steps_per_bay
-    record_w, record_r = [], []
+    record_w, record_r, record_b = [], [], []
+    sleepers = slice(n_rail, n_rail + n_sleepers)
     for step in range(1, n_steps + 1):
         x = start_bay * l + speed * dt * step
         g = coupling(x)
@@ -133,7 +136,12 @@ def moving_wheel_harmonic(
         if step > settle_bays * steps_per_bay:
             record_w.append(u[wheel])
             record_r.append(u[wheel] - g @ u)
+            # Total force of the sleepers on the ballast (y upwards: a sleeper pressed down,
+            # y < 0, loads the ballast with kb y + cb y' < 0, like the static load -P).
+            record_b.append(np.sum(kb * u[sleepers] + cb * v[sleepers]))
     t = dt * np.arange(1, measure_bays * steps_per_bay + 1)
     w1 = 2 * np.pi * speed / l
     phase = np.exp(1j * w1 * t)
+    if return_ballast:
+        return np.mean(np.array(record_w) * phase), np.mean(np.array(record_r) * phase), np.mean(np.array(record_b) * phase)
     return np.mean(np.array(record_w) * phase), np.mean(np.array(record_r) * phase)

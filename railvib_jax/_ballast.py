@@ -1,0 +1,64 @@
+"""Dynamic force into the ballast at the sleeper-passing frequency (from the support forces).
+
+While the wheel rolls at ``x = vt`` with contact forces ``F_n e^{-i W_n t}`` on the rail
+(``F_0 = -P``, ``F_n = -D(W_n) x_n``), the total force that all sleepers pass to the ballast
+is periodic with ``T = l/v`` (shifting t by T maps sleeper j onto j + 1).  With the moving-load
+response at a fixed point, ``Y(x0, w) = G^_w((W_n - w)/v; x0) / (2 pi v)``, the shift rule
+``G^(kappa; x0 + jl) = e^{-i kappa j l} G^(kappa; x0)`` and Poisson's sum over the sleepers,
+
+    sum_j y(j l, t) = (1/l) sum_n F_n sum_p G^_{W_p}(k_{n-p}; 0) e^{-i W_p t},
+
+so the ballast force at harmonic p is
+
+    B_p = T(W_p) / (l alpha_s(W_p)) * sum_n F_n G^_{W_p}(k_{n-p}; 0),
+    T(w) = k* / (k* - m_s w^2),                                             (T13)
+
+``T`` being the sleeper's force transmissibility (bed force / pad force; the same for the
+beam, rigid and mass models, since the bending and roll terms integrate to zero over a
+free-free sleeper).  Static check (tested): ``B_0 = -P`` from the static load alone, because
+``G^_0(k_m; 0) / (l alpha_s(0)) = delta_m0`` is the equilibrium of the support reactions.
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from . import _green
+from ._coefficients import default_nodes
+from ._parametric import DEFAULT_HARMONICS, _check_parametric, _solve
+from ._supports import support_receptance_scalar
+from ._velocity import transform_scalar
+
+__all__ = ["ballast_force", "ballast_force_harmonics"]
+
+
+def ballast_force_harmonics(track, vehicle, speed, n_harmonics: int = DEFAULT_HARMONICS, p_max: int = 1):
+    """``B_p`` for p = 0..p_max [N] (complex; pure, jit/vmap/grad-able, no input checks)."""
+    n = n_harmonics
+    r = _solve(track, vehicle, speed, n, "direct", True, 1, 1e-12, default_nodes(2 * n), 1, False)
+    l = track.sleeper_spacing
+    w1 = 2.0 * jnp.pi * speed / l
+    m = np.arange(-n, n + 1)
+    d = jax.vmap(vehicle.dynamic_stiffness)(w1 * m)
+    forces = -d * r.x
+    forces = forces.at[n].set(-vehicle.static_load + 0j)
+    k_n = 2.0 * jnp.pi * m / l
+
+    def harmonic(p):
+        omega = w1 * p
+        ops = _green.bay_operators(track, omega)
+        g_hat = jax.vmap(lambda kap: transform_scalar(track, ops, kap, 0.0))(k_n - 2.0 * jnp.pi * p / l)
+        bed = track.ballast_stiffness - 1j * omega * track.ballast_damping
+        transmissibility = bed / (bed - track.sleeper_mass_per_length * omega**2)
+        return transmissibility / (l * support_receptance_scalar(track, omega)) * jnp.sum(forces * g_hat)
+
+    return jnp.stack([harmonic(p) for p in range(p_max + 1)])
+
+
+def ballast_force(track, vehicle, speed, n_harmonics: int = DEFAULT_HARMONICS):
+    """Dynamic force into the ballast at ``f_s = v/l``, summed over all sleepers [N, complex
+    amplitude ``B_1``; peak ``2|B_1|``] (docs/theory.md T13).  ``speed`` [m/s]."""
+    _check_parametric("ballast_force", track, vehicle, speed, n_harmonics, "direct", True, 1, 1e-12)
+    return jax.jit(ballast_force_harmonics, static_argnums=(3, 4))(track, vehicle, speed, int(n_harmonics), 1)[1]
