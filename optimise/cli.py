@@ -192,7 +192,7 @@ def _sweep(args) -> int:
     if out.exists() and not out.is_dir():
         raise ValueError(f"--out {str(out)!r} exists and is not a folder")
     n_points = int(__import__("numpy").prod([len(a.values) for a in axes])) * speeds.size
-    print(f"sweep: {' x '.join(f'{a.name}[{len(a.values)}]' for a in axes)} x {speeds.size} speeds = {n_points} points on {jax.device_count()} device(s)", file=sys.stderr, flush=True)
+    print(f"sweep: {' x '.join(f'{a.name}[{len(a.values)}]' for a in axes)} x {speeds.size} speeds = {n_points} points on {jax.local_device_count()} device(s)", file=sys.stderr, flush=True)
     summary = run_sweep(base, vehicle, axes, speeds, out, objective=args.objective, shard=shard, progress=lambda m: print(m, file=sys.stderr, flush=True))
     if shard == (0, 1) and plot_sweep(out, out.with_suffix(".png")):
         print(f"heat map: {out.with_suffix('.png')}")

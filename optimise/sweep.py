@@ -129,7 +129,8 @@ def _open_store(path, axes, speeds_kmh, meta, n_units, unit_shape):
         "static_deflection_m", shape=shape, chunks=chunk[:-1], dtype="f8", fill_value=np.nan,
         attributes={"_ARRAY_DIMENSIONS": dims, "units": "m"},
     )
-    group.create_array("unit_done", shape=(n_units,), chunks=(n_units,), dtype="bool", fill_value=False, attributes={"_ARRAY_DIMENSIONS": ["unit"]})
+    # One chunk per unit: processes writing different units never touch the same chunk.
+    group.create_array("unit_done", shape=(n_units,), chunks=(1,), dtype="bool", fill_value=False, attributes={"_ARRAY_DIMENSIONS": ["unit"]})
     group.attrs["ready"] = True  # other processes wait for this before opening the store
     return group
 
@@ -182,7 +183,7 @@ def run_sweep(base, vehicle, axes, speeds, out, *, objective="displacement", n_h
     if not mine:
         progress(f"sweep complete: {n_units} units in {out} (nothing to compute)")
         return {"units": n_units, "computed": 0, "evaluations_per_s": None}
-    devices = jax.devices()
+    devices = jax.local_devices()  # each process shards its own units over its own devices
     per_unit = n_last * len(speeds)
     batch_units = max(1, EVALUATIONS_PER_BATCH // per_unit)
     mesh = jax.sharding.Mesh(np.array(devices), ("designs",))

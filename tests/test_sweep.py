@@ -101,3 +101,23 @@ def test_different_sweep_in_same_store_is_refused(tmp_path, capsys):
     assert main(["sweep", "--vary", "pad_stiffness=1e7:1e9:3:log", "--speeds", "100", "--out", str(out)]) == 0
     assert main(["sweep", "--vary", "pad_stiffness=1e7:1e9:4:log", "--speeds", "100", "--out", str(out)]) == 2
     assert "different sweep" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_jax_distributed_two_local_processes(tmp_path):
+    """Under jax.distributed.initialize (two local CPU processes) each process takes its share
+    of the units from jax.process_index(); together they fill the store as one process does."""
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    out = tmp_path / "dist.zarr"
+    worker = [sys.executable, os.path.join(os.path.dirname(__file__), "distributed_worker.py")]
+    procs = [subprocess.Popen([*worker, str(i), str(port), str(out), *AXES, *SPEEDS]) for i in (0, 1)]
+    assert [p.wait(timeout=300) for p in procs] == [0, 0]
+    one = tmp_path / "one.zarr"
+    _run(["sweep", *AXES, *SPEEDS, "--out", str(one)])
+    dist = xr.open_zarr(out, consolidated=False)
+    assert int(dist["unit_done"].sum()) == dist["unit_done"].size
+    np.testing.assert_allclose(dist["level_db"].values, xr.open_zarr(one)["level_db"].values, rtol=1e-12)
