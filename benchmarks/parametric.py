@@ -14,7 +14,6 @@ Pinned to one CPU core (``os.sched_setaffinity`` before JAX starts).  In one pro
 
 from __future__ import annotations
 
-import json
 import os
 import pathlib
 import sys
@@ -34,17 +33,9 @@ import railvib_jax as rv  # noqa: E402
 HERE = pathlib.Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 import numpy_baseline as npb  # noqa: E402
+from _common import best_of, write_result  # noqa: E402
 
 N = rv._parametric.DEFAULT_HARMONICS
-
-
-def best_of(fn, repeats=5):
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return min(times)
 
 
 def numpy_parametric(track, mass, load, speeds):
@@ -124,10 +115,7 @@ def main():
             "ratio_grad_to_forward": t_grad / t_fwd,
         },
     }
-    path = HERE / "results" / "parametric.json"
-    path.parent.mkdir(exist_ok=True)
-    path.write_text(json.dumps(result, indent=2) + "\n")
-    print(json.dumps(result, indent=2))
+    write_result("parametric", result)
 
 
 if __name__ == "__main__":

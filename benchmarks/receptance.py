@@ -11,7 +11,6 @@ per frequency).  Answers are checked against each other first.
 
 from __future__ import annotations
 
-import json
 import pathlib
 import platform
 import sys
@@ -29,18 +28,10 @@ HERE = pathlib.Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 sys.path.insert(0, str(HERE.parent / "tests"))
 import numpy_baseline as npb  # noqa: E402
+from _common import best_of, write_result  # noqa: E402
 import reference as ref  # noqa: E402
 
 N_POS, N_FREQ, N_MAX, REPEATS, FS_SUBSET, FS_SUPPORTS = 64, 2000, 4, 7, 40, 400
-
-
-def best_of(fn, repeats=REPEATS):
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return min(times)
 
 
 def main():
@@ -116,10 +107,7 @@ def main():
         },
         "finite_support": {"supports": FS_SUPPORTS, "timed_frequencies": 10, "scaled_to": N_FREQ},
     }
-    out = HERE / "results" / "receptance.json"
-    out.parent.mkdir(exist_ok=True)
-    out.write_text(json.dumps(result, indent=2) + "\n")
-    print(json.dumps(result, indent=2))
+    write_result("receptance", result)
 
 
 if __name__ == "__main__":

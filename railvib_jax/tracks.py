@@ -24,6 +24,7 @@ import jax
 import numpy as np
 
 from ._precision import is_concrete
+from ._pytree import register_bypassing_init
 
 __all__ = [
     "Track",
@@ -178,29 +179,7 @@ def _validate(track: Track) -> None:
             )
 
 
-def _flatten(track: Track):
-    children = tuple(getattr(track, n) for n in FLOAT_FIELDS)
-    aux = tuple(getattr(track, n) for n in _STATIC_FIELDS)
-    return children, aux
-
-
-def _flatten_with_keys(track: Track):
-    children = tuple((jax.tree_util.GetAttrKey(n), getattr(track, n)) for n in FLOAT_FIELDS)
-    aux = tuple(getattr(track, n) for n in _STATIC_FIELDS)
-    return children, aux
-
-
-def _unflatten(aux, children) -> Track:
-    # Bypass __init__/validation: JAX rebuilds trees with tracers, None or sentinels.
-    track = object.__new__(Track)
-    for name, value in zip(FLOAT_FIELDS, children):
-        object.__setattr__(track, name, value)
-    for name, value in zip(_STATIC_FIELDS, aux):
-        object.__setattr__(track, name, value)
-    return track
-
-
-jax.tree_util.register_pytree_with_keys(Track, _flatten_with_keys, _unflatten, _flatten)
+register_bypassing_init(Track, FLOAT_FIELDS, _STATIC_FIELDS)
 
 
 # ---------------------------------------------------------------------------

@@ -27,6 +27,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ._precision import is_concrete
+from ._pytree import register_bypassing_init
 
 __all__ = [
     "RigidWheel",
@@ -64,26 +65,7 @@ def _series_contact(wheel_stiffness, contact_stiffness, rigid_contact):
     return wheel_stiffness * contact_stiffness / (wheel_stiffness + contact_stiffness)
 
 
-def _register(cls, data_fields, meta_fields):
-    """Register a frozen dataclass as a pytree whose unflattening bypasses ``__init__``, so that
-    transformations (cotangents, tracers, sentinels) never meet the validation."""
-
-    def flatten_with_keys(obj):
-        children = tuple((jax.tree_util.GetAttrKey(n), getattr(obj, n)) for n in data_fields)
-        return children, tuple(getattr(obj, n) for n in meta_fields)
-
-    def flatten(obj):
-        return tuple(getattr(obj, n) for n in data_fields), tuple(getattr(obj, n) for n in meta_fields)
-
-    def unflatten(aux, children):
-        obj = object.__new__(cls)
-        for name, value in zip(data_fields, children):
-            object.__setattr__(obj, name, value)
-        for name, value in zip(meta_fields, aux):
-            object.__setattr__(obj, name, value)
-        return obj
-
-    jax.tree_util.register_pytree_with_keys(cls, flatten_with_keys, unflatten, flatten)
+_register = register_bypassing_init
 
 
 class _Contact:
