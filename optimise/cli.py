@@ -156,12 +156,16 @@ def _optimise(args) -> int:
         if step == 1 or step % 10 == 0:
             print(f"  step {step:4d}: best objective {value:8.3f} dB", file=sys.stderr, flush=True)
 
-    report = run_optimisation(problem, args.out, n_starts=args.starts, max_steps=args.steps, progress=progress)
+    if not 0 <= args.pareto <= 33 or args.pareto == 1:
+        raise ValueError(f"--pareto {args.pareto}: 0 (off) or 2 to 33 points")
+    report = run_optimisation(problem, args.out, n_starts=args.starts, max_steps=args.steps, progress=progress, pareto_points=args.pareto)
     if args.json:
         print(json.dumps(report, indent=2))
     else:
         print(_table(report))
-        print(f"wrote report.json, levels.csv, levels.png, convergence.png to {args.out}/")
+        if "pareto_front" in report:
+            print("Pareto front (vibration [dB] / rolling-noise proxy [dB re 1 m/dB]): " + ", ".join(f"{p['vibration_db']:.1f}/{p['noise_proxy_db']:.1f}" for p in report["pareto_front"]["points"]))
+        print(f"wrote report.json, levels.csv, levels.png, convergence.png{', pareto.csv, pareto.png' if 'pareto_front' in report else ''} to {args.out}/")
     del np
     return 0
 

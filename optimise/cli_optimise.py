@@ -135,6 +135,7 @@ def add_optimise_parser(sub):
     p.add_argument("--max-deflection", type=float, default=2.0, help="static rail deflection limit under the design load [mm] (default 2)")
     p.add_argument("--aggregate", choices=list(AGGREGATIONS), default="smoothmax", help="over speeds: smoothmax (default, 1 dB temperature), energy mean, or traffic (needs --traffic)")
     p.add_argument("--traffic", default=None, help="CSV speed_km_per_h,share[,static_load_N]: speeds, weights and loads of the traffic mix")
+    p.add_argument("--pareto", type=int, default=0, help="also compute a vibration-vs-rolling-noise Pareto front with this many points (0: off)")
     p.add_argument("--starts", type=int, default=4, help="optimiser starts in parallel (default 4)")
     p.add_argument("--steps", type=int, default=150, help="maximum optimiser steps (default 150)")
     p.add_argument("--out", default="railvib-out", help="output folder for report.json, levels.csv and plots (default railvib-out)")

@@ -18,6 +18,7 @@ import jax.numpy as jnp
 import numpy as np
 
 import railvib_jax as rv
+from railvib_jax import _green
 from railvib_jax._ballast import ballast_force_harmonics
 from railvib_jax._parametric import parametric_amplitudes
 from railvib_jax.tracks import FLOAT_FIELDS, Track
@@ -66,6 +67,8 @@ OBJECTIVES = {
     "ballast_force": ("dynamic force into the ballast 2|B_1| (all sleepers)", "dB re 1 N", 1.0),
 }
 AGGREGATIONS = ("smoothmax", "energy", "traffic")
+#: Third-octave band centres [Hz] of the rolling-noise proxy (where rail radiation dominates).
+NOISE_BANDS_HZ = (250.0, 315.0, 400.0, 500.0, 630.0, 800.0, 1000.0, 1250.0, 1600.0, 2000.0)
 
 
 def static_deflection(track: Track, load):
@@ -156,6 +159,18 @@ class DesignProblem:
     def deflection_ratio(self, track):
         """Static deflection / limit [-] (<= 1 is feasible)."""
         return static_deflection(track, self.vehicle.static_load) / self.max_deflection
+
+    def noise_level(self, track):
+        """Rolling-noise proxy [dB re 1 m/dB]: ``10 log10`` of the mean over the third-octave
+        bands 250-2000 Hz of ``1 / decay rate``.  The rail radiates over a length ~ 8.7/Delta,
+        so a higher track decay rate Delta [dB/m] means less rolling noise (TWINS' argument)."""
+        l = track.sleeper_spacing
+
+        def inverse_decay(f):
+            gamma = _green.bay_operators(track, 2.0 * jnp.pi * f).waves.gamma[0]
+            return 1.0 / (-20.0 / jnp.log(10.0) * gamma.real / l)
+
+        return 10.0 * jnp.log10(jnp.mean(jax.vmap(inverse_decay)(jnp.asarray(NOISE_BANDS_HZ))))
 
     def penalised(self, u):
         """Objective [dB] plus a quadratic penalty of 100 dB per unit relative violation^2."""

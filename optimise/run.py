@@ -55,7 +55,44 @@ def _plots(out, problem, base_levels, rec_levels, history, unit):
     plt.close(fig)
 
 
-def run_optimisation(problem: DesignProblem, out, *, n_starts=4, max_steps=150, progress=None) -> dict:
+def _pareto(problem, n_points, out, unit):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .pareto import pareto_front
+
+    front, base = pareto_front(problem, n_points)
+    rows = []
+    for p in front:
+        track = problem.to_track(jnp.asarray(p["u"]))
+        rows.append(
+            {
+                "weight_noise": p["weight_noise"],
+                "vibration_db": p["vibration_db"],
+                "noise_proxy_db": p["noise_db"],
+                "design": {n: float(getattr(track, n)) for n in problem.variables},
+            }
+        )
+    with open(out / "pareto.csv", "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["weight_noise", f"vibration_{unit.replace(' ', '_')}", "noise_proxy_dB_re_1_m_per_dB"] + list(problem.variables))
+        for r in rows:
+            w.writerow([f"{r['weight_noise']:.4g}", f"{r['vibration_db']:.6f}", f"{r['noise_proxy_db']:.6f}"] + [f"{r['design'][n]:.6g}" for n in problem.variables])
+    fig, ax = plt.subplots(figsize=(6, 4))
+    ax.plot([r["vibration_db"] for r in rows], [r["noise_proxy_db"] for r in rows], "o-", label="Pareto front")
+    ax.plot([base["vibration_db"]], [base["noise_db"]], "s", label="baseline")
+    ax.set(xlabel=f"vibration: {problem.aggregation} level at f_s [{unit}]", ylabel="rolling-noise proxy [dB re 1 m/dB]", title="vibration vs noise")
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(out / "pareto.png", dpi=120)
+    plt.close(fig)
+    return {"baseline": {"vibration_db": base["vibration_db"], "noise_proxy_db": base["noise_db"]}, "points": rows}
+
+
+def run_optimisation(problem: DesignProblem, out, *, n_starts=4, max_steps=150, progress=None, pareto_points=0) -> dict:
     t0 = time.perf_counter()
     result = optimise(problem, n_starts=n_starts, max_steps=max_steps, progress=progress)
     recommended = problem.to_track(jnp.asarray(result.u))
@@ -109,6 +146,12 @@ def run_optimisation(problem: DesignProblem, out, *, n_starts=4, max_steps=150, 
         "bounds": {n: {"low": float(lo), "high": float(hi), "reason": BOUND_REASONS.get(n, "user-given")} for n, lo, hi in zip(problem.variables, problem.lower, problem.upper)},
         "constraints": constraints,
         "sensitivities_db_per_doubling": sens,
+        "noise_proxy_db": {
+            "description": "10 log10 mean over 250-2000 Hz third-octave bands of 1/decay rate (rolling-noise proxy)",
+            "unit": "dB re 1 m/dB",
+            "baseline": float(problem.noise_level(problem.base)),
+            "recommended": float(problem.noise_level(recommended)),
+        },
         "optimiser": {
             "method": "projected Adam (optax) in log-space, multi-start (vmap)",
             "starts": result.starts,
@@ -131,4 +174,7 @@ def run_optimisation(problem: DesignProblem, out, *, n_starts=4, max_steps=150, 
         for v, b, r in zip(problem.speeds, base_levels, rec_levels):
             w.writerow([f"{v * 3.6:.6g}", f"{v:.6g}", f"{v / float(problem.base.sleeper_spacing):.6g}", f"{v / float(recommended.sleeper_spacing):.6g}", f"{b:.6f}", f"{r:.6f}"])
     _plots(out, problem, base_levels, rec_levels, result.history_db, unit)
+    if pareto_points:
+        report["pareto_front"] = _pareto(problem, pareto_points, out, unit)
+        (out / "report.json").write_text(json.dumps(report, indent=2) + "\n")
     return report

@@ -153,3 +153,23 @@ def test_ballast_force_objective(tmp_path, capsys):
     assert np.isfinite(complex(b))
     with pytest.raises(ValueError, match="speed"):
         rv.ballast_force(rv.tracks.table1(), rv.vehicles.seed_wheel(), -1.0)
+
+
+@pytest.mark.slow
+def test_pareto_front_vibration_vs_noise():
+    """Soft pads lower the vibration at f_s but raise the rolling-noise proxy (lower decay
+    rate): the front runs from soft to stiff pads, non-dominated, the end points optimal for
+    each objective alone; the noise proxy matches decay_rate directly."""
+    from optimise.pareto import pareto_front
+
+    problem = make_problem(rv.tracks.table1(), rv.vehicles.seed_wheel(), np.arange(150.0, 251.0, 25.0) / 3.6, variables=("pad_stiffness",))
+    front, base = pareto_front(problem, n_points=5, max_steps=80)
+    assert len(front) >= 2
+    vib = [p["vibration_db"] for p in front]
+    noise = [p["noise_db"] for p in front]
+    assert vib == sorted(vib) and noise == sorted(noise, reverse=True)  # a trade-off, non-dominated
+    pads = [float(problem.to_track(jnp.asarray(p["u"])).pad_stiffness) for p in front]
+    assert pads[0] < pads[-1]  # soft pads for vibration, stiff pads for noise
+    bands = np.array([250.0, 315.0, 400.0, 500.0, 630.0, 800.0, 1000.0, 1250.0, 1600.0, 2000.0])
+    direct = 10 * np.log10(np.mean(1 / np.asarray(rv.decay_rate(rv.tracks.table1(), 2 * np.pi * bands))))
+    assert base["noise_db"] == pytest.approx(direct, abs=1e-10)
