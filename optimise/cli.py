@@ -107,8 +107,6 @@ def _table(report) -> str:
 
 
 def _optimise(args) -> int:
-    import numpy as np
-
     from .cli_optimise import build_vehicle, parse_bounds, parse_speeds, read_traffic
     from .problem import make_problem
     from .run import run_optimisation
@@ -121,7 +119,7 @@ def _optimise(args) -> int:
     if args.aggregate == "traffic":
         if args.traffic is None:
             raise ValueError("--aggregate traffic needs --traffic FILE.csv")
-        speeds, weights, loads = read_traffic(args.traffic, True)
+        speeds, weights, loads = read_traffic(args.traffic)
         load_scale = None if loads is None else loads / float(vehicle.static_load)
     elif args.traffic is not None:
         raise ValueError("--traffic is only used with --aggregate traffic")
@@ -166,7 +164,6 @@ def _optimise(args) -> int:
         if "pareto_front" in report:
             print("Pareto front (vibration [dB] / rolling-noise proxy [dB re 1 m/dB]): " + ", ".join(f"{p['vibration_db']:.1f}/{p['noise_proxy_db']:.1f}" for p in report["pareto_front"]["points"]))
         print(f"wrote report.json, levels.csv, levels.png, convergence.png{', pareto.csv, pareto.png' if 'pareto_front' in report else ''} to {args.out}/")
-    del np
     return 0
 
 

@@ -58,7 +58,7 @@ def parse_bounds(items) -> dict:
     return out
 
 
-def read_traffic(path: str, speeds_given: bool):
+def read_traffic(path: str):
     """Traffic mix CSV: ``speed_km_per_h,share[,static_load_N]`` -> (speeds m/s, weights, loads N|None)."""
     p = pathlib.Path(path)
     try:
