@@ -10,6 +10,9 @@ from .tracks import Track
 
 __all__ = ["check_inputs", "max_frequency"]
 
+#: Units of the named inputs in error messages (positions are metres).
+_UNITS = {"speed": "m/s", "kappa": "1/m"}
+
 
 def max_frequency(track: Track) -> float:
     """Highest frequency [Hz] of the validated range, where |k| l = K_X_MAX (concrete track)."""
@@ -35,7 +38,7 @@ def check_inputs(function_name: str, track, omega=None, **positions) -> None:
         raise TypeError(f"{function_name}: track must be a railvib_jax.Track, got {type(track).__name__}")
     reject_low_precision(function_name, track=track, omega=omega, **positions)
     for name, value in positions.items():
-        _check_finite(function_name, name, value, "m")
+        _check_finite(function_name, name, value, _UNITS.get(name, "m"))
     if omega is None:
         return
     _check_finite(function_name, "omega", omega, "rad/s")

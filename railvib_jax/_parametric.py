@@ -23,7 +23,7 @@ import numpy as np
 from ._checks import check_inputs, max_frequency
 from ._coefficients import _coefficients_scalar, default_nodes
 from ._precision import is_concrete
-from ._velocity import moving_coefficients_scalar
+from ._velocity import default_kappa_nodes, moving_coefficients_scalar
 from .tracks import Track
 
 __all__ = [
@@ -241,8 +241,6 @@ def parametric_response(
         "parametric_response", track, vehicle, speed, n_harmonics, solver, low_velocity, max_iterations, tolerance
     )
     n_nodes = default_nodes(2 * n_harmonics) if n_nodes is None else int(n_nodes)
-    from ._velocity import default_kappa_nodes
-
     n_kappa = default_kappa_nodes() if n_kappa is None else int(n_kappa)
     result = _solve_jit(
         track, vehicle, speed, int(n_harmonics), solver, low_velocity, int(max_iterations), float(tolerance), n_nodes, n_kappa
