@@ -5,12 +5,31 @@ Pure functions of a :class:`Track` pytree, in SI units, time dependence
 Enable float64 before use: ``jax.config.update("jax_enable_x64", True)``.
 """
 
-from . import tracks, vehicles
+from . import roughness, tracks, vehicles
 from ._ballast import ballast_force
 from ._checks import max_frequency
 from ._coefficients import default_nodes, receptance_coefficients
 from ._green import FloquetWaves
 from ._parametric import ParametricResponse, parametric_response, sleeper_passing_amplitude
+from ._modulation import (
+    BandLevels,
+    ContactCoefficients,
+    ContactPSD,
+    band_level,
+    band_levels,
+    bending_wave_speed,
+    bending_wavenumber,
+    contact_force,
+    contact_force_coefficients,
+    contact_psd,
+    critical_speed,
+    green_energy,
+    modulation_spectrum,
+    moving_force_spectrum,
+    passage_energy,
+    rail_esd,
+    third_octave_bands,
+)
 from ._precision import PrecisionError
 from ._roughness import RoughnessResponse, roughness_response
 from ._velocity import moving_receptance_coefficients, receptance_transform
@@ -36,6 +55,24 @@ __all__ = [
     "RoughnessResponse",
     "receptance_transform",
     "moving_receptance_coefficients",
+    "moving_force_spectrum",
+    "critical_speed",
+    "bending_wave_speed",
+    "bending_wavenumber",
+    "green_energy",
+    "contact_force",
+    "contact_force_coefficients",
+    "ContactCoefficients",
+    "modulation_spectrum",
+    "passage_energy",
+    "rail_esd",
+    "contact_psd",
+    "ContactPSD",
+    "band_levels",
+    "band_level",
+    "BandLevels",
+    "third_octave_bands",
+    "roughness",
     "PrecisionError",
     "FloquetWaves",
     "support_receptance",

@@ -7,7 +7,11 @@ Fig. 4: static point receptance through a bay.  Fig. 5: wheel and rail response 
 roughness of wavelength l and amplitude 16.5 um.  Figs. 6-13: wheel (= rail) displacement
 at the sleeper-passing frequency against f_s = v/l for the seed's track variants.
 ``velocity``: the velocity-dependent solution against the low-velocity one up to 500 km/h.
-Levels are dB re 1 um (peak displacement); frequencies in Hz.
+Figs. 14-15: the modulation of the roughness-excited contact force at 220 km/h (rigid 600 kg
+wheel on a linearised Hertz contact at 100 kN, fixed point x0 = l/2): Fig. 14 the exact
+fixed-point spectrum |Y(x0, f)|^2 of a 66 mm, 10 um sinusoid (eq. 23), Fig. 15 the
+low-velocity ESD (eq. 24) for the seed's k0^-1.83 spectrum, pads 500 vs 60 MN/m.
+Levels of Figs. 4-13 are dB re 1 um (peak displacement); frequencies in Hz.
 """
 
 from __future__ import annotations
@@ -143,6 +147,8 @@ def make_figures(out, include_velocity=True, progress=print) -> dict:
             }
         summary[f"fig{fig_no}"] = entry
 
+    summary.update(_modulation_figures(out, plt, progress))
+
     if include_velocity:
         progress("velocity: velocity-dependent vs low-velocity coefficients up to 500 km/h")
         kmh = np.array([50.0, 100.0, 150.0, 200.0, 250.0, 300.0, 400.0, 500.0])
@@ -166,6 +172,106 @@ def make_figures(out, include_velocity=True, progress=print) -> dict:
     return summary
 
 
+def _local_peaks(f, y, lo, hi):
+    """(frequency, value) of the local maxima of ``y`` inside ``lo < f < hi``."""
+    inside = (f > lo) & (f < hi)
+    idx = np.where(inside[1:-1] & (y[1:-1] > y[:-2]) & (y[1:-1] >= y[2:]))[0] + 1
+    return [(float(f[i]), float(y[i])) for i in idx]
+
+
+def _modulation_figures(out, plt, progress) -> dict:
+    import dataclasses
+
+    import railvib_jax as rv
+
+    stiff = rv.tracks.table1()
+    soft = dataclasses.replace(stiff, pad_stiffness=60e6)
+    l = float(stiff.sleeper_spacing)
+    wheel = rv.vehicles.seed_wheel(float(rv.vehicles.hertz_contact_stiffness(100e3)))
+    v = 220.0 / 3.6
+    fs = v / l
+    fpp = float(rv.pinned_pinned_frequency(stiff))
+    x0 = 0.5 * l
+    summary = {}
+
+    # Fig. 14: exact spectrum with Doppler, eq. 23 ------------------------------------------
+    progress("fig 14: fixed-point spectrum with Doppler (eq. 23)")
+    lam0, r0 = 0.066, 10e-6
+    f0 = v / lam0
+    f = np.arange(700.0, 1160.0, 0.05)  # the Doppler peaks are ~1 Hz wide: 0.05 Hz resolves them
+    y = np.asarray(rv.modulation_spectrum(stiff, wheel, x0, 2 * np.pi * f, 2 * np.pi * f0, v, r0))
+    esd = np.abs(y) ** 2  # [m^2 s^2]
+    db14 = 10 * np.log10(esd / 1e-30)
+    _write_csv(out / "fig14.csv", ["f_hz", "Y_real_m_s", "Y_imag_m_s", "abs_Y_squared_m2_s2"], [f, y.real, y.imag, esd])
+    c_b = float(rv.bending_wave_speed(stiff, 2 * np.pi * f0))
+    doppler = (f0 / (1 + v / c_b), f0 / (1 - v / c_b))
+    fig, ax = plt.subplots(figsize=(6, 4))
+    ax.plot(f, db14, lw=0.8)
+    for fd in doppler:
+        ax.axvline(fd, color="k", ls=":", lw=0.8)
+    ax.set(xlabel="frequency f [Hz]", ylabel="|Y(x0, f)|^2 [dB re 1e-30 m^2 s^2]",
+           title=f"Fig. 14: 220 km/h, 66 mm, 10 um, x0 = l/2 (f0 = {f0:.0f} Hz)")
+    ax.grid(True, alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(out / "fig14.png", dpi=120)
+    plt.close(fig)
+    peaks = sorted(_local_peaks(f, db14, 700, 1160), key=lambda p: -p[1])
+    main_two = sorted(p[0] for p in peaks[:2])
+    df = f[1] - f[0]
+    summary["fig14"] = {
+        "f0_hz": f0,
+        "fpp_hz": fpp,
+        "fs_hz": fs,
+        "bending_wave_speed_m_per_s": c_b,
+        "doppler_prediction_hz": list(doppler),
+        "two_highest_peaks_hz": main_two,
+        "peaks_db_re_1e-30": [[round(p[0], 2), round(p[1], 2)] for p in peaks[:8]],
+        "energy_2pi_int_Y2_m2_s": float(2 * np.pi * np.sum(esd) * 2 * np.pi * df),
+        "low_velocity_energy_eq24_m2_s": float(rv.passage_energy(stiff, wheel, x0, 2 * np.pi * f0, v, r0)),
+        "critical_speed_m_per_s": rv.critical_speed(stiff)[0],
+    }
+
+    # Fig. 15: low-velocity ESD, eq. 24, pads 500 vs 60 MN/m --------------------------------
+    progress("fig 15: rail ESD at x0 = l/2, pads 500 and 60 MN/m (eq. 24)")
+    spectrum = rv.roughness.seed_spectrum()
+    f15 = np.arange(400.0, 1600.0, 0.5)
+    curves = {}
+    for label, track in (("pads 500 MN/m", stiff), ("pads 60 MN/m", soft)):
+        curves[label] = 2 * np.pi * np.asarray(rv.rail_esd(track, wheel, spectrum, x0, 2 * np.pi * f15, v))  # per Hz
+    _write_csv(out / "fig15.csv", ["f0_hz"] + [f"ESD {k} [m^2 s/Hz]" for k in curves], [f15] + list(curves.values()))
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for style, (label, c) in zip(("-", "--"), curves.items()):
+        ax.plot(f15, 10 * np.log10(c / 1e-18), style, label=label)
+    for fc in (fpp - fs, fpp, fpp + fs):
+        ax.axvline(fc, color="k", ls=":", lw=0.8)
+    ax.set(xlabel="excitation frequency f0 [Hz]", ylabel="S_yy(x0, f0) [dB re 1 nm^2 s/Hz]",
+           title="Fig. 15: 220 km/h, Phi ~ k0^-1.83, x0 = l/2")
+    ax.legend()
+    ax.grid(True, alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(out / "fig15.png", dpi=120)
+    plt.close(fig)
+
+    def band(c, fc, half=20.0):
+        m = (f15 > fc - half) & (f15 < fc + half)
+        return float(np.sum(c[m]) * 0.5)  # [m^2 s]
+
+    entry = {"fs_hz": fs, "fpp_hz": fpp}
+    for label, c in curves.items():
+        db = 10 * np.log10(c / 1e-18)
+        entry[label] = {
+            "peaks_near_fpp_hz_db": [[round(a, 1), round(b, 2)] for a, b in _local_peaks(f15, db, fpp - 1.5 * fs, fpp + 1.5 * fs) if b > db.max() - 25],
+            "energy_m2_s_fpp_minus_fs": band(c, fpp - fs),
+            "energy_m2_s_fpp": band(c, fpp),
+            "energy_m2_s_fpp_plus_fs": band(c, fpp + fs),
+            "energy_m2_s_fpp_pm_1.5fs": float(np.sum(c[np.abs(f15 - fpp) < 1.5 * fs]) * 0.5),
+            "energy_m2_s_400_1600hz": float(np.sum(c) * 0.5),
+            "max_db_within_fpp_pm_1.5fs": float(db[np.abs(f15 - fpp) < 1.5 * fs].max()),
+        }
+    summary["fig15"] = entry
+    return summary
+
+
 def build_parser(parser=None):
     parser = parser or argparse.ArgumentParser(prog="python -m railvib_jax.figures", description=__doc__.splitlines()[0])
     parser.add_argument("--out", default="railvib-figures", help="output folder (created) [default: railvib-figures]")
@@ -183,7 +289,7 @@ def main(argv=None) -> int:
         print(f"railvib: error: --out {str(out)!r} exists and is not a folder", file=sys.stderr)
         return 2
     make_figures(out, include_velocity=not args.no_velocity, progress=lambda m: print(m, file=sys.stderr, flush=True))
-    print(f"wrote figures 4-13 (PNG, CSV) and summary.json to {out}/")
+    print(f"wrote figures 4-15 (PNG, CSV) and summary.json to {out}/")
     return 0
 
 

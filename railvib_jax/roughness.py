@@ -1,0 +1,192 @@
+"""Rail roughness spectra: the inputs of the modulation model (seed 3.3).
+
+Convention (docs/theory.md, section 9): ``Phi(k)`` is the **one-sided** wavenumber power
+spectral density of the real roughness profile ``r(x)`` [m^3 = m^2 / (rad/m)], with ``k``
+[rad/m] > 0, so that the mean-square roughness is ``int_0^inf Phi(k) dk``.  The wavelength is
+``lambda = 2 pi / k``; a wheel at speed ``v`` meets it at ``w0 = v k`` [rad/s].
+
+Measured rail roughness is exchanged as third-octave band levels in dB re 1 um against the
+band-centre wavelength (EN 15610, ISO 3095):
+
+    L_r = 10 log10(r_rms^2 / (1 um)^2),    r_rms^2 = int_band Phi(k) dk,
+
+with the band edges at ``k_c 2^(-1/6)`` and ``k_c 2^(1/6)``.  Converted back, the band-average
+density is ``Phi_c = r_rms^2 / (k_c (2^(1/6) - 2^(-1/6)))``; :class:`ThirdOctaveSpectrum`
+interpolates ``log Phi_c`` linearly in ``log k`` between band centres (so a power law is
+reproduced exactly, and the band levels of the interpolated spectrum return the table).
+
+The spectra are pytrees: their numbers pass through ``jax.jit`` and can be differentiated.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import pathlib
+from typing import Any
+
+import jax.numpy as jnp
+import numpy as np
+
+from ._precision import is_concrete
+from ._pytree import register_bypassing_init
+
+__all__ = [
+    "PowerLaw",
+    "ThirdOctaveSpectrum",
+    "seed_spectrum",
+    "third_octave_levels",
+    "third_octave_wavelengths",
+    "from_csv",
+    "REFERENCE_ROUGHNESS",
+    "THIRD_OCTAVE_BANDWIDTH",
+]
+
+#: Reference roughness of the dB levels [m] (1 um).
+REFERENCE_ROUGHNESS = 1e-6
+#: Relative width of a third-octave band, ``(k_hi - k_lo) / k_c = 2^(1/6) - 2^(-1/6)``.
+THIRD_OCTAVE_BANDWIDTH = 2.0 ** (1.0 / 6.0) - 2.0 ** (-1.0 / 6.0)
+_HALF_BAND = 2.0 ** (1.0 / 6.0)
+
+
+def _power_band_integral(exponent):
+    """``int_band (k/k_c)^p dk / k_c`` over one third-octave band centred on ``k_c``."""
+    q = exponent + 1.0
+    if abs(q) < 1e-12:
+        return np.log(_HALF_BAND**2)
+    return (_HALF_BAND**q - _HALF_BAND ** (-q)) / q
+
+
+@dataclasses.dataclass(frozen=True)
+class PowerLaw:
+    """``Phi(k) = level (k / reference_wavenumber)^exponent`` [m^3] (the seed: exponent -1.83).
+
+    Attributes:
+        level: ``Phi`` at the reference wavenumber [m^3], > 0.
+        reference_wavenumber: [rad/m], > 0.
+        exponent: spectral slope [-] (-1.83: about 18 dB per decade, seed 3.3).
+    """
+
+    level: Any
+    reference_wavenumber: Any
+    exponent: Any = -1.83
+
+    def __post_init__(self):
+        for name, value, unit in (("level", self.level, "m^3"), ("reference_wavenumber", self.reference_wavenumber, "rad/m")):
+            if is_concrete(value) and not (np.isfinite(value) and float(value) > 0):
+                raise ValueError(f"PowerLaw: {name}={float(value):g} {unit} must be finite and > 0")
+        if is_concrete(self.exponent) and not np.isfinite(self.exponent):
+            raise ValueError(f"PowerLaw: exponent={float(self.exponent):g} must be finite")
+
+    def psd(self, wavenumber):
+        """``Phi(k)`` [m^3] at ``wavenumber`` k [rad/m] > 0."""
+        return self.level * (wavenumber / self.reference_wavenumber) ** self.exponent
+
+    def wavenumber_range(self):
+        return 0.0, np.inf
+
+
+register_bypassing_init(PowerLaw, ["level", "reference_wavenumber", "exponent"], [])
+
+
+@dataclasses.dataclass(frozen=True)
+class ThirdOctaveSpectrum:
+    """A roughness spectrum from third-octave band levels.
+
+    Attributes:
+        wavelengths: band-centre wavelengths [m], distinct, > 0 (any order).
+        levels_db: band levels [dB re 1 um].
+
+    Defined from the lower edge of the longest-wavenumber band to the upper edge of the
+    shortest (``k_c,min 2^(-1/6) <= k <= k_c,max 2^(1/6)``), the end segments extended by half
+    a band at their slope.
+    """
+
+    wavelengths: Any
+    levels_db: Any
+
+    def __post_init__(self):
+        if is_concrete(self.wavelengths) and is_concrete(self.levels_db):
+            lam = np.asarray(self.wavelengths, dtype=np.float64)
+            lev = np.asarray(self.levels_db, dtype=np.float64)
+            if lam.ndim != 1 or lam.size < 2 or lev.shape != lam.shape:
+                raise ValueError("ThirdOctaveSpectrum: need at least 2 bands, wavelengths and levels_db of equal length")
+            if not (np.all(np.isfinite(lam)) and np.all(np.isfinite(lev))):
+                raise ValueError("ThirdOctaveSpectrum: every wavelength and level must be finite")
+            if np.any(lam <= 0) or np.unique(lam).size != lam.size:
+                raise ValueError(f"ThirdOctaveSpectrum: wavelengths must be > 0 m and distinct, got {lam}")
+
+    def _table(self):
+        order = np.argsort(-np.asarray(self.wavelengths, dtype=np.float64)) if is_concrete(self.wavelengths) else None
+        lam = jnp.asarray(self.wavelengths)
+        lev = jnp.asarray(self.levels_db)
+        if order is not None:
+            lam, lev = lam[order], lev[order]
+        k_c = 2.0 * jnp.pi / lam  # ascending
+        log_phi = jnp.log(REFERENCE_ROUGHNESS**2 / (THIRD_OCTAVE_BANDWIDTH * k_c)) + lev * (jnp.log(10.0) / 10.0)
+        return jnp.log(k_c), log_phi
+
+    def psd(self, wavenumber):
+        """``Phi(k)`` [m^3], log-log interpolation of the band-average densities."""
+        log_k, log_phi = self._table()
+        x = jnp.log(wavenumber)
+        i = jnp.clip(jnp.searchsorted(log_k, x, side="right") - 1, 0, log_k.shape[0] - 2)
+        t = (x - log_k[i]) / (log_k[i + 1] - log_k[i])
+        return jnp.exp(log_phi[i] + t * (log_phi[i + 1] - log_phi[i]))
+
+    def wavenumber_range(self):
+        k = 2.0 * np.pi / np.asarray(self.wavelengths, dtype=np.float64)
+        return float(k.min() / _HALF_BAND), float(k.max() * _HALF_BAND)
+
+
+register_bypassing_init(ThirdOctaveSpectrum, ["wavelengths", "levels_db"], [])
+
+
+def third_octave_wavelengths(longest=0.5, shortest=0.005):
+    """Standard third-octave band-centre wavelengths [m] from ``longest`` to ``shortest``
+    (base-10 series ``10^(n/10)`` m, as in EN 15610)."""
+    n = np.arange(np.ceil(10 * np.log10(shortest) - 1e-9), np.floor(10 * np.log10(longest) + 1e-9) + 1)
+    return 10.0 ** (n[::-1] / 10.0)
+
+
+def third_octave_levels(spectrum, wavelengths, n_nodes: int = 16):
+    """Band levels [dB re 1 um] of ``spectrum`` in the third-octave bands centred on
+    ``wavelengths`` [m] (Gauss-Legendre in ``log k`` over each band)."""
+    u, w = np.polynomial.legendre.leggauss(n_nodes)
+    k_c = 2.0 * jnp.pi / jnp.asarray(wavelengths)
+    log_half = np.log(_HALF_BAND)
+    k = k_c[..., None] * jnp.exp(log_half * u)  # (bands, nodes)
+    mean_square = jnp.sum(spectrum.psd(k) * k * (log_half * w), axis=-1)  # int Phi dk = int Phi k dlogk
+    return 10.0 * jnp.log10(mean_square / REFERENCE_ROUGHNESS**2)
+
+
+def seed_spectrum(amplitude=10e-6, wavelength=0.066, exponent=-1.83) -> PowerLaw:
+    """The seed's spectrum ``Phi ~ k^-1.83`` (Fig. 15), whose level the OCR does not keep.
+
+    Normalised here so that the third-octave band centred on ``wavelength`` [m] carries the
+    mean square ``amplitude^2 / 2`` of the Fig. 14 sinusoid (peak ``amplitude`` [m]): 10 um at
+    66 mm, a band level of 17.0 dB re 1 um.
+    """
+    k_c = 2.0 * np.pi / wavelength
+    level = 0.5 * amplitude**2 / (k_c * _power_band_integral(exponent))
+    return PowerLaw(level=level, reference_wavenumber=k_c, exponent=exponent)
+
+
+def from_csv(path) -> ThirdOctaveSpectrum:
+    """Read third-octave levels from a CSV with header ``wavelength_m,level_dB_re_1um``."""
+    path = pathlib.Path(path)
+    need = ("wavelength_m", "level_dB_re_1um")
+    try:
+        with path.open(newline="") as fh:
+            reader = csv.DictReader(fh)
+            if reader.fieldnames is None or not set(need) <= set(reader.fieldnames):
+                raise ValueError(f"{path}: the CSV header must contain {', '.join(need)}")
+            rows = [(float(r[need[0]]), float(r[need[1]])) for r in reader]
+    except OSError as exc:
+        raise ValueError(f"{path}: cannot read the file ({exc.strerror or exc})") from None
+    except (TypeError, KeyError) as exc:
+        raise ValueError(f"{path}: malformed row ({exc})") from None
+    if len(rows) < 2:
+        raise ValueError(f"{path}: need at least 2 bands")
+    lam, lev = (np.array(c) for c in zip(*rows))
+    return ThirdOctaveSpectrum(wavelengths=lam, levels_db=lev)
