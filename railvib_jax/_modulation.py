@@ -646,7 +646,7 @@ def band_levels(
     bands_hz=None,
     *,
     n_max: int | None = None,
-    points_per_band: int = 64,
+    points_per_band: int | None = None,
     n_panels=None,
     n_nodes=None,
 ) -> BandLevels:
@@ -659,6 +659,9 @@ def band_levels(
         bands_hz: (bands, 2) band edges [Hz] of the excitation frequency ``f0``; default the
             third-octave bands 100 Hz - 3.15 kHz (:func:`third_octave_bands`).
         points_per_band: Gauss-Legendre points in ``log f`` per band (panels of 8; static).
+            Default: one per Hz of the widest band (at least 16).  The ESD has peaks about 1 Hz
+            wide near f_pp (stiff pads, 220 km/h); measured on 800-1100 Hz: 64 points 0.17 dB
+            off, 128: 0.05 dB, 256: 6e-4 dB, 512: 1e-5 dB.
 
     Returns:
         :class:`BandLevels`: energies [m^2 s], mean squares [m^2, N^2] and levels in dB (one-sided,
@@ -671,7 +674,9 @@ def band_levels(
         raise ValueError(f"band_levels: bands_hz must have shape (bands, 2) [Hz], got {bands.shape}")
     if np.any(~np.isfinite(bands)) or np.any(bands[:, 0] <= 0) or np.any(bands[:, 1] <= bands[:, 0]):
         raise ValueError(f"band_levels: every band needs 0 < lower < upper [Hz], got {bands.tolist()}")
-    _check_int("band_levels", "points_per_band", points_per_band, 1, 4096)
+    if points_per_band is None:
+        points_per_band = max(16, 8 * int(np.ceil(float(np.max(bands[:, 1] - bands[:, 0])) / 8.0)))
+    _check_int("band_levels", "points_per_band", points_per_band, 1, 1 << 16)
     for name, value in (("x0", x0), ("speed", speed)):
         if np.ndim(value) != 0:
             raise ValueError(f"band_levels: {name} must be a scalar, got shape {np.shape(value)}")

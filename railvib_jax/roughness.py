@@ -10,10 +10,17 @@ band-centre wavelength (EN 15610, ISO 3095):
 
     L_r = 10 log10(r_rms^2 / (1 um)^2),    r_rms^2 = int_band Phi(k) dk,
 
-with the band edges at ``k_c 2^(-1/6)`` and ``k_c 2^(1/6)``.  Converted back, the band-average
-density is ``Phi_c = r_rms^2 / (k_c (2^(1/6) - 2^(-1/6)))``; :class:`ThirdOctaveSpectrum`
-interpolates ``log Phi_c`` linearly in ``log k`` between band centres (so a power law is
-reproduced exactly, and the band levels of the interpolated spectrum return the table).
+with the band edges at ``k_c 2^(-1/6)`` and ``k_c 2^(1/6)``.  Converted back
+(:class:`ThirdOctaveSpectrum`), the density at the band centre is
+
+    Phi(k_c) = r_rms^2 / (k_c I(p)),   I(p) = (2^((p+1)/6) - 2^(-(p+1)/6)) / (p + 1),
+
+the band integral of a power law ``(k/k_c)^p`` whose slope ``p`` is the local slope of the
+table (central differences of ``log r_rms^2`` against ``log k_c``, minus 1); for a flat
+spectrum in ``Phi k`` (p = -1), ``I = ln 2 / 3``, and ``I(p) ~ 2^(1/6) - 2^(-1/6) = 0.2316``
+(the band-average density) for any realistic slope (0.998 of it for p = -1.83).  Between
+band centres ``log Phi`` is interpolated linearly in ``log k``, so a power law is reproduced
+exactly and the band levels of the interpolated spectrum return the table.
 
 The spectra are pytrees: their numbers pass through ``jax.jit`` and can be differentiated.
 """
@@ -50,11 +57,13 @@ _HALF_BAND = 2.0 ** (1.0 / 6.0)
 
 
 def _power_band_integral(exponent):
-    """``int_band (k/k_c)^p dk / k_c`` over one third-octave band centred on ``k_c``."""
-    q = exponent + 1.0
-    if abs(q) < 1e-12:
-        return np.log(_HALF_BAND**2)
-    return (_HALF_BAND**q - _HALF_BAND ** (-q)) / q
+    """``int_band (k/k_c)^p dk / k_c`` over one third-octave band centred on ``k_c`` (any p)."""
+    q = jnp.asarray(exponent, dtype=jnp.float64) + 1.0
+    a = jnp.log(_HALF_BAND)
+    small = jnp.abs(q) < 1e-6
+    qs = jnp.where(small, 1.0, q)
+    # 2 sinh(q a) / q, with its series 2a (1 + (q a)^2 / 6) near q = 0.
+    return jnp.where(small, 2.0 * a * (1.0 + (q * a) ** 2 / 6.0), 2.0 * jnp.sinh(qs * a) / qs)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -123,8 +132,11 @@ class ThirdOctaveSpectrum:
         if order is not None:
             lam, lev = lam[order], lev[order]
         k_c = 2.0 * jnp.pi / lam  # ascending
-        log_phi = jnp.log(REFERENCE_ROUGHNESS**2 / (THIRD_OCTAVE_BANDWIDTH * k_c)) + lev * (jnp.log(10.0) / 10.0)
-        return jnp.log(k_c), log_phi
+        log_k = jnp.log(k_c)
+        log_ms = jnp.log(REFERENCE_ROUGHNESS**2) + lev * (jnp.log(10.0) / 10.0)  # band mean squares
+        slope = jnp.gradient(log_ms, log_k)  # d log(r_rms^2) / d log k = p + 1
+        log_phi = log_ms - log_k - jnp.log(_power_band_integral(slope - 1.0))
+        return log_k, log_phi
 
     def psd(self, wavenumber):
         """``Phi(k)`` [m^3], log-log interpolation of the band-average densities."""
@@ -153,10 +165,10 @@ def third_octave_levels(spectrum, wavelengths, n_nodes: int = 16):
     """Band levels [dB re 1 um] of ``spectrum`` in the third-octave bands centred on
     ``wavelengths`` [m] (Gauss-Legendre in ``log k`` over each band)."""
     u, w = np.polynomial.legendre.leggauss(n_nodes)
-    k_c = 2.0 * jnp.pi / jnp.asarray(wavelengths)
+    k_c = 2.0 * jnp.pi / jnp.atleast_1d(jnp.asarray(wavelengths))
     log_half = np.log(_HALF_BAND)
-    k = k_c[..., None] * jnp.exp(log_half * u)  # (bands, nodes)
-    mean_square = jnp.sum(spectrum.psd(k) * k * (log_half * w), axis=-1)  # int Phi dk = int Phi k dlogk
+    k = k_c[:, None] * jnp.exp(log_half * u)[None, :]  # (bands, nodes)
+    mean_square = jnp.sum(spectrum.psd(k) * k * (log_half * w)[None, :], axis=-1)  # int Phi dk = int Phi k dlogk
     return 10.0 * jnp.log10(mean_square / REFERENCE_ROUGHNESS**2)
 
 
@@ -168,7 +180,7 @@ def seed_spectrum(amplitude=10e-6, wavelength=0.066, exponent=-1.83) -> PowerLaw
     66 mm, a band level of 17.0 dB re 1 um.
     """
     k_c = 2.0 * np.pi / wavelength
-    level = 0.5 * amplitude**2 / (k_c * _power_band_integral(exponent))
+    level = 0.5 * amplitude**2 / (k_c * float(_power_band_integral(exponent)))
     return PowerLaw(level=level, reference_wavenumber=k_c, exponent=exponent)
 
 
