@@ -1,5 +1,6 @@
 """Regenerate docs/figures.md from docs/figures/summary.json (run after `railvib figures --out docs/figures`)."""
 import json
+import numpy as np
 d=json.load(open('docs/figures/summary.json'))
 def row(fig):
     return "\n".join(f"| {k} | {v['resonance_hz']:.1f} | {v['peak_db']:.1f} | {v['level_db_at_20hz']:.1f} | {v['level_db_at_100hz']:.1f} |" for k,v in d[fig].items())
@@ -72,4 +73,50 @@ parts.append("## Velocity dependence: how far from the low-velocity limit?\n\n![
 "with the low-velocity coefficients and 3e-5 / 2e-4 with the velocity-dependent ones. Part of the "
 "ratio at low speed (about 0.1 %) is an artefact of hysteretic damping, which is discontinuous at ω = 0: "
 "a moving static load always sees ω = vκ ≠ 0 (docs/theory.md).\n")
+f14, f15 = d['fig14'], d['fig15']
+st, so = f15['pads 500 MN/m'], f15['pads 60 MN/m']
+peaks_st = ", ".join(f"{a:.0f} Hz ({b:.1f} dB)" for a, b in st['peaks_near_fpp_hz_db'])
+peaks_so = ", ".join(f"{a:.0f} Hz ({b:.1f} dB)" for a, b in so['peaks_near_fpp_hz_db'])
+parts.append(f"""## Fig. 14: fixed-point spectrum with Doppler (eq. 23)
+
+![fig 14](figures/fig14.png)
+
+220 km/h, a sinusoid of 66 mm and 10 µm (f0 = {f14['f0_hz']:.1f} Hz, f_pp = {f14['fpp_hz']:.1f} Hz), x0 = l/2,
+rigid 600 kg wheel on a linearised Hertz contact at 100 kN (the seed used a measured wheel receptance,
+not available), Table 1 track. `|Y(x0, f)|²` in dB re 1e-30 m² s², resolved at 0.05 Hz (the peaks are
+about 1 Hz wide). Dotted: `f0 (1 ± v/c_B)⁻¹` with the free wave's phase speed `c_B = {f14['bending_wave_speed_m_per_s']:.0f} m/s` at f0.
+
+Seed: a double peak, accompanied by smaller double peaks around f0, the main two at about `f0 ± v/λ_B`;
+without Doppler there would be one peak at f0 and smaller ones at `f0 ± n fs`.
+Ours: the two highest peaks at {f14['two_highest_peaks_hz'][0]:.1f} and {f14['two_highest_peaks_hz'][1]:.1f} Hz against the
+Doppler estimate {f14['doppler_prediction_hz'][0]:.1f} and {f14['doppler_prediction_hz'][1]:.1f} Hz; smaller double peaks
+near `f0 ± fs` (fs = {f14['fs_hz']:.1f} Hz). Highest peaks [Hz, dB]: {f14['peaks_db_re_1e-30']}.
+
+Noticed: the energy of this spectrum, `2π ∫|Y|² dω = {f14['energy_2pi_int_Y2_m2_s']:.3g} m² s`, is
+{10*np.log10(f14['low_velocity_energy_eq24_m2_s']/f14['energy_2pi_int_Y2_m2_s']):.1f} dB below the low-velocity energy of eq. 24
+({f14['low_velocity_energy_eq24_m2_s']:.3g} m² s): at f_pp with stiff pads 220 km/h is not a low velocity
+(docs/theory.md section 9). The critical speed of Table 1 is {f14['critical_speed_m_per_s']:.0f} m/s.
+
+## Fig. 15: rail ESD at x0 = l/2, pads 500 vs 60 MN/m (eq. 24)
+
+![fig 15](figures/fig15.png)
+
+220 km/h, the seed's roughness spectrum `Φ ∝ k0^-1.83` (level: the Fig. 14 sinusoid's mean square in the
+66 mm third-octave band), the same wheel. `S_yy(x0, f0)` per Hz, dB re 1 nm² s/Hz (one-sided, real signals).
+Dotted: `f_pp - fs`, `f_pp`, `f_pp + fs`.
+
+Seed: ESD levels are generally greater with soft than with stiff pads, but not around f_pp, where the
+stiff pads show three sharp peaks and a greater maximum; the peak at `f_pp + fs ≈ 1020 Hz`, due to
+modulation, carries more energy than the one at f_pp (stiff pads).
+Ours, stiff pads: peaks at {peaks_st}; energy within ±20 Hz of `f_pp - fs`, `f_pp`, `f_pp + fs`:
+{st['energy_m2_s_fpp_minus_fs']:.3g}, {st['energy_m2_s_fpp']:.3g}, {st['energy_m2_s_fpp_plus_fs']:.3g} m² s — the `f_pp + fs` peak
+carries {st['energy_m2_s_fpp_plus_fs']/st['energy_m2_s_fpp']:.1f} times the energy of the f_pp peak, as in the seed.
+Soft pads: peaks at {peaks_so}; total over 400-1600 Hz {so['energy_m2_s_400_1600hz']:.3g} m² s against
+{st['energy_m2_s_400_1600hz']:.3g} m² s for stiff pads (soft pads more overall, as in the seed).
+**Not reproduced**: "less near f_pp with soft pads". Here the two maxima within `f_pp ± 1.5 fs` are equal
+({st['max_db_within_fpp_pm_1.5fs']:.1f} dB stiff at `f_pp + fs`, {so['max_db_within_fpp_pm_1.5fs']:.1f} dB soft at f_pp), and the energy
+within `f_pp ± 1.5 fs` is {so['energy_m2_s_fpp_pm_1.5fs']:.3g} (soft) against {st['energy_m2_s_fpp_pm_1.5fs']:.3g} m² s (stiff); stiff
+pads are higher only near `f_pp + n fs`, n ≥ 1. The seed's measured wheel receptance (its resonances near
+1 kHz change `F0`) is the likeliest difference; we did not tune anything to match.
+""")
 open('docs/figures.md','w').write("\n".join(parts))

@@ -142,6 +142,7 @@ def _optimise(args) -> int:
         weights=weights,
         load_scale=load_scale,
         max_deflection=args.max_deflection * 1e-3,
+        noise=args.noise,
     )
     print(
         f"optimising {', '.join(variables)} over {speeds.size} speeds "
@@ -162,7 +163,8 @@ def _optimise(args) -> int:
     else:
         print(_table(report))
         if "pareto_front" in report:
-            print("Pareto front (vibration [dB] / rolling-noise proxy [dB re 1 m/dB]): " + ", ".join(f"{p['vibration_db']:.1f}/{p['noise_proxy_db']:.1f}" for p in report["pareto_front"]["points"]))
+            noise_unit = report["noise_proxy_db"]["unit"]
+            print(f"Pareto front (vibration [dB] / noise ({args.noise}) [{noise_unit}]): " + ", ".join(f"{p['vibration_db']:.1f}/{p['noise_proxy_db']:.1f}" for p in report["pareto_front"]["points"]))
         print(f"wrote report.json, levels.csv, levels.png, convergence.png{', pareto.csv, pareto.png' if 'pareto_front' in report else ''} to {args.out}/")
     return 0
 

@@ -136,6 +136,13 @@ def add_optimise_parser(sub):
     p.add_argument("--aggregate", choices=list(AGGREGATIONS), default="smoothmax", help="over speeds: smoothmax (default, 1 dB temperature), energy mean, or traffic (needs --traffic)")
     p.add_argument("--traffic", default=None, help="CSV speed_km_per_h,share[,static_load_N]: speeds, weights and loads of the traffic mix")
     p.add_argument("--pareto", type=int, default=0, help="also compute a vibration-vs-rolling-noise Pareto front with this many points (0: off)")
+    p.add_argument(
+        "--noise",
+        choices=["decay", "esd"],
+        default="decay",
+        help="noise objective of --pareto: decay (1/decay-rate proxy, dB re 1 m/dB; default) or esd (rail energy at mid-span, "
+        "excitation 700-1400 Hz, modulated contact force near f_pp at the top speed, dB re 1 nm^2 s; slower)",
+    )
     p.add_argument("--starts", type=int, default=4, help="optimiser starts in parallel (default 4)")
     p.add_argument("--steps", type=int, default=150, help="maximum optimiser steps (default 150)")
     p.add_argument("--out", default="railvib-out", help="output folder for report.json, levels.csv and plots (default railvib-out)")

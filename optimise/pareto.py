@@ -4,7 +4,8 @@ in parallel.
 Objective k: a smooth maximum (0.2 dB temperature) of ``(1 - w_k) (L_vib - L_vib,0 + R)`` and
 ``w_k (L_noise - L_noise,0 + R)`` [dB], ``R = 40 dB`` putting the reference point below every
 design (``L_vib``: the problem's aggregated level at f_s; ``L_noise``:
-:meth:`DesignProblem.noise_level`, the decay-rate proxy), plus the deflection penalty.
+:meth:`DesignProblem.noise_level`: the decay-rate proxy, or with ``--noise esd`` the rail energy
+of the modulated contact force near f_pp), plus the deflection penalty.
 Unlike weighted sums, the Chebyshev form also finds the points of a non-convex front (soft
 pads against stiff pads is one).  One start per weight (from the baseline), projected Adam as
 in :mod:`optimise.optimizer`, one compiled step for all weights.  The front is the
@@ -28,7 +29,7 @@ _TAU_DB = 0.2
 
 def pareto_front(problem: DesignProblem, n_points: int = 7, max_steps: int = 120, learning_rate: float = 0.05):
     """Returns a list of dicts ``{weight_noise, vibration_db, noise_db, u}`` (non-dominated, by
-    vibration level) with levels in the problem's units / dB re 1 m/dB."""
+    vibration level) with levels in the problem's units / the noise model's (NOISE_MODELS)."""
     if n_points < 2:
         raise ValueError(f"--pareto {n_points}: need at least 2 points")
     base_track = problem.base

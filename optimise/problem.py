@@ -69,6 +69,22 @@ OBJECTIVES = {
 AGGREGATIONS = ("smoothmax", "energy", "traffic")
 #: Third-octave band centres [Hz] of the rolling-noise proxy (where rail radiation dominates).
 NOISE_BANDS_HZ = (250.0, 315.0, 400.0, 500.0, 630.0, 800.0, 1000.0, 1250.0, 1600.0, 2000.0)
+#: Excitation band [Hz] of the ``esd`` noise level: the octave around the pinned-pinned frequency.
+ESD_BAND_HZ = (700.0, 1400.0)
+#: Harmonics and band quadrature of the ``esd`` noise level during optimisation: n = -8..8 keeps
+#: all but 1e-2 of the bay-mean |F0|^2 in the worst case (60 MN/m pads at 937 Hz; 500 MN/m: 1e-2
+#: at 988 Hz; railvib_jax DEFAULT_MODULATION_HARMONICS), 2 Hz per point.
+ESD_HARMONICS = 8
+ESD_POINTS = 352
+NOISE_MODELS = {
+    "decay": ("10 log10 mean over 250-2000 Hz third-octave bands of 1/decay rate (rolling-noise proxy)", "dB re 1 m/dB"),
+    "esd": (
+        "rail vibration energy at mid-span for one wheel passage at the top speed, excitation 700-1400 Hz "
+        "(the modulated contact force near f_pp, seed eq. 24), seed roughness spectrum k0^-1.83 "
+        "(10 um sinusoid's mean square in the 66 mm band)",
+        "dB re 1 nm^2 s",
+    ),
+}
 
 
 def static_deflection(track: Track, load):
@@ -96,6 +112,8 @@ class DesignProblem:
         smoothness_db: temperature of the smooth maximum [dB].
         max_deflection: static deflection limit [m].
         n_harmonics: harmonics in the solver during optimisation.
+        noise: the second objective of ``--pareto``, one of NOISE_MODELS.
+        noise_vehicle: the vehicle with a Hertz contact spring, for ``noise="esd"``.
     """
 
     base: Track
@@ -111,6 +129,8 @@ class DesignProblem:
     smoothness_db: float = 1.0
     max_deflection: float = 2e-3
     n_harmonics: int = 3
+    noise: str = "decay"
+    noise_vehicle: Any = None
 
     @property
     def reference(self) -> float:
@@ -161,10 +181,24 @@ class DesignProblem:
         return static_deflection(track, self.vehicle.static_load) / self.max_deflection
 
     def noise_level(self, track):
-        """Rolling-noise proxy [dB re 1 m/dB]: ``10 log10`` of the mean over the third-octave
-        bands 250-2000 Hz of ``1 / decay rate``.  The rail radiates over a length ~ 8.7/Delta,
-        so a higher track decay rate Delta [dB/m] means less rolling noise (TWINS' argument)."""
+        """The second (noise) objective [dB], by ``self.noise``:
+
+        * ``decay``: rolling-noise proxy [dB re 1 m/dB], ``10 log10`` of the mean over the
+          third-octave bands 250-2000 Hz of ``1 / decay rate``.  The rail radiates over a length
+          ~ 8.7/Delta, so a higher track decay rate Delta [dB/m] means less rolling noise (TWINS).
+        * ``esd``: the rail vibration energy at mid-span for one wheel passage at the top speed
+          over excitation frequencies 700-1400 Hz [dB re 1 nm^2 s] (seed eq. 24: the modulated
+          contact force near f_pp, which stiff pads raise), seed roughness spectrum.
+        """
         l = track.sleeper_spacing
+        if self.noise == "esd":
+            from railvib_jax import _modulation, roughness
+
+            levels = _modulation._band_levels(
+                track, self.noise_vehicle, roughness.seed_spectrum(), 0.5 * l, float(np.max(self.speeds)),
+                jnp.asarray([ESD_BAND_HZ]), ESD_HARMONICS, 4, 12, ESD_POINTS,
+            )
+            return levels.rail_energy_db[0]
 
         def inverse_decay(f):
             gamma = _green.bay_operators(track, 2.0 * jnp.pi * f).waves.gamma[0]
@@ -201,6 +235,7 @@ def make_problem(
     max_deflection=2e-3,
     smoothness_db=1.0,
     n_harmonics=3,
+    noise="decay",
 ) -> DesignProblem:
     """Validate and build a :class:`DesignProblem` (ValueError naming the bad input)."""
     bounds = dict(bounds or {})
@@ -237,6 +272,8 @@ def make_problem(
         raise ValueError(f"--aggregate {aggregation!r} is not one of {', '.join(AGGREGATIONS)}")
     if not (math.isfinite(max_deflection) and max_deflection > 0):
         raise ValueError(f"--max-deflection must be > 0 mm, got {max_deflection * 1e3:g} mm")
+    if noise not in NOISE_MODELS:
+        raise ValueError(f"--noise {noise!r} is not one of {', '.join(NOISE_MODELS)}")
     if not smoothness_db > 0:
         raise ValueError(f"smoothness_db={smoothness_db!r} must be > 0 dB")
     weights = np.full(speeds.size, 1.0 / speeds.size) if weights is None else np.asarray(weights, dtype=np.float64)
@@ -250,6 +287,20 @@ def make_problem(
         if name == "sleeper_spacing":
             rv.parametric_response(dataclasses.replace(base, sleeper_spacing=lo), vehicle, top, n_harmonics)
     rv.parametric_response(base, vehicle, top, n_harmonics)
+    noise_vehicle = None
+    if noise == "esd":
+        # The modulation needs a contact spring: the vehicle's own, or Hertz at its static load.
+        noise_vehicle = vehicle
+        if vehicle.rigid_contact:
+            k_h = float(rv.vehicles.hertz_contact_stiffness(float(vehicle.static_load)))
+            noise_vehicle = dataclasses.replace(vehicle, contact_stiffness=k_h, rigid_contact=False)
+        if ESD_BAND_HZ[1] > vehicle.max_frequency_hz():
+            raise ValueError(f"--noise esd needs the wheel receptance up to {ESD_BAND_HZ[1]:g} Hz; the vehicle's table ends at {vehicle.max_frequency_hz():g} Hz")
+        for name, lo in zip(variables, lower):
+            check = dataclasses.replace(base, sleeper_spacing=lo) if name == "sleeper_spacing" else base
+            from railvib_jax import _modulation
+
+            _modulation._check_common("--noise esd", check, noise_vehicle, 2 * np.pi * ESD_BAND_HZ[1], top, ESD_HARMONICS)
     return DesignProblem(
         base=base,
         vehicle=vehicle,
@@ -264,4 +315,6 @@ def make_problem(
         smoothness_db=float(smoothness_db),
         max_deflection=float(max_deflection),
         n_harmonics=int(n_harmonics),
+        noise=noise,
+        noise_vehicle=noise_vehicle,
     )

@@ -17,7 +17,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from .optimizer import optimise
-from .problem import BOUND_REASONS, OBJECTIVES, DesignProblem
+from .problem import BOUND_REASONS, NOISE_MODELS, OBJECTIVES, DesignProblem
 
 __all__ = ["run_optimisation", "vehicle_to_dict"]
 
@@ -77,13 +77,14 @@ def _pareto(problem, n_points, out, unit):
         )
     with open(out / "pareto.csv", "w", newline="") as fh:
         w = csv.writer(fh)
-        w.writerow(["weight_noise", f"vibration_{unit.replace(' ', '_')}", "noise_proxy_dB_re_1_m_per_dB"] + list(problem.variables))
+        noise_unit = NOISE_MODELS[problem.noise][1]
+        w.writerow(["weight_noise", f"vibration_{unit.replace(' ', '_')}", f"noise_{problem.noise}_{noise_unit.replace(' ', '_')}"] + list(problem.variables))
         for r in rows:
             w.writerow([f"{r['weight_noise']:.4g}", f"{r['vibration_db']:.6f}", f"{r['noise_proxy_db']:.6f}"] + [f"{r['design'][n]:.6g}" for n in problem.variables])
     fig, ax = plt.subplots(figsize=(6, 4))
     ax.plot([r["vibration_db"] for r in rows], [r["noise_proxy_db"] for r in rows], "o-", label="Pareto front")
     ax.plot([base["vibration_db"]], [base["noise_db"]], "s", label="baseline")
-    ax.set(xlabel=f"vibration: {problem.aggregation} level at f_s [{unit}]", ylabel="rolling-noise proxy [dB re 1 m/dB]", title="vibration vs noise")
+    ax.set(xlabel=f"vibration: {problem.aggregation} level at f_s [{unit}]", ylabel=f"noise ({problem.noise}) [{NOISE_MODELS[problem.noise][1]}]", title="vibration vs noise")
     ax.grid(True, alpha=0.3)
     ax.legend()
     fig.tight_layout()
@@ -147,8 +148,9 @@ def run_optimisation(problem: DesignProblem, out, *, n_starts=4, max_steps=150, 
         "constraints": constraints,
         "sensitivities_db_per_doubling": sens,
         "noise_proxy_db": {
-            "description": "10 log10 mean over 250-2000 Hz third-octave bands of 1/decay rate (rolling-noise proxy)",
-            "unit": "dB re 1 m/dB",
+            "model": problem.noise,
+            "description": NOISE_MODELS[problem.noise][0],
+            "unit": NOISE_MODELS[problem.noise][1],
             "baseline": float(problem.noise_level(problem.base)),
             "recommended": float(problem.noise_level(recommended)),
         },

@@ -180,7 +180,9 @@ def seed_spectrum(amplitude=10e-6, wavelength=0.066, exponent=-1.83) -> PowerLaw
     66 mm, a band level of 17.0 dB re 1 um.
     """
     k_c = 2.0 * np.pi / wavelength
-    level = 0.5 * amplitude**2 / (k_c * float(_power_band_integral(exponent)))
+    q = exponent + 1.0  # NumPy here: the constants must stay concrete inside jit
+    band = 2.0 * np.log(_HALF_BAND) if abs(q) < 1e-12 else 2.0 * np.sinh(q * np.log(_HALF_BAND)) / q
+    level = 0.5 * amplitude**2 / (k_c * band)
     return PowerLaw(level=level, reference_wavenumber=k_c, exponent=exponent)
 
 

@@ -11,7 +11,7 @@ from optimise.cli import main
 def summary(tmp_path_factory):
     out = tmp_path_factory.mktemp("figs")
     assert main(["figures", "--out", str(out), "--no-velocity"]) == 0
-    for n in range(4, 14):
+    for n in range(4, 16):
         assert (out / f"fig{n:02d}.png").stat().st_size > 10_000
         assert (out / f"fig{n:02d}.csv").read_text().count("\n") > 100
     return json.loads((out / "summary.json").read_text())
@@ -63,3 +63,20 @@ def test_bad_out(tmp_path, capsys):
     f.write_text("x")
     assert main(["figures", "--out", str(f)]) == 2
     assert "not a folder" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_seed_statements_figs_14_15(summary):
+    """Fig. 14: the two main peaks at the Doppler positions f0 (1 -+ v/c_B)^-1 (within 0.5 %: the
+    estimate uses c_B at f0, not at the peak); Fig. 15: three peaks near f_pp +- f_s with stiff
+    pads, the f_pp + f_s one carrying more energy than the f_pp one, soft pads more ESD overall."""
+    f14 = summary["fig14"]
+    for peak, predicted in zip(f14["two_highest_peaks_hz"], f14["doppler_prediction_hz"]):
+        assert abs(peak / predicted - 1) < 5e-3
+    stiff, soft = summary["fig15"]["pads 500 MN/m"], summary["fig15"]["pads 60 MN/m"]
+    fpp, fs = summary["fig15"]["fpp_hz"], summary["fig15"]["fs_hz"]
+    peaks = [f for f, _ in stiff["peaks_near_fpp_hz_db"]]
+    for target in (fpp - fs, fpp, fpp + fs):
+        assert min(abs(p - target) for p in peaks) < 3.0
+    assert stiff["energy_m2_s_fpp_plus_fs"] > stiff["energy_m2_s_fpp"]
+    assert soft["energy_m2_s_400_1600hz"] > stiff["energy_m2_s_400_1600hz"]

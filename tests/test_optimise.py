@@ -173,3 +173,21 @@ def test_pareto_front_vibration_vs_noise():
     bands = np.array([250.0, 315.0, 400.0, 500.0, 630.0, 800.0, 1000.0, 1250.0, 1600.0, 2000.0])
     direct = 10 * np.log10(np.mean(1 / np.asarray(rv.decay_rate(rv.tracks.table1(), 2 * np.pi * bands))))
     assert base["noise_db"] == pytest.approx(direct, abs=1e-10)
+
+
+def test_esd_noise_objective_matches_public_band_level():
+    """--noise esd: the problem's noise level is the public band level (seed eq. 24) of the
+    rail at mid-span, top speed, 700-1400 Hz, seed spectrum, the wheel on a Hertz contact at its
+    static load; its gradient is finite; a bad --noise is rejected before any work."""
+    from optimise.problem import ESD_BAND_HZ, ESD_HARMONICS, ESD_POINTS
+
+    track, wheel = rv.tracks.table1(), rv.vehicles.seed_wheel()
+    problem = make_problem(track, wheel, np.array([100.0, 200.0]) / 3.6, noise="esd", variables=("pad_stiffness",))
+    hertz = rv.vehicles.seed_wheel(float(rv.vehicles.hertz_contact_stiffness(100e3)))
+    direct = rv.band_level(track, hertz, rv.roughness.seed_spectrum(), 0.325, 200 / 3.6, band_hz=ESD_BAND_HZ,
+                           n_max=ESD_HARMONICS, points_per_band=ESD_POINTS, n_panels=4, n_nodes=12)
+    assert float(problem.noise_level(track)) == pytest.approx(float(direct), abs=1e-9)
+    grad = jax.grad(lambda u: problem.noise_level(problem.to_track(u)))(jnp.array([0.5]))
+    assert np.all(np.isfinite(np.asarray(grad)))
+    with pytest.raises(ValueError, match="--noise 'loud'"):
+        make_problem(track, wheel, np.array([100.0]) / 3.6, noise="loud")
