@@ -85,23 +85,33 @@ def weighted_energy_scalar(track, ops, x0r, weight, n_nodes: int):
     ``weight(y)`` is a nonnegative l-periodic function of the position in the bay
     (``None``: 1).  Bay 0 is split at the load; every other bay is a geometric series (T14).
     """
-    l = track.sleeper_spacing
     u, w = _rule(1, n_nodes)
+    return _energy_on_rule(track, ops, x0r, weight, u, w)
+
+
+def _energy_on_rule(track, ops, x0r, weight, u, w):
+    """T14 with the rule ``(u, w)`` on [0, 1] mapped onto ``[0, x0r]`` and ``[x0r, l]``; the
+    other bays reuse the same nodes (their union covers the bay), so the Krylov functions are
+    evaluated at ``2 len(u)`` points only."""
+    l = track.sleeper_spacing
     phi3 = jnp.stack(_col3(ops.lam, x0r)) / ops.bending
-    vec_d = jnp.einsum("jab,b->ja", ops.decaying, phi3)  # (2, 4): right of the load
-    vec_g = jnp.einsum("jab,b->ja", ops.growing, phi3)  # left of the load (sign irrelevant)
-
-    def gram(vecs, y, wts):
-        vals = vecs @ _rows(ops.lam, y)  # (2, n)
-        wy = wts if weight is None else wts * weight(y)
-        return (vals * wy[None, :]) @ jnp.conj(vals).T  # (2, 2)
-
-    y_full = l * u
+    vecs = jnp.concatenate(
+        [jnp.einsum("jab,b->ja", ops.decaying, phi3), jnp.einsum("jab,b->ja", ops.growing, phi3)]
+    )  # (4, 4): two right-decaying waves (right of the load), two left-decaying ones
+    y_l, y_r = x0r * u, x0r + (l - x0r) * u
+    w_l, w_r = x0r * w, (l - x0r) * w
+    if weight is not None:
+        w_l, w_r = w_l * weight(y_l), w_r * weight(y_r)
+    vals_l = vecs @ _rows(ops.lam, y_l)  # (4, n)
+    vals_r = vecs @ _rows(ops.lam, y_r)
+    gram_l = (vals_l * w_l[None, :]) @ jnp.conj(vals_l).T  # (4, 4)
+    gram_r = (vals_r * w_r[None, :]) @ jnp.conj(vals_r).T
     mu = ops.waves.multiplier
     q = mu[:, None] * jnp.conj(mu)[None, :]
     geo = q / (1.0 - q)  # sum_{N >= 1} q^N
-    right = gram(vec_d, x0r + (l - x0r) * u, (l - x0r) * w) + geo * gram(vec_d, y_full, l * w)
-    left = gram(vec_g, x0r * u, x0r * w) + geo * gram(vec_g, y_full, l * w)
+    full = gram_l + gram_r
+    right = gram_r[:2, :2] + geo * full[:2, :2]
+    left = gram_l[2:, 2:] + geo * full[2:, 2:]
     return jnp.sum(right + left).real
 
 
@@ -475,25 +485,7 @@ def cross_energy_scalar(track, vehicle, x0, omega0, speed, n_panels, n_nodes):
 
     # The weight peaks inside the bay near f_pp: split each bay interval into n_panels panels.
     u, w = _rule(n_panels, n_nodes)
-    return _weighted_energy_panels(track, ops, x0r, weight, u, w) / speed
-
-
-def _weighted_energy_panels(track, ops, x0r, weight, u, w):
-    l = track.sleeper_spacing
-    phi3 = jnp.stack(_col3(ops.lam, x0r)) / ops.bending
-    vec_d = jnp.einsum("jab,b->ja", ops.decaying, phi3)
-    vec_g = jnp.einsum("jab,b->ja", ops.growing, phi3)
-
-    def gram(vecs, y, wts):
-        vals = vecs @ _rows(ops.lam, y)
-        return (vals * (wts * weight(y))[None, :]) @ jnp.conj(vals).T
-
-    mu = ops.waves.multiplier
-    q = mu[:, None] * jnp.conj(mu)[None, :]
-    geo = q / (1.0 - q)
-    right = gram(vec_d, x0r + (l - x0r) * u, (l - x0r) * w) + geo * gram(vec_d, l * u, l * w)
-    left = gram(vec_g, x0r * u, x0r * w) + geo * gram(vec_g, l * u, l * w)
-    return jnp.sum(right + left).real
+    return _energy_on_rule(track, ops, x0r, weight, u, w) / speed
 
 
 @functools.partial(jax.jit, static_argnames=("n_max", "n_panels", "n_nodes", "cross_terms"))
