@@ -36,28 +36,46 @@ def pareto_front(problem: DesignProblem, n_points: int = 7, max_steps: int = 120
     vib0 = float(problem.aggregate(problem.levels(base_track)))
     noise0 = float(problem.noise_level(base_track))
 
-    def both(u):
+    def vibration(u):
         track = problem.to_track(u)
-        return problem.aggregate(problem.levels(track)), problem.noise_level(track), problem.deflection_ratio(track)
+        return problem.aggregate(problem.levels(track)), problem.deflection_ratio(track)
+
+    def noise_of(u):
+        return problem.noise_level(problem.to_track(u))
 
     def chebyshev(vib, noise, w):
         terms = jnp.stack([(1.0 - w) * (vib - vib0 + _SHIFT_DB), w * (noise - noise0 + _SHIFT_DB)])
         return _TAU_DB * jax.scipy.special.logsumexp(terms / _TAU_DB)
 
-    def scalar(u, w):
-        vib, noise, ratio = both(u)
+    def scalar(vib, noise, ratio, w):
         violation = jax.nn.relu(ratio - 1.0)
         return chebyshev(vib, noise, w) + 100.0 * violation**2 + 1e3 * violation
 
     tx = optax.adam(optax.exponential_decay(learning_rate, transition_steps=1, decay_rate=0.97, end_value=1e-3))
-    grad = jax.grad(scalar)
+
+    # The two objectives and their gradients are compiled separately and joined by the chain
+    # rule: one program holding both the vmapped parametric solver and the modulation band
+    # level wedges XLA's CPU runtime (0 % CPU, never returns; seen with JAX 0.10.2 on 2 cores).
+    def vibration_and_gradients(u):
+        (vib, ratio), pullback = jax.vjp(vibration, u)
+        one, zero = jnp.ones_like(vib), jnp.zeros_like(vib)
+        return (vib, pullback((one, zero))[0]), (ratio, pullback((zero, one))[0])
+
+    vib_step = jax.jit(jax.vmap(vibration_and_gradients))
+    noise_step = jax.jit(jax.vmap(jax.value_and_grad(noise_of)))
 
     @jax.jit
-    def step(u, state, w):
-        vib, noise, ratio = jax.vmap(both)(u)
-        g = jax.vmap(grad)(u, w)
+    def update(u, state, w, vib, g_vib, nse, g_noise, ratio, g_ratio):
+        d_vib, d_noise, d_ratio = jax.vmap(jax.grad(scalar, argnums=(0, 1, 2)))(vib, nse, ratio, w)
+        g = d_vib[:, None] * g_vib + d_noise[:, None] * g_noise + d_ratio[:, None] * g_ratio
         updates, state = jax.vmap(tx.update)(g, state, u)
-        return jnp.clip(optax.apply_updates(u, updates), 0.0, 1.0), state, vib, noise, ratio
+        return jnp.clip(optax.apply_updates(u, updates), 0.0, 1.0), state
+
+    def step(u, state, w):
+        (vib, g_vib), (ratio, g_ratio) = vib_step(u)
+        nse, g_noise = noise_step(u)
+        u, state = update(u, state, w, vib, g_vib, nse, g_noise, ratio, g_ratio)
+        return u, state, vib, nse, ratio
 
     weights = np.linspace(0.0, 1.0, n_points)
     u = jnp.asarray(np.repeat(np.clip(problem.to_u(base_track), 0.0, 1.0)[None, :], n_points, axis=0))
