@@ -172,8 +172,13 @@ def green_energy(tr, x0r, w, n_nodes=16):
         vals = np.einsum("fja,fna->fjn", vecs, rows)
         return np.einsum("fjn,fkn,n->fjk", vals, np.conj(vals), wts)
 
-    right = gram(vd, x0r + (l - x0r) * u, (l - x0r) * wt) + geo * gram(vd, l * u, l * wt)
-    left = gram(vg, x0r * u, x0r * wt) + geo * gram(vg, l * u, l * wt)
+    # As railvib_jax: the other bays reuse the load bay's two node sets.
+    y_l, y_r, w_l, w_r = x0r * u, x0r + (l - x0r) * u, x0r * wt, (l - x0r) * wt
+    vecs = np.concatenate([vd, vg], axis=1)  # (F, 4, 4)
+    g_l, g_r = gram(vecs, y_l, w_l), gram(vecs, y_r, w_r)
+    full = g_l + g_r
+    right = g_r[:, :2, :2] + geo * full[:, :2, :2]
+    left = g_l[:, 2:, 2:] + geo * full[:, 2:, 2:]
     return np.sum(right + left, axis=(1, 2)).real
 
 

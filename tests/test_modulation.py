@@ -317,3 +317,20 @@ def test_modulation_bad_inputs():
         rv.band_levels(TABLE1, WHEEL, law, 0.0, 10.0, np.array([[100.0, 50.0]]))
     with pytest.raises(ValueError, match="level"):
         rv.roughness.PowerLaw(level=-1.0, reference_wavenumber=1.0)
+
+
+def test_tabulated_wheel_receptance():
+    """A measured (tabulated) radial receptance drives the modulation like the model it samples:
+    a table of the rigid wheel's -1/(M w^2) every 10 Hz (the Hermite interpolation of D = -M w^2
+    is exact for a quadratic in the interior) gives the same b_n and ESD."""
+    f = np.arange(10.0, 3010.0, 10.0)
+    w = 2 * np.pi * f
+    table = rv.vehicles.tabulated(f, -1.0 / (600.0 * w**2) + 0j, 100e3, float(rv.vehicles.hertz_contact_stiffness(100e3)))
+    w0 = 2 * np.pi * np.array([455.0, 931.0])
+    a = rv.contact_force_coefficients(TABLE1, WHEEL, w0)
+    b = rv.contact_force_coefficients(TABLE1, table, w0)
+    assert_close(np.asarray(b.b), np.asarray(a.b), rtol=1e-9, atol=1e-9 * float(np.max(np.abs(np.asarray(a.b)))))
+    law = rv.roughness.seed_spectrum()
+    assert_close(np.asarray(rv.rail_esd(TABLE1, table, law, 0.1, w0, 30.0)), np.asarray(rv.rail_esd(TABLE1, WHEEL, law, 0.1, w0, 30.0)), rtol=1e-8)
+    with pytest.raises(ValueError, match="tabulated range"):
+        rv.contact_force_coefficients(TABLE1, table, 2 * np.pi * 3500.0)
