@@ -60,37 +60,9 @@ def support_receptance(tr, w):
 
 
 def bay_projectors(tr, w):
-    eta = tr.rail_loss_factor if tr.rail_loss_factor != 0 else 1e-10
-    ei = tr.rail_youngs_modulus * tr.rail_second_moment * (1 - 1j * eta * np.sign(w))
-    lam = tr.rail_mass_per_length * w**2 / ei
-    alpha = support_receptance(tr, w)
-    l = tr.sleeper_spacing
-    s, t, u, v = krylov(lam, l)
-    inv = 1 / (2 * ei * alpha)
-    b = 2 * s - v * inv
-    d = s * s - lam * u * u + (t * u - v * s) * inv
-    r = np.sqrt(b * b - 4 * d)
-    r = np.where((np.conj(b) * r).real >= 0, r, -r)
-    c1 = 0.5 * (b + r)
-    c = np.stack([c1, d / c1], -1)
-    sq = np.sqrt(c * c - 1)
-    sq = np.where((np.conj(c) * sq).real >= 0, sq, -sq)
-    mu = 1 / (c + sq)
-    eye = np.eye(4, dtype=complex)
-    jump = np.broadcast_to(eye, lam.shape + (4, 4)).copy()
-    jump_inv = jump.copy()
-    jump[..., 3, 0] -= 1 / (alpha * ei)
-    jump_inv[..., 3, 0] += 1 / (alpha * ei)
-    p = jump @ transfer(lam, l)
-    pinv = transfer(lam, -l) @ jump_inv
-    cm = 0.5 * (p + pinv)
-    e_d = 0
-    for j in range(2):
-        other = c[:, 1 - j, None, None]
-        f = (cm - other * eye) / (c[:, j, None, None] - other)
-        m = mu[:, j, None, None]
-        e_d = e_d + (p - eye / m) @ f / (m - 1 / m)
-    return lam, ei, e_d
+    """lam, EI* and the right-decaying projector sum E_1 + E_2 (see bay_waves)."""
+    lam, ei, _, e, _ = bay_waves(tr, w)
+    return lam, ei, e.sum(1)
 
 
 def point_receptance(tr, x, w):

@@ -28,7 +28,6 @@ import jax.numpy as jnp
 import numpy as np
 
 from . import _green
-from ._beam import krylov
 from ._velocity import transform_scalar
 
 __all__ = [
@@ -74,11 +73,6 @@ def _rule(n_panels: int, n_nodes: int):
     return nodes, weights
 
 
-def _rows(lam, y):
-    """First row of ``Phi(y)``, shape (4, len(y))."""
-    return jnp.stack(krylov(lam, y))
-
-
 def weighted_energy_scalar(track, ops, x0r, weight, n_nodes: int):
     """``int w(x) |G_w(x|x0r)|^2 dx`` over the whole rail [m^3/N^2] for ``0 <= x0r < l``.
 
@@ -94,7 +88,7 @@ def _energy_on_rule(track, ops, x0r, weight, u, w):
     other bays reuse the same nodes (their union covers the bay), so the Krylov functions are
     evaluated at ``2 len(u)`` points only."""
     l = track.sleeper_spacing
-    phi3 = jnp.stack(_col3(ops.lam, x0r)) / ops.bending
+    phi3 = _green._col3_of_inverse(ops.lam, x0r) / ops.bending
     vecs = jnp.concatenate(
         [jnp.einsum("jab,b->ja", ops.decaying, phi3), jnp.einsum("jab,b->ja", ops.growing, phi3)]
     )  # (4, 4): two right-decaying waves (right of the load), two left-decaying ones
@@ -102,8 +96,8 @@ def _energy_on_rule(track, ops, x0r, weight, u, w):
     w_l, w_r = x0r * w, (l - x0r) * w
     if weight is not None:
         w_l, w_r = w_l * weight(y_l), w_r * weight(y_r)
-    vals_l = vecs @ _rows(ops.lam, y_l)  # (4, n)
-    vals_r = vecs @ _rows(ops.lam, y_r)
+    vals_l = vecs @ _green._row0(ops.lam, y_l)  # (4, n)
+    vals_r = vecs @ _green._row0(ops.lam, y_r)
     gram_l = (vals_l * w_l[None, :]) @ jnp.conj(vals_l).T  # (4, 4)
     gram_r = (vals_r * w_r[None, :]) @ jnp.conj(vals_r).T
     mu = ops.waves.multiplier
@@ -113,11 +107,6 @@ def _energy_on_rule(track, ops, x0r, weight, u, w):
     right = gram_r[:2, :2] + geo * full[:2, :2]
     left = gram_l[2:, 2:] + geo * full[2:, 2:]
     return jnp.sum(right + left).real
-
-
-def _col3(lam, x0):
-    s, t, u, v = krylov(lam, x0)
-    return [-v, u, -t, s]
 
 
 def green_energy_scalar(track, omega, x0, n_nodes: int):
@@ -588,8 +577,17 @@ def contact_psd(track, vehicle, roughness, omega0, speed, *, n_panels=None) -> C
     _, n_panels = _resolve(None, n_panels)
     _check_common("contact_psd", track, vehicle, omega0, speed, 0, n_panels)
     _check_roughness("contact_psd", roughness, omega0, speed)
-    out = _rail_esd(track, vehicle, roughness, 0.0, omega0, speed, 0, int(n_panels), 2)
-    return ContactPSD(out[1], out[2], out[3])
+    return _contact_psd(track, vehicle, roughness, omega0, speed, int(n_panels))
+
+
+@functools.partial(jax.jit, static_argnames=("n_panels",))
+def _contact_psd(track, vehicle, roughness, omega0, speed, n_panels):
+    def one(w, v):
+        co = contact_scalar(track, vehicle, w, 0, n_panels)
+        density = roughness.psd(w / v) / v
+        return ContactPSD(co.force_mean_square * density, co.rail_mean_square * density, co.wheel_mean_square * density)
+
+    return _batched(one, omega0, speed)
 
 
 @functools.lru_cache(maxsize=None)
@@ -727,6 +725,9 @@ def critical_speed(track, n_frequencies: int = 4000):
     travels with a free wave and its response grows without bound but for damping."""
     from ._checks import max_frequency
 
+    from ._checks import check_inputs
+
+    check_inputs("critical_speed", track)
     _check_int("critical_speed", "n_frequencies", n_frequencies, 16, 10**6)
     f = np.geomspace(1.0, max_frequency(track), n_frequencies)
     omega = 2.0 * np.pi * f
