@@ -1,54 +1,222 @@
-"""Input checks shared by the public entry points (run in Python, before tracing)."""
+"""Input checks shared by every public entry point: one module, a few rules.
+
+Two tiers (docs/theory.md, "Conventions"):
+
+* **Eager** checks run in Python before any tracing, on whatever is concrete (Python numbers,
+  NumPy arrays, concrete JAX arrays): a ``ValueError`` (``TypeError`` for a wrong kind of
+  object) naming the function, the parameter, its value, its unit and the allowed range.
+* **Traced** checks survive ``jax.jit``, ``jax.vmap`` and ``jax.grad``: :func:`traced` wraps
+  ``equinox.error_if``, so a value that is only known inside a transformation (a speed, a
+  frequency, a track field) still stops the program with the same message instead of giving
+  a silent NaN or a meaningless number.  They cost one comparison and one reduction.
+
+Every rule takes ``function_name`` first so that messages say where they come from.
+"""
 
 from __future__ import annotations
 
+import math
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
 import numpy as np
 
 from ._beam import K_X_MAX
 from ._precision import is_concrete, reject_low_precision, require_x64
-from .tracks import Track
 
-__all__ = ["check_inputs", "max_frequency"]
+__all__ = [
+    "interval",
+    "real",
+    "positive",
+    "in_range",
+    "integer",
+    "one_of",
+    "boolean",
+    "scalar",
+    "check_track",
+    "check_vehicle",
+    "check_roughness",
+    "check_frequency",
+    "check_positions",
+    "check_inputs",
+    "traced",
+    "max_frequency",
+    "max_omega",
+    "require_x64",
+    "reject_low_precision",
+]
 
-#: Units of the named inputs in error messages (positions are metres).
-_UNITS = {"speed": "m/s", "kappa": "1/m"}
+
+def interval(lo, lo_inclusive, hi, hi_inclusive) -> str:
+    """``[lo, hi)`` and the like, with ``inf`` spelled out."""
+    fmt = lambda v: ("inf" if v == math.inf else "-inf" if v == -math.inf else f"{v:g}")  # noqa: E731
+    return f"{'[' if lo_inclusive else '('}{fmt(lo)}, {fmt(hi)}{']' if hi_inclusive else ')'}"
 
 
-def max_frequency(track: Track) -> float:
-    """Highest frequency [Hz] of the validated range, where |k| l = K_X_MAX (concrete track)."""
-    ei = float(track.rail_youngs_modulus) * float(track.rail_second_moment)
-    m = float(track.rail_mass_per_length)
-    l = float(track.sleeper_spacing)
-    return float((K_X_MAX / l) ** 2 * np.sqrt(ei / m) / (2 * np.pi))
+def _first_bad(arr, bad):
+    return arr.ravel()[int(np.argmax(np.ravel(bad)))]
 
 
-def _check_finite(function_name, name, value, unit):
-    if is_concrete(value):
-        arr = np.asarray(value)
-        if arr.dtype.kind == "c":
-            raise ValueError(f"{function_name}: {name} must be real [{unit}], got complex dtype {arr.dtype}")
-        if not np.all(np.isfinite(arr)):
-            raise ValueError(f"{function_name}: {name} must be finite [{unit}], got {arr.ravel()[~np.isfinite(arr.ravel())][0]}")
+def real(function_name: str, name: str, value, unit: str):
+    """A real number or array (not bool, None, str or complex), finite where concrete.
+
+    Returns the value as a float64 NumPy array when concrete, else ``None``.
+    """
+    if value is None or isinstance(value, (bool, np.bool_, str, bytes)):
+        raise ValueError(f"{function_name}: {name}={value!r} must be a real number [{unit}]")
+    if not is_concrete(value):
+        if not jnp.issubdtype(jnp.result_type(value), jnp.number) or jnp.iscomplexobj(value):
+            raise ValueError(f"{function_name}: {name} must be real [{unit}], got dtype {jnp.result_type(value)}")
+        return None
+    arr = np.asarray(value)
+    if arr.dtype.kind not in "iuf":
+        kind = "complex" if arr.dtype.kind == "c" else f"dtype {arr.dtype}"
+        raise ValueError(f"{function_name}: {name} must be a real number [{unit}], got {kind} ({value!r:.60})")
+    arr = arr.astype(np.float64)
+    finite = np.isfinite(arr)
+    if not np.all(finite):
+        raise ValueError(f"{function_name}: {name}={_first_bad(arr, ~finite):g} {unit} must be finite")
+    return arr
 
 
-def check_inputs(function_name: str, track, omega=None, **positions) -> None:
-    """x64 on, a Track, float64 inputs, finite values, omega within the validated range."""
+def in_range(function_name, name, value, unit, lo, hi, *, lo_inclusive=True, hi_inclusive=True):
+    """Every element of a real ``value`` in the interval (eager; nothing for traced values)."""
+    arr = real(function_name, name, value, unit)
+    if arr is None:
+        return
+    bad = (arr < lo) if lo_inclusive else (arr <= lo)
+    bad |= (arr > hi) if hi_inclusive else (arr >= hi)
+    if np.any(bad):
+        raise ValueError(
+            f"{function_name}: {name}={_first_bad(arr, bad):g} {unit} is outside the allowed range "
+            f"{interval(lo, lo_inclusive, hi, hi_inclusive)} {unit}"
+        )
+
+
+def positive(function_name, name, value, unit, *, allow_zero=False):
+    """``value > 0`` (``>= 0`` with ``allow_zero``) and finite, element-wise."""
+    in_range(function_name, name, value, unit, 0.0, math.inf, lo_inclusive=allow_zero, hi_inclusive=False)
+
+
+def integer(function_name, name, value, lo, hi=None) -> int:
+    """A Python/NumPy integer (not bool) in ``[lo, hi]``; returns it as ``int``."""
+    ok = isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_))
+    if not ok or value < lo or (hi is not None and value > hi):
+        raise ValueError(f"{function_name}: {name}={value!r} must be an integer in [{lo}, {'inf' if hi is None else hi}]")
+    return int(value)
+
+
+def one_of(function_name, name, value, choices):
+    if value not in choices:
+        raise ValueError(f"{function_name}: {name}={value!r} is not one of {', '.join(map(repr, choices))}")
+    return value
+
+
+def boolean(function_name, name, value) -> bool:
+    if not isinstance(value, (bool, np.bool_)):
+        raise ValueError(f"{function_name}: {name}={value!r} must be True or False")
+    return bool(value)
+
+
+def scalar(function_name, name, value):
+    """``value`` must be 0-d (batch with ``jax.vmap``)."""
+    if np.ndim(value) != 0:
+        raise ValueError(f"{function_name}: {name} must be a scalar, got shape {np.shape(value)}; use jax.vmap for several")
+
+
+def check_track(function_name: str, track, *, unbatched: bool = True) -> None:
+    """A :class:`~railvib_jax.Track` of float64 leaves, not a stacked batch (unless allowed)."""
+    from .tracks import Track
+
     require_x64(function_name)
     if not isinstance(track, Track):
         raise TypeError(f"{function_name}: track must be a railvib_jax.Track, got {type(track).__name__}")
-    reject_low_precision(function_name, track=track, omega=omega, **positions)
-    for name, value in positions.items():
-        _check_finite(function_name, name, value, _UNITS.get(name, "m"))
-    if omega is None:
-        return
-    _check_finite(function_name, "omega", omega, "rad/s")
-    leaves = (track.rail_youngs_modulus, track.rail_second_moment, track.rail_mass_per_length, track.sleeper_spacing)
-    if is_concrete(omega) and all(is_concrete(v) and np.ndim(v) == 0 for v in leaves):
-        f_max = max_frequency(track)
-        f = float(np.max(np.abs(np.asarray(omega)))) / (2 * np.pi) if np.size(omega) else 0.0
-        if f > f_max:
+    reject_low_precision(function_name, track=track)
+    if unbatched:
+        shapes = {np.shape(leaf) for leaf in jax.tree_util.tree_leaves(track)}
+        if shapes != {()}:
             raise ValueError(
-                f"{function_name}: omega={2 * np.pi * f:.6g} rad/s ({f:.6g} Hz) is above the validated range "
-                f"|omega| <= {2 * np.pi * f_max:.6g} rad/s ({f_max:.6g} Hz) for this track "
-                f"(rail wavenumber times sleeper spacing |k| l <= {K_X_MAX:g})"
+                f"{function_name}: track has array fields (shape {max(shapes, key=len)}), e.g. from tracks.stack: "
+                "call the function under jax.vmap over the tracks"
             )
+
+
+def check_vehicle(function_name: str, vehicle) -> None:
+    from .vehicles import Vehicle
+
+    if not isinstance(vehicle, Vehicle):
+        raise TypeError(f"{function_name}: vehicle must be a railvib_jax.vehicles model, got {type(vehicle).__name__}")
+    reject_low_precision(function_name, vehicle=vehicle)
+
+
+def check_roughness(function_name: str, spectrum) -> None:
+    from .roughness import RoughnessSpectrum
+
+    if not isinstance(spectrum, RoughnessSpectrum):
+        raise TypeError(f"{function_name}: roughness must be a railvib_jax.roughness spectrum, got {type(spectrum).__name__}")
+    reject_low_precision(function_name, roughness=spectrum)
+
+
+def check_positions(function_name: str, **positions) -> None:
+    """Positions [m] (and other real inputs given with their unit as ``name=(value, unit)``)."""
+    for name, value in positions.items():
+        value, unit = value if isinstance(value, tuple) else (value, "m")
+        reject_low_precision(function_name, **{name: value})
+        real(function_name, name, value, unit)
+
+
+def max_frequency(track):
+    """Top of the validated frequency range [Hz]: the rail wavenumber ``|k| l = K_X_MAX`` (12).
+
+    ``(K_X_MAX / l)^2 sqrt(E I / m) / (2 pi)``; a float64 JAX array (traceable, differentiable).
+    """
+    return (K_X_MAX / track.sleeper_spacing) ** 2 * jnp.sqrt(track.rail_bending_stiffness / track.rail_mass_per_length) / (2.0 * jnp.pi)
+
+
+def max_omega(track):
+    """:func:`max_frequency` in rad/s."""
+    return 2.0 * jnp.pi * max_frequency(track)
+
+
+def _concrete_track(track) -> bool:
+    return all(is_concrete(v) and np.ndim(v) == 0 for v in jax.tree_util.tree_leaves(track))
+
+
+def check_frequency(function_name: str, track, omega, *, name: str = "omega", limit_hz=None) -> None:
+    """``omega`` [rad/s] real, finite, ``|omega| <= 2 pi min(max_frequency(track), limit_hz)`` (eager part)."""
+    reject_low_precision(function_name, **{name: omega})
+    arr = real(function_name, name, omega, "rad/s")
+    if arr is None or arr.size == 0 or not _concrete_track(track):
+        return
+    f_max = float(max_frequency(track))
+    what = f"the validated range of this track (rail wavenumber times sleeper spacing |k| l <= {K_X_MAX:g})"
+    if limit_hz is not None and limit_hz < f_max:
+        f_max, what = float(limit_hz), "the vehicle's tabulated range"
+    f = float(np.max(np.abs(arr))) / (2 * np.pi)
+    if f > f_max:
+        raise ValueError(
+            f"{function_name}: {name}={2 * np.pi * f:.6g} rad/s ({f:.6g} Hz) is above {what}: "
+            f"|{name}| <= {2 * np.pi * f_max:.6g} rad/s ({f_max:.6g} Hz)"
+        )
+
+
+def traced(value, ok, message: str):
+    """``value``, with a runtime check that ``ok`` holds (``equinox.error_if``).
+
+    Use on values that may be traced: the check survives ``jit``, ``vmap`` and ``grad`` and
+    raises (at run time) with ``message``.  Thread the returned value into the computation.
+    """
+    return eqx.error_if(value, ~jnp.asarray(ok), message)
+
+
+_UNITS = {"speed": "m/s", "kappa": "1/m", "amplitude": "m", "wavelength": "m"}
+
+
+def check_inputs(function_name: str, track, omega=None, **positions) -> None:
+    """The common eager checks: x64 on, an unbatched float64 Track, real finite positions
+    (units by name: ``speed`` m/s, ``kappa`` 1/m, else m) and ``omega`` [rad/s] in range."""
+    check_track(function_name, track, unbatched=False)
+    check_positions(function_name, **{k: (v, _UNITS.get(k, "m")) for k, v in positions.items()})
+    if omega is not None:
+        check_frequency(function_name, track, omega)

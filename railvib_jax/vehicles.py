@@ -16,6 +16,7 @@ Conventions: exp(-i w t), y upwards, receptance = displacement / force on the bo
 
 from __future__ import annotations
 
+import abc
 import csv
 import dataclasses
 import math
@@ -26,10 +27,12 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from . import _checks
 from ._precision import is_concrete
 from ._pytree import register_bypassing_init
 
 __all__ = [
+    "Vehicle",
     "RigidWheel",
     "WheelBogie",
     "TabulatedVehicle",
@@ -48,14 +51,10 @@ GRAVITY = 9.80665
 
 
 def _check_positive(name, value, unit, allow_zero=False):
-    if not is_concrete(value):
-        return
-    arr = np.asarray(value, dtype=np.float64)
-    bad = ~np.isfinite(arr) | ((arr < 0) if allow_zero else (arr <= 0))
-    if np.any(bad):
-        shown = arr.flat[int(np.argmax(bad.ravel()))]
-        interval = "[0, inf)" if allow_zero else "(0, inf)"
-        raise ValueError(f"{name}={shown:g} {unit} is outside the allowed range {interval} {unit}")
+    _checks.positive(_OWNER, name, value, unit, allow_zero=allow_zero)
+
+
+_OWNER = "vehicles"
 
 
 def _series_contact(wheel_stiffness, contact_stiffness, rigid_contact):
@@ -68,8 +67,21 @@ def _series_contact(wheel_stiffness, contact_stiffness, rigid_contact):
 _register = register_bypassing_init
 
 
-class _Contact:
-    """Shared by the vehicle models: the contact spring in series and the valid range."""
+class Vehicle(abc.ABC):
+    """What every vehicle model provides (subclass it for a model of your own).
+
+    Subclasses are frozen dataclasses registered as pytrees with the fields ``static_load``
+    [N], ``contact_stiffness`` [N/m] and the static ``rigid_contact``, and implement
+    :meth:`wheel_dynamic_stiffness`.
+    """
+
+    static_load: Any
+    contact_stiffness: Any
+    rigid_contact: bool
+
+    @abc.abstractmethod
+    def wheel_dynamic_stiffness(self, omega):
+        """``1/alpha_wheel`` [N/m] at the wheel without the contact spring; 0 at ``omega = 0``."""
 
     def dynamic_stiffness(self, omega):
         """``1/alpha_veh`` [N/m] at the contact point, the contact spring included (0 at w = 0)."""
@@ -81,12 +93,12 @@ class _Contact:
         return 0.0 if self.rigid_contact else 1.0 / self.contact_stiffness
 
     def max_frequency_hz(self):
-        """Highest frequency [Hz] at which the model is defined."""
+        """Highest frequency [Hz] at which the model is defined (``inf`` unless tabulated)."""
         return math.inf
 
 
 @dataclasses.dataclass(frozen=True)
-class RigidWheel(_Contact):
+class RigidWheel(Vehicle):
     """Rigid wheel of mass ``mass`` [kg], optionally with a linearised contact spring.
 
     ``1/alpha_veh = -M w^2`` (rigid contact) or ``(-M w^2) k_H / (k_H - M w^2)``.
@@ -108,13 +120,11 @@ class RigidWheel(_Contact):
         return -self.mass * omega**2 + 0j
 
 
-
-
 _register(RigidWheel, ["mass", "static_load", "contact_stiffness"], ["rigid_contact"])
 
 
 @dataclasses.dataclass(frozen=True)
-class WheelBogie(_Contact):
+class WheelBogie(Vehicle):
     """Wheel mass, primary suspension (spring and viscous damper) and a bogie mass above it.
 
     ``1/alpha_wheel = -w^2 [M_w + Z_1 M_b / (Z_1 - M_b w^2)]``, ``Z_1 = k_1 - i w c_1``
@@ -144,8 +154,6 @@ class WheelBogie(_Contact):
         return -(omega**2) * (self.wheel_mass + z1 * self.bogie_mass / (z1 - self.bogie_mass * omega**2))
 
 
-
-
 _register(
     WheelBogie,
     ["wheel_mass", "primary_stiffness", "primary_damping", "bogie_mass", "static_load", "contact_stiffness"],
@@ -154,7 +162,7 @@ _register(
 
 
 @dataclasses.dataclass(frozen=True)
-class TabulatedVehicle(_Contact):
+class TabulatedVehicle(Vehicle):
     """A measured contact-point receptance, tabulated against frequency.
 
     The dynamic stiffness ``D = 1/alpha`` is interpolated with a C1 cubic Hermite spline
@@ -212,7 +220,8 @@ class TabulatedVehicle(_Contact):
 
 
     def max_frequency_hz(self):
-        return float(np.max(np.asarray(self.frequencies_hz)))
+        """The last tabulated frequency [Hz] (a JAX scalar: traceable, differentiable)."""
+        return jnp.max(jnp.asarray(self.frequencies_hz))
 
 
 _register(
@@ -220,8 +229,6 @@ _register(
     ["frequencies_hz", "receptance_real", "receptance_imag", "static_load", "contact_stiffness"],
     ["rigid_contact"],
 )
-
-Vehicle = RigidWheel | WheelBogie | TabulatedVehicle
 
 
 def _contact_fields(contact_stiffness):
