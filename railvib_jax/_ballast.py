@@ -21,13 +21,14 @@ free-free sleeper).  Static check (tested): ``B_0 = -P`` from the static load al
 
 from __future__ import annotations
 
+import functools
+
 import jax
 import jax.numpy as jnp
 import numpy as np
 
 from . import _green
-from ._coefficients import default_nodes
-from ._parametric import DEFAULT_HARMONICS, _check_parametric, _solve
+from ._parametric import DEFAULT_HARMONICS, check_parametric, solve
 from ._supports import support_receptance_scalar
 from ._velocity import transform_scalar
 
@@ -35,9 +36,9 @@ __all__ = ["ballast_force", "ballast_force_harmonics"]
 
 
 def ballast_force_harmonics(track, vehicle, speed, n_harmonics: int = DEFAULT_HARMONICS, p_max: int = 1):
-    """``B_p`` for p = 0..p_max [N] (complex; pure, jit/vmap/grad-able, no input checks)."""
+    """``B_p`` for p = 0..p_max [N] (complex; pure, jit/vmap/grad-able, no eager checks)."""
     n = n_harmonics
-    r = _solve(track, vehicle, speed, n, "direct", True, 1, 1e-12, default_nodes(2 * n), 1, False)
+    r = solve(track, vehicle, speed, n)
     l = track.sleeper_spacing
     w1 = 2.0 * jnp.pi * speed / l
     m = np.arange(-n, n + 1)
@@ -57,8 +58,14 @@ def ballast_force_harmonics(track, vehicle, speed, n_harmonics: int = DEFAULT_HA
     return jnp.stack([harmonic(p) for p in range(p_max + 1)])
 
 
-def ballast_force(track, vehicle, speed, n_harmonics: int = DEFAULT_HARMONICS):
+@functools.partial(jax.jit, static_argnames=("n_harmonics",))
+def _ballast_force(track, vehicle, speed, n_harmonics):
+    return ballast_force_harmonics(track, vehicle, speed, n_harmonics, 1)[1]
+
+
+def ballast_force(track, vehicle, speed, *, n_harmonics: int = DEFAULT_HARMONICS):
     """Dynamic force into the ballast at ``f_s = v/l``, summed over all sleepers [N, complex
-    amplitude ``B_1``; peak ``2|B_1|``] (docs/theory.md T13).  ``speed`` [m/s]."""
-    _check_parametric("ballast_force", track, vehicle, speed, n_harmonics, "direct", True, 1, 1e-12)
-    return jax.jit(ballast_force_harmonics, static_argnums=(3, 4))(track, vehicle, speed, int(n_harmonics), 1)[1]
+    amplitude ``B_1``; peak ``2|B_1|``] (docs/theory.md T13).  ``speed`` [m/s], a scalar;
+    jit/vmap/grad-safe like :func:`parametric_response`."""
+    check_parametric("ballast_force", track, vehicle, speed, n_harmonics)
+    return _ballast_force(track, vehicle, speed, int(n_harmonics))

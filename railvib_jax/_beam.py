@@ -1,7 +1,7 @@
 """Euler-Bernoulli beam: Krylov functions and the field transfer matrix.
 
 For ``w'''' = lam w`` (``lam = k^4``) the solution with initial state
-``z(0) = (w, w', w'', w''')`` is ``z(x) = Phi(x) z(0)`` with
+``z(0) = (w, w', w'', w''')`` is ``z(x) = Phi(x) z(0)`` with (docs/theory.md, T6)
 
     Phi(x) = [[S,     T,     U,     V],
               [lam V, S,     T,     U],
@@ -15,32 +15,35 @@ and the (scaled) Krylov functions
     U = sum_j lam^j x^(4j+2) / (4j+2)!    = (cosh kx - cos kx) / (2k^2)
     V = sum_j lam^j x^(4j+3) / (4j+3)!    = (sinh kx - sin kx) / (2k^3).
 
-The power series are entire in ``lam``: no root ``k`` is chosen, ``lam = 0``
-(the static case) is an ordinary point, and for real ``lam >= 0`` every term is
-positive, so the sums have no cancellation.  With ``_N_TERMS`` terms the
-truncation error is below 1e-30 relative for ``|k x| <= 15``.
+The power series are entire in ``lam``: no root ``k`` is chosen, ``lam = 0`` (the static
+case) is an ordinary point, and for real ``lam >= 0`` every term is positive, so the sums have
+no cancellation.  They are summed by Horner's rule with :data:`N_TERMS` terms, enough for
+``|k x| <= K_X_MAX`` (one whole bay at the top of the validated range): the first omitted
+term is below ``12^64 / 64! = 1.6e-20`` of the leading one there (tests/test_green.py checks
+against the closed forms above).
 """
 
 from __future__ import annotations
 
 import math
 
-import jax
 import jax.numpy as jnp
 import numpy as np
 
-__all__ = ["krylov", "transfer_matrix", "K_X_MAX"]
+__all__ = ["krylov", "krylov_derivative", "transfer_matrix", "krylov_rows", "matrix_from_krylov", "K_X_MAX", "N_TERMS"]
 
-_N_TERMS = 24
 #: The largest |k x| for which the series (and the transfer-matrix algebra built on it)
 #: are used; the rounding error of the Floquet projectors grows like eps * exp(2 |k l|).
 K_X_MAX = 12.0
+#: Terms of each series: (K_X_MAX)^(4 N) / (4 N)! = 1.6e-20 for N = 16.
+N_TERMS = 16
 
-# Row r holds 1/(4j + r)! for j = 0.._N_TERMS-1: the Horner coefficients of S, T, U, V.
-_COEFFS = np.array(
-    [[1.0 / math.factorial(4 * j + r) for j in range(_N_TERMS)] for r in range(4)], dtype=np.float64
-)
+# Row r holds 1/(4j + r)! for j = 0..N_TERMS-1: the Horner coefficients of S, T, U, V.
+_COEFFS = np.array([[1.0 / math.factorial(4 * j + r) for j in range(N_TERMS)] for r in range(4)], dtype=np.float64)
 assert np.all(np.isfinite(_COEFFS)) and _COEFFS[0, 0] == 1.0
+assert K_X_MAX ** (4 * N_TERMS) / math.factorial(4 * N_TERMS) < 1e-19
+# d/dlam: row r holds (j + 1)/(4j + 4 + r)!, the series of x^-(r+4) dF_r/dlam.
+_DCOEFFS = np.array([[(j + 1.0) / math.factorial(4 * j + 4 + r) for j in range(N_TERMS)] for r in range(4)], dtype=np.float64)
 
 
 def krylov(lam, x):
@@ -54,12 +57,38 @@ def krylov(lam, x):
         Tuple of four complex arrays: S [-], T [m], U [m^2], V [m^3].
     """
     x = jnp.asarray(x)
-    t = (lam * x**4)[None, ...]  # leading axis for the four series, explicit ranks
-    shape = (4,) + (1,) * (t.ndim - 1)
-    coeffs = jnp.asarray(_COEFFS[:, ::-1].T.copy()).reshape((_N_TERMS,) + shape)  # highest power first
-    # Horner as a rolled loop: the same arithmetic, a much smaller program to compile.
-    acc = jax.lax.fori_loop(1, _N_TERMS, lambda j, acc: acc * t + coeffs[j], jnp.broadcast_to(coeffs[0], t.shape[:0] + shape) * jnp.ones_like(t))
+    t = lam * x**4
+    # Unrolled Horner (16 terms): one fused loop on the CPU, cheap to differentiate.
+    acc = [jnp.full_like(t, _COEFFS[r, -1]) for r in range(4)]
+    for j in range(N_TERMS - 2, -1, -1):
+        acc = [a * t + _COEFFS[r, j] for r, a in enumerate(acc)]
     return acc[0], x * acc[1], x**2 * acc[2], x**3 * acc[3]
+
+
+def krylov_derivative(lam, x):
+    """``d(S, T, U, V)/dlam`` at ``x`` [m^4, m^5, m^6, m^7]: the series differentiated term by term."""
+    x = jnp.asarray(x)
+    t = lam * x**4
+    acc = [jnp.full_like(t, _DCOEFFS[r, -1]) for r in range(4)]
+    for j in range(N_TERMS - 2, -1, -1):
+        acc = [a * t + _DCOEFFS[r, j] for r, a in enumerate(acc)]
+    x4 = x**4
+    return x4 * acc[0], x4 * x * acc[1], x4 * x**2 * acc[2], x4 * x**3 * acc[3]
+
+
+def krylov_rows(lam, s, t, u, v):
+    """``Phi`` as a nested list of rows (see :mod:`._linalg`) from the Krylov functions at ``x``.
+
+    ``Phi(-x)`` is ``krylov_rows(lam, s, -t, u, -v)`` (S, U even and T, V odd in x).
+    """
+    lv, lu, lt = lam * v, lam * u, lam * t
+    return [[s, t, u, v], [lv, s, t, u], [lu, lv, s, t], [lt, lu, lv, s]]
+
+
+def matrix_from_krylov(lam, s, t, u, v):
+    """``Phi`` (4x4 in the last two axes) from the Krylov functions at ``x``."""
+    rows = krylov_rows(lam, s, t, u, v)
+    return jnp.stack([jnp.stack(jnp.broadcast_arrays(*row), axis=-1) for row in rows], axis=-2)
 
 
 def transfer_matrix(lam, x):
@@ -67,12 +96,4 @@ def transfer_matrix(lam, x):
 
     Maps ``(w, w', w'', w''')`` at 0 to the same at ``x``. ``Phi(-x) = Phi(x)^-1``.
     """
-    s, t, u, v = krylov(lam, x)
-    lv, lu, lt = lam * v, lam * u, lam * t
-    rows = [
-        jnp.stack([s, t, u, v], axis=-1),
-        jnp.stack([lv, s, t, u], axis=-1),
-        jnp.stack([lu, lv, s, t], axis=-1),
-        jnp.stack([lt, lu, lv, s], axis=-1),
-    ]
-    return jnp.stack(rows, axis=-2)
+    return matrix_from_krylov(lam, *krylov(lam, x))

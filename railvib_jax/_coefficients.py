@@ -1,36 +1,112 @@
-"""Fourier coefficients of the point receptance through a sleeper bay.
+"""Fourier coefficients of the point receptance through a sleeper bay, in closed form.
 
-    a_n(w) = (1/l) int_0^l G_w(x|x) exp(+i k_n x) dx,   k_n = 2 pi n / l
-           = (2/l) int_0^{l/2} G_w(x|x) cos(k_n x) dx    (bay symmetry G(x|x) = G(l-x|l-x))
+    a_n(w) = (1/l) int_0^l G_w(x|x) exp(+i k_n x) dx,   k_n = 2 pi n / l      (T10)
 
-(Nordborg, eqs. 4-7, low-velocity limit).  ``G_w(x|x)`` is an entire function of
-``x`` inside the bay (a bilinear form in Krylov functions), so Gauss-Legendre
-quadrature on the half bay converges geometrically; the default node count is
-chosen from the measured convergence (tests/test_coefficients.py).
+(Nordborg, eqs. 4-7, low-velocity limit).  Inside the bay ``alpha(x) = G(x|x) =
+phi0(x) . E_d . phi3(-x) / EI*`` is a sum of products of two solutions of ``w'''' = lam w``,
+so it solves the constant-coefficient equation whose characteristic roots are the sums of
+two of ``k, -k, ik, -ik``:
+
+    Q(D) alpha = 0,   Q(s) = s (s^4 - 16 lam) (s^4 + 4 lam) = s^9 - 12 lam s^5 - 64 lam^2 s.
+
+Integrating ``exp(-p x) Q(D) alpha`` by parts over the bay with ``p = -i k_n`` (so
+``exp(-p l) = 1``) and using the bay symmetry ``alpha(l - x) = alpha(x)`` (odd derivatives
+change sign between the two ends; ``alpha'(0+) = 0``) leaves only the odd derivatives of
+``alpha`` at ``0+`` (docs/theory.md, T10a):
+
+    a_n = (2/l) [P^2 alpha_3 + P alpha_5 + alpha_7 - 12 lam alpha_3] / ((P^2 - 16 lam)(P^2 + 4 lam)),
+    P = -k_n^2,   n != 0,
+
+and the derivatives are read off the projector: with ``Phi^(j)(0) = B^j`` (``B`` the companion
+matrix, ``B^4 = lam I``),
+
+    alpha_m = sum_j C(m, j) (-1)^(m-j) lam^(floor(j/4) + floor((m-j)/4)) E_d[j mod 4, 3 - (m-j) mod 4] / EI*.
+
+The bay mean ``a_0`` follows from the Green (Lagrange) identity for ``w'''' = lam w``,
+``int u w dx = -[u''' w_lam - u'' w_lam' + u' w_lam'' - u w_lam''']`` (``w_lam = dw/dlam``),
+over the half bay:
+
+    a_0 = (2 / (l EI*)) tr(E_d Phi(-l/2) dPhi(l/2)/dlam)                                   (T10b)
+
+No quadrature, no root ``k``: both forms are entire in ``lam`` (``w = 0`` is an ordinary
+point).  Rounding: ``a_0`` grows like ``eps exp(|k| l)`` (half bay), ``a_n`` like
+``eps / |P^2 - 16 lam|`` relative to ``|16 lam|`` near ``k_n = 2k`` (``k l = n pi``, the
+pinned-pinned condition), which the rail loss keeps above ``eta_r``: about 1e-13 relative for
+Table 1 at f_pp.  The Gauss-Legendre quadrature of (T10), the former method, is kept as
+``method="quadrature"`` and checks the closed form in tests/test_coefficients.py.
 """
 
 from __future__ import annotations
 
 import functools
+from math import comb
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
-from . import _green
-from ._checks import check_inputs
+from . import _checks, _green
+from . import _linalg as la
+from ._beam import krylov, krylov_derivative, krylov_rows
 
-__all__ = ["receptance_coefficients", "default_nodes"]
+__all__ = ["receptance_coefficients", "default_nodes", "coefficients_scalar", "half_coefficients_scalar", "quadrature_coefficients_scalar", "METHODS"]
+
+METHODS = ("closed", "quadrature")
 
 
 def default_nodes(n_max: int) -> int:
-    """Gauss-Legendre nodes on the half bay for harmonics up to ``n_max``.
+    """Gauss-Legendre nodes on the half bay for ``method="quadrature"`` up to ``n_max``.
 
     Measured (tests/test_coefficients.py): on Table 1 up to 2.5 kHz, 12 nodes give
     ``a_0..a_6`` to 1e-14 of ``|a_0|``, and ``a_0..a_10`` need 22 nodes (2e-15; 18 nodes:
     5e-10); the default is ``12 + n_max``.
     """
     return 12 + int(n_max)
+
+
+def _derivative_at_support(lam, e_d, m: int):
+    """``EI* alpha^(m)(0+)`` from the projector (the gather formula in the module docstring)."""
+    total = 0.0
+    for j in range(m + 1):
+        i = m - j
+        total = total + comb(m, j) * (-1) ** i * lam ** (j // 4 + i // 4) * e_d[j % 4][3 - i % 4]
+    return total
+
+
+def _bay_mean(lam, e_d, half):
+    """``EI* (1/half) int_0^half alpha dx`` by the Green identity (T10b); ``e_d`` nested lists."""
+    s, t, u, v = krylov(lam, half)
+    ds, dt, du, dv = krylov_derivative(lam, half)
+    # d/dlam of Phi(half): the Krylov derivatives, plus the explicit lam of the lower rows.
+    d_phi = la.add(krylov_rows(lam, ds, dt, du, dv), _lam_part(s, t, u, v))
+    phi_minus = krylov_rows(lam, s, -t, u, -v)  # Phi(-half) = Phi(half)^-1
+    return la.trace_product(e_d, phi_minus, d_phi) / half
+
+
+def _lam_part(s, t, u, v):
+    """``d Phi / d lam`` at fixed Krylov values: the entries that carry a factor lam."""
+    z = jnp.zeros_like(s)
+    return [[z, z, z, z], [v, z, z, z], [u, v, z, z], [t, u, v, z]]
+
+
+def half_coefficients_scalar(track, omega, n_max: int):
+    """``a_0..a_n_max(omega)`` [m/N] at one scalar ``omega`` [rad/s] (``a_-n = a_n``), closed form."""
+    bay = _green.one_bay(track, omega)
+    lam = bay.lam
+    l = track.sleeper_spacing
+    e_d = _green.decaying_projector(bay)
+    d3, d5, d7 = (_derivative_at_support(lam, e_d, m) for m in (3, 5, 7))
+    p = -((2.0 * np.pi * np.arange(1, n_max + 1)) ** 2) / l**2  # P = -k_n^2, n = 1..n_max
+    num = p * p * d3 + p * d5 + d7 - 12.0 * lam * d3
+    den = (p * p - 16.0 * lam) * (p * p + 4.0 * lam)
+    a_0 = _bay_mean(lam, e_d, 0.5 * l)
+    return jnp.concatenate([a_0[None], (2.0 / l) * num / den]) / bay.bending
+
+
+def coefficients_scalar(track, omega, n_max: int):
+    """``a_{-n_max..n_max}(omega)`` [m/N] at one scalar ``omega`` [rad/s], closed form (T10a, T10b)."""
+    half = half_coefficients_scalar(track, omega, n_max)
+    return jnp.concatenate([half[:0:-1], half])
 
 
 @functools.lru_cache(maxsize=None)
@@ -40,24 +116,31 @@ def _gauss_legendre(n_nodes: int):
     return 0.5 * (nodes + 1.0), 0.5 * weights  # on [0, 1]
 
 
-def _coefficients_scalar(track, omega, n_max: int, n_nodes: int):
+def quadrature_coefficients_scalar(track, omega, n_max: int, n_nodes: int):
+    """(T10) by Gauss-Legendre quadrature of ``G(x|x)`` on the half bay (``n_nodes`` nodes)."""
     half = 0.5 * track.sleeper_spacing
     u, wts = _gauss_legendre(n_nodes)
-    x = half * u
     ops = _green.bay_operators(track, omega)
-    alpha = jax.vmap(lambda xi: _green.point_receptance_scalar(ops, xi))(x)
+    alpha = jax.vmap(lambda xi: _green.point_receptance_scalar(ops, xi))(half * u)
     n = np.arange(-n_max, n_max + 1)
-    cos = jnp.cos(2.0 * np.pi * n[:, None] * u[None, :] * 0.5)  # k_n x = pi n u
-    return (cos * wts[None, :]) @ alpha  # (2/l) * half * sum w alpha cos = sum w alpha cos
+    cos = np.cos(np.pi * n[:, None] * u[None, :]) * wts[None, :]  # k_n x = pi n u
+    return jnp.asarray(cos) @ alpha
 
 
-@functools.partial(jax.jit, static_argnames=("n_max", "n_nodes"))
-def _coefficients(track, omega, n_max, n_nodes):
-    fn = functools.partial(_coefficients_scalar, track, n_max=n_max, n_nodes=n_nodes)
+@functools.partial(jax.jit, static_argnames=("n_max", "method", "n_nodes"))
+def _coefficients(track, omega, n_max, method, n_nodes):
+    omega = _checks.traced(omega, jnp.abs(omega) <= _checks.max_omega(track), _RANGE_MESSAGE)
+    if method == "closed":
+        fn = functools.partial(coefficients_scalar, track, n_max=n_max)
+    else:
+        fn = functools.partial(quadrature_coefficients_scalar, track, n_max=n_max, n_nodes=n_nodes)
     return jnp.vectorize(fn, signature="()->(n)")(omega)
 
 
-def receptance_coefficients(track, omega, n_max: int, n_nodes: int | None = None):
+_RANGE_MESSAGE = "receptance_coefficients: |omega| is above the validated range of the track (railvib_jax.max_frequency) or not finite"
+
+
+def receptance_coefficients(track, omega, n_max: int, *, method: str = "closed", n_nodes: int | None = None):
     """Fourier coefficients ``a_{-n_max..n_max}(omega)`` of the point receptance [m/N].
 
     ``G_w(x|x) = sum_n a_n exp(-i k_n x)`` (Nordborg eq. 4, low-velocity limit),
@@ -67,8 +150,9 @@ def receptance_coefficients(track, omega, n_max: int, n_nodes: int | None = None
         track: the track.
         omega: angular frequency [rad/s], any shape.
         n_max: highest harmonic (static int >= 0).
-        n_nodes: Gauss-Legendre nodes on the half bay (static); default
-            :func:`default_nodes`.
+        method: ``"closed"`` (default: exact closed form, docs/theory.md T10a-b) or
+            ``"quadrature"`` (Gauss-Legendre on the half bay, the reference).
+        n_nodes: quadrature nodes for ``method="quadrature"`` (default :func:`default_nodes`).
 
     Returns:
         complex128 array of shape ``omega.shape + (2 n_max + 1,)`` [m/N].
@@ -80,11 +164,14 @@ def receptance_coefficients(track, omega, n_max: int, n_nodes: int | None = None
         >>> round(float(a[2].real) * 1e12, 2)  # a_1(0) [1e-12 m/N]; the paper: about -82.5
         -82.42
     """
-    if not isinstance(n_max, (int, np.integer)) or isinstance(n_max, bool) or n_max < 0:
-        raise ValueError(f"receptance_coefficients: n_max={n_max!r} must be an integer >= 0")
-    if n_nodes is None:
-        n_nodes = default_nodes(int(n_max))
-    if not isinstance(n_nodes, (int, np.integer)) or isinstance(n_nodes, bool) or n_nodes < 1:
-        raise ValueError(f"receptance_coefficients: n_nodes={n_nodes!r} must be an integer >= 1")
-    check_inputs("receptance_coefficients", track, omega)
-    return _coefficients(track, omega, int(n_max), int(n_nodes))
+    name = "receptance_coefficients"
+    n_max = _checks.integer(name, "n_max", n_max, 0, 1000)
+    _checks.one_of(name, "method", method, METHODS)
+    n_nodes = default_nodes(n_max) if n_nodes is None else _checks.integer(name, "n_nodes", n_nodes, 1, 4096)
+    _checks.check_track(name, track, unbatched=False)
+    _checks.check_frequency(name, track, omega)
+    return _coefficients(track, omega, n_max, method, n_nodes if method == "quadrature" else 0)
+
+
+def _coefficients_scalar(track, omega, n_max, n_nodes=None):  # transitional alias (modulation split in progress)
+    return coefficients_scalar(track, omega, n_max)

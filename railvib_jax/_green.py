@@ -36,10 +36,11 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-from ._beam import krylov, transfer_matrix
+from . import _linalg as la
+from ._beam import krylov, krylov_rows
 from ._supports import hysteretic, support_receptance_scalar
 
-__all__ = ["FloquetWaves", "bay_operators", "green_scalar", "point_receptance_scalar", "LIMITING_LOSS"]
+__all__ = ["FloquetWaves", "OneBay", "one_bay", "decaying_projector", "bay_operators", "green_scalar", "point_receptance_scalar", "LIMITING_LOSS"]
 
 #: Rail loss factor used in place of an exact zero, so that a track with every loss set to zero
 #: still has a unique outgoing (decaying) wave in its pass bands: the limiting-absorption
@@ -96,37 +97,66 @@ def rail_lambda(track, omega):
     return track.rail_mass_per_length * omega**2 / bending, bending
 
 
-def bay_operators(track, omega) -> BayOperators:
-    """Floquet waves and spectral projectors of the one-bay map at one frequency."""
+class OneBay(NamedTuple):
+    """The one-bay map at one frequency, as scalars and small matrices (:mod:`._linalg` lists)."""
+
+    lam: jax.Array  # k^4 [1/m^4]
+    bending: jax.Array  # EI* [N m^2]
+    c: tuple  # (c_1, c_2): cosh(gamma) of the two wave types, the roots of (T7)
+    mu: tuple  # (mu_1, mu_2): multipliers of the waves decaying towards +x, |mu| <= 1
+    decaying: tuple  # (E_1, E_2): projectors on the right-decaying waves (T8), nested lists
+    type_projector: list  # F_1 = E_1 + E_g1, the projector on both waves of type 1 (F_2 = I - F_1)
+
+
+def one_bay(track, omega) -> OneBay:
+    """The Floquet waves and their right-decaying projectors at one frequency (T7, T8).
+
+    One Krylov evaluation at ``x = l`` gives ``Phi(l)`` and ``Phi(-l)``; ``P = J Phi(l)`` and
+    ``P^-1 = Phi(-l) J^-1`` are a row and a column update, and the projectors need a single
+    4x4 product ``P F_1`` (``F_2 = I - F_1``).  Element-wise throughout (:mod:`._linalg`).
+    """
     lam, bending = rail_lambda(track, omega)
     alpha = support_receptance_scalar(track, omega)
-    l = track.sleeper_spacing
-    s, t, u, v = krylov(lam, l)
-    # Dispersion quadratic c^2 - b c + d = 0 (physics.md section 2, in Krylov form).
+    s, t, u, v = krylov(lam, track.sleeper_spacing)
+    # Dispersion quadratic c^2 - b c + d = 0 (T7, in Krylov form).
     inv = 1.0 / (2.0 * bending * alpha)
     b = 2.0 * s - v * inv
     d = s * s - lam * u * u + (t * u - v * s) * inv
-    c = jnp.stack(_stable_quadratic_roots(b, d))
-    mu = _decaying_multiplier(c)
+    c1, c2 = _stable_quadratic_roots(b, d)
+    mu1, mu2 = _decaying_multiplier(c1), _decaying_multiplier(c2)
 
-    eye = jnp.eye(4, dtype=jnp.complex128)
-    jump = eye.at[3, 0].add(-1.0 / (alpha * bending))
-    jump_inv = eye.at[3, 0].add(1.0 / (alpha * bending))
-    p = jump @ transfer_matrix(lam, l)
-    p_inv = transfer_matrix(lam, -l) @ jump_inv
-    cmat = 0.5 * (p + p_inv)
+    g = 2.0 * inv  # 1 / (alpha EI*): the jump of w''' per unit w at a support
+    p = krylov_rows(lam, s, t, u, v)
+    p[3] = [x - g * y for x, y in zip(p[3], p[0])]  # J Phi(l), J = I - g e3 e0^T
+    p_inv = krylov_rows(lam, s, -t, u, -v)
+    p_inv = [[row[0] + g * row[3]] + row[1:] for row in p_inv]  # Phi(-l) J^-1
+    eye = la.identity(4, s)
+    f1 = la.scale(la.add(la.add(p, p_inv, 0.5, 0.5), eye, 1.0, -c2), 1.0 / (c1 - c2))  # (C - c2 I)/(c1 - c2)
+    pf1 = la.matmul(p, f1)
+    beta1, beta2 = 1.0 / (mu1 - 1.0 / mu1), 1.0 / (mu2 - 1.0 / mu2)
+    e1 = la.add(pf1, f1, beta1, -beta1 / mu1)  # (P - I/mu1) F1 / (mu1 - 1/mu1)
+    f2 = la.add(eye, f1, 1.0, -1.0)
+    e2 = la.add(la.add(p, pf1, 1.0, -1.0), f2, beta2, -beta2 / mu2)  # (P - I/mu2) F2 / (mu2 - 1/mu2)
+    return OneBay(lam, bending, (c1, c2), (mu1, mu2), (e1, e2), f1)
 
-    def projector(j):
-        other = c[1 - j]
-        f = (cmat - other * eye) / (c[j] - other)
-        e = (p - eye / mu[j]) @ f / (mu[j] - 1.0 / mu[j])
-        return e, f - e
 
-    (e1, g1), (e2, g2) = projector(0), projector(1)
-    # Order the waves (and their projectors) least decaying first.
-    order = jnp.where(jnp.abs(mu[1]) > jnp.abs(mu[0]), jnp.array([1, 0]), jnp.array([0, 1]))
-    waves = FloquetWaves(gamma=jnp.log(mu)[order], multiplier=mu[order], cosh_gamma=c[order])
-    return BayOperators(lam, bending, jnp.stack([e1, e2])[order], jnp.stack([g1, g2])[order], waves)
+def decaying_projector(bay: OneBay):
+    """``E_d = E_1 + E_2`` (nested lists): the state just right of a unit load is ``E_d e3 / EI*``."""
+    return la.add(*bay.decaying)
+
+
+def bay_operators(track, omega) -> BayOperators:
+    """Floquet waves and spectral projectors of the one-bay map at one frequency, as arrays
+    ordered least-decaying wave first (T7, T8; :func:`one_bay`)."""
+    bay = one_bay(track, omega)
+    e = jnp.stack([la.to_array(m) for m in bay.decaying])
+    f1 = la.to_array(bay.type_projector)
+    f = jnp.stack([f1, jnp.eye(4, dtype=f1.dtype) - f1])
+    mu, c = jnp.stack(bay.mu), jnp.stack(bay.c)
+    swap = jnp.abs(mu[1]) > jnp.abs(mu[0])
+    order = lambda a: jnp.where(swap, a[::-1], a)  # noqa: E731  (least decaying first)
+    waves = FloquetWaves(gamma=order(jnp.log(mu)), multiplier=order(mu), cosh_gamma=order(c))
+    return BayOperators(bay.lam, bay.bending, order(e), order(f - e), waves)
 
 
 def _row0(lam, y):
@@ -170,4 +200,5 @@ def point_receptance_scalar(ops: BayOperators, x):
     """``G(x|x)`` [m/N] for ``0 <= x < l`` from precomputed bay operators."""
     e_d = ops.decaying[0] + ops.decaying[1]
     s, t, u, v = krylov(ops.lam, x)  # one evaluation serves phi0(x) and phi3(-x)
-    return jnp.stack([s, t, u, v]) @ e_d @ jnp.stack([-v, u, -t, s]) / ops.bending
+    row, col = jnp.stack([s, t, u, v]), jnp.stack([-v, u, -t, s])
+    return jnp.sum(row[:, None] * e_d * col[None, :]) / ops.bending

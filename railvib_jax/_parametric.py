@@ -3,12 +3,16 @@
 A vehicle with static load ``P`` and contact-point dynamic stiffness ``D(w) = 1/alpha_veh``
 rolls at speed ``v`` over the periodically supported rail.  The rail displacement at the
 contact point is ``y_v(t) = sum_m x_m exp(-i W_m t)``, ``W_m = 2 pi m v / l``, and
-(Nordborg eq. 15, y upwards)
+(Nordborg eq. 15, y upwards; docs/theory.md section 6)
 
     x_m = - sum_n a_{m-n}(W_n) D(W_n) x_n  -  P a_m(0),      m, n = -N..N,
 
 i.e. ``x = A x + b``.  The dynamic contact force on the rail at harmonic ``n`` is
 ``F_n = -D(W_n) x_n`` and the wheel displacement ``x_n + F_n / k_H``.
+
+The coefficients are the closed-form ``a_j`` of :mod:`._coefficients` (no quadrature): the
+static row ``a_j(0)`` depends on the track alone, so under ``vmap`` over speeds it is computed
+once per track, and each speed needs the bay operators at ``W_1..W_N`` only.
 """
 
 from __future__ import annotations
@@ -20,11 +24,10 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ._checks import check_inputs, max_frequency
-from ._coefficients import _coefficients_scalar, default_nodes
-from ._precision import is_concrete
+from . import _checks
+from . import _linalg as la
+from ._coefficients import half_coefficients_scalar
 from ._velocity import default_kappa_nodes, moving_coefficients_scalar
-from .tracks import Track
 
 __all__ = [
     "ParametricResponse",
@@ -32,12 +35,16 @@ __all__ = [
     "sleeper_passing_amplitude",
     "DEFAULT_HARMONICS",
     "NEAR_SINGULAR_MARGIN",
+    "SOLVERS",
 ]
 
-#: Harmonics N (m = -N..N) kept by default: 2|x_1| differs by < 1e-6 (relative) from N = 10
-#: for every track of the seed's Figs. 6-13 at f_s = 5-150 Hz (measured worst case: N = 3:
-#: 3.4e-5, N = 4: 2.0e-6, N = 5: 4.3e-7; tests/test_parametric.py).
-DEFAULT_HARMONICS = 5
+#: Harmonics N (m = -N..N) kept by default.  Accuracy (tests/test_parametric.py, measured
+#: against N = 12 for every track of the seed's Figs. 6-13, rigid 600 kg wheel, f_s = 5-150 Hz):
+#: worst relative change of 2|x_1|: N = 3: 3.4e-5, N = 4: 2.0e-6, N = 5: 4.3e-7.  The default
+#: accuracy is 1e-5 relative on 2|x_1|, so N = 4.
+DEFAULT_HARMONICS = 4
+#: The stated default accuracy: relative error of 2|x_1| from the truncation (see above).
+DEFAULT_ACCURACY = 1e-5
 
 #: ``near_singular`` is set when an eigenvalue of A lies within this distance of 1, i.e. when
 #: the truncated system amplifies by more than 1/margin = 1000 (a resonance with Q > 1000,
@@ -57,11 +64,12 @@ class ParametricResponse(NamedTuple):
         contact_force: complex dynamic contact force on the rail ``F_m = -D(W_m) x_m`` [N],
             m = 1..N (peak amplitude ``2 |F_m|``).
         frequencies_hz: ``m f_s`` for m = 1..N [Hz].
-        spectral_radius: max |eigenvalue| of A [-] (the iteration converges iff < 1).
+        spectral_radius: max |eigenvalue| of A [-] (the iteration converges iff < 1);
+            ``None`` unless ``diagnostics=True`` or ``solver="iteration"``.
         singularity_margin: ``min |1 - eigenvalue of A|`` [-]; 1/margin bounds the
-            amplification of the truncated system.
+            amplification of the truncated system (``None`` without diagnostics).
         near_singular: ``singularity_margin < NEAR_SINGULAR_MARGIN`` (parametric
-            instability of the truncated system).
+            instability of the truncated system; ``None`` without diagnostics).
         iterations: iterations used by the ``iteration`` solver (0 otherwise).
         converged: the solver's convergence test passed (always True for ``direct`` and
             ``three-term``).
@@ -72,159 +80,204 @@ class ParametricResponse(NamedTuple):
     wheel_amplitude: jax.Array
     contact_force: jax.Array
     frequencies_hz: jax.Array
-    spectral_radius: jax.Array
-    singularity_margin: jax.Array
-    near_singular: jax.Array
+    spectral_radius: jax.Array | None
+    singularity_margin: jax.Array | None
+    near_singular: jax.Array | None
     iterations: jax.Array
     converged: jax.Array
 
 
-def _coefficient_table(track, omegas, n_coef, low_velocity, speed, n_nodes, n_kappa):
-    """a_j(W_n) for j = -n_coef..n_coef at W_n >= 0 (n = 0..N), shape (N+1, 2 n_coef + 1)."""
-    if low_velocity:
-        fn = functools.partial(_coefficients_scalar, track, n_max=n_coef, n_nodes=n_nodes)
-    else:
-        fn = functools.partial(moving_coefficients_scalar, track, speed=speed, n_max=n_coef, n_kappa=n_kappa)
-    return jax.vmap(fn)(omegas)
+def coefficient_table(track, speed, n_harmonics: int, low_velocity: bool = True, n_kappa: int = 0):
+    """``(a_j(0), a_j(W_n))``: the static row (2 (2N) + 1,) and the rows n = 1..N [m/N].
 
-
-def _solve(track, vehicle, speed, n_harmonics, solver, low_velocity, max_iterations, tolerance, n_nodes, n_kappa, diagnostics=True):
+    ``j = -2N..2N``; ``a_j(W_n)`` is the low-velocity coefficient (T10) or, with
+    ``low_velocity=False``, the moving-point one at ``speed`` (T12).
+    """
     n = n_harmonics
-    l = track.sleeper_spacing
-    w1 = 2.0 * jnp.pi * speed / l
-    m = np.arange(-n, n + 1)
-    omegas = w1 * np.arange(0, n + 1)
-    table = _coefficient_table(track, omegas, 2 * n, low_velocity, speed, n_nodes, n_kappa)  # (N+1, 4N+1)
-    # a_j(-W) = conj(a_-j(W)) (real-valued time signals; a_j = a_-j only in the low-velocity limit).
-    full = jnp.concatenate([jnp.conj(table[:0:-1, ::-1]), table], axis=0)  # rows n = -N..N
-    static = table[0]  # a_j(0), j = -2N..2N
-    d = jax.vmap(vehicle.dynamic_stiffness)(w1 * m)  # D(W_n)
-    # A[m, n] = -a_{m-n}(W_n) D(W_n); column index n, a index (m - n) + 2N.
-    idx = (m[:, None] - m[None, :]) + 2 * n
-    a_mn = full[np.broadcast_to(np.arange(2 * n + 1)[None, :], idx.shape), idx]
-    amat = -a_mn * d[None, :]
-    b = -vehicle.static_load * static[2 * n - n : 2 * n + n + 1]
-    eye = jnp.eye(2 * n + 1, dtype=amat.dtype)
-    if diagnostics:
-        eig = jnp.linalg.eigvals(amat)
-        spectral_radius = jnp.max(jnp.abs(eig))
-        margin = jnp.min(jnp.abs(1.0 - eig))
-    else:  # the eigenvalues cost more to compile and differentiate than the solve itself
-        spectral_radius = margin = jnp.array(jnp.nan)
-    iterations = jnp.array(0)
-    converged = jnp.array(True)
-    if solver == "direct":
-        x = jnp.linalg.solve(eye - amat, b)
-    elif solver == "iteration":
-        # Nordborg: x^{k+1} = A x^k + b from x^0 = b, stopped when the update falls below
-        # tolerance * |x| (a fixed-length scan, so it is reverse-differentiable).
-        def step(carry, _):
-            x, done, count = carry
-            new = amat @ x + b
-            size = jnp.linalg.norm(new)
-            small = jnp.isfinite(size) & (jnp.linalg.norm(new - x) <= tolerance * size)
-            x = jnp.where(done, x, new)
-            count = jnp.where(done, count, count + 1)
-            return (x, done | small, count), None
+    w1 = 2.0 * jnp.pi * speed / track.sleeper_spacing
+    if low_velocity:  # a_-j = a_j: only j >= 0 is computed, mirrored here
+        mirror = lambda half: jnp.concatenate([half[..., :0:-1], half], axis=-1)  # noqa: E731
+        static = mirror(half_coefficients_scalar(track, 0.0, 2 * n))  # independent of speed: hoisted by vmap
+        rows = mirror(jax.vmap(lambda m: half_coefficients_scalar(track, m * w1, 2 * n))(jnp.arange(1.0, n + 1.0)))
+    else:
+        fn = lambda w: moving_coefficients_scalar(track, w, speed, 2 * n, n_kappa)  # noqa: E731
+        static = fn(0.0 * w1)
+        rows = jax.vmap(lambda m: fn(m * w1))(jnp.arange(1.0, n + 1.0))
+    return static, rows
 
-        (x, converged, iterations), _ = jax.lax.scan(step, (b, jnp.array(False), jnp.array(0)), None, length=max_iterations)
-        converged = converged & (spectral_radius < 1.0)
-    else:  # three-term closed form, seed eq. 17: x_1 = -P a_1(0) / (1 + a_0(W_1) D(W_1))
-        x1 = -vehicle.static_load * static[2 * n + 1] / (1.0 + table[1, 2 * n] * d[n + 1])
-        x0 = -vehicle.static_load * static[2 * n]
-        x = jnp.zeros(2 * n + 1, dtype=amat.dtype).at[n].set(x0).at[n + 1].set(x1).at[n - 1].set(jnp.conj(x1))
+
+def system(track, vehicle, speed, n_harmonics: int, low_velocity: bool = True, n_kappa: int = 0):
+    """``(A, b, D)`` of ``x = A x + b`` (seed eq. 15): A [-] (2N+1, 2N+1), b [m], ``D(W_m)`` [N/m].
+
+    A is returned as nested lists (:mod:`._linalg`), ``A[m][n]`` for m, n = -N..N at index N + m.
+    """
+    n = n_harmonics
+    static, rows = coefficient_table(track, speed, n, low_velocity, n_kappa)
+    w1 = 2.0 * jnp.pi * speed / track.sleeper_spacing
+    d = jax.vmap(vehicle.dynamic_stiffness)(w1 * np.arange(-n, n + 1))  # D(W_n)
+
+    def coefficient(j, k):  # a_j(W_k), j = -2N..2N; a_j(-W) = conj(a_-j(W)) (real time signals)
+        if k == 0:
+            return static[j + 2 * n]
+        if k > 0:
+            return rows[k - 1, j + 2 * n]
+        return jnp.conj(rows[-k - 1, -j + 2 * n])
+
+    amat = [[-coefficient(i - k, k) * d[k + n] for k in range(-n, n + 1)] for i in range(-n, n + 1)]
+    b = -vehicle.static_load * static[n : 3 * n + 1]
+    return amat, b, d
+
+
+def _eigen_diagnostics(amat):
+    eig = jnp.linalg.eigvals(amat)
+    return jnp.max(jnp.abs(eig)), jnp.min(jnp.abs(1.0 - eig))
+
+
+def _iterate(amat, b, max_iterations, tolerance):
+    """The seed's ``x^{k+1} = A x^k + b`` from ``x^0 = b``, stopped when the update falls below
+    ``tolerance * |x|`` (a fixed-length scan, so it is reverse-differentiable)."""
+
+    def step(carry, _):
+        x, done, count = carry
+        new = amat @ x + b
+        size = jnp.linalg.norm(new)
+        small = jnp.isfinite(size) & (jnp.linalg.norm(new - x) <= tolerance * size)
+        return (jnp.where(done, x, new), done | small, jnp.where(done, count, count + 1)), None
+
+    (x, converged, iterations), _ = jax.lax.scan(step, (b, jnp.array(False), jnp.array(0)), None, length=max_iterations)
+    return x, converged, iterations
+
+
+def _traced_checks(track, vehicle, speed, n_harmonics):
+    """Speed finite and > 0, every harmonic ``N f_s`` inside the valid range (survives tracing)."""
+    top_hz = n_harmonics * speed / track.sleeper_spacing
+    limit_hz = jnp.minimum(_checks.max_frequency(track), vehicle.max_frequency_hz())
+    ok = jnp.isfinite(speed) & (speed > 0) & (top_hz <= limit_hz)
+    return _checks.traced(
+        speed,
+        ok,
+        f"parametric_response: speed must be finite and > 0 m/s, and n_harmonics={n_harmonics} times the "
+        "sleeper-passing frequency speed/sleeper_spacing must stay within the valid range of the track "
+        "(railvib_jax.max_frequency) and of the vehicle",
+    )
+
+
+def solve(track, vehicle, speed, n_harmonics, solver="direct", low_velocity=True, diagnostics=False,
+          max_iterations=200, tolerance=1e-12, n_kappa=0) -> ParametricResponse:
+    """The kernel of :func:`parametric_response` for one speed (pure; no eager checks)."""
+    n = n_harmonics
+    speed = _traced_checks(track, vehicle, speed, n)
+    rows, b, d = system(track, vehicle, speed, n, low_velocity, n_kappa)
+    radius = margin = near = None
+    if solver == "direct":
+        # D(0) = 0 (a vehicle adds no static stiffness), so x_0 does not enter the other rows, and
+        # x_-m = conj(x_m): solve for x_1..x_N from rows m = 1..N (A[m][n] x_n + A[m][-n] conj(x_n)).
+        xs = la.solve_conjugate_linear(
+            [[rows[n + i][n + j] for j in range(1, n + 1)] for i in range(1, n + 1)],
+            [[rows[n + i][n - j] for j in range(1, n + 1)] for i in range(1, n + 1)],
+            [b[n + i] for i in range(1, n + 1)],
+        )
+        x0 = b[n] + sum(rows[n][n + j] * xs[j - 1] + rows[n][n - j] * jnp.conj(xs[j - 1]) for j in range(1, n + 1))
+        x = jnp.stack([jnp.conj(v) for v in xs[::-1]] + [x0] + xs)
+    amat = la.to_array(rows) if solver != "direct" or diagnostics else None
+    if diagnostics or solver == "iteration":
+        radius, margin = _eigen_diagnostics(amat)
+        near = margin < NEAR_SINGULAR_MARGIN
+    iterations, converged = jnp.array(0), jnp.array(True)
+    if solver == "iteration":
+        x, converged, iterations = _iterate(amat, b, max_iterations, tolerance)
+        converged = converged & (radius < 1.0)
+    elif solver == "three-term":  # closed form, seed eq. 17: x_1 = -P a_1(0) / (1 + a_0(W_1) D(W_1))
+        x1 = b[n + 1] / (1.0 - amat[n + 1, n + 1])
+        x = jnp.zeros(2 * n + 1, dtype=amat.dtype).at[n].set(b[n]).at[n + 1].set(x1).at[n - 1].set(jnp.conj(x1))
     pos = x[n + 1 :]
     force = -d[n + 1 :] * pos
     wheel = pos + force * vehicle.contact_compliance
+    w1 = 2.0 * jnp.pi * speed / track.sleeper_spacing
     return ParametricResponse(
         x=x,
         rail_amplitude=2.0 * jnp.abs(pos),
         wheel_amplitude=2.0 * jnp.abs(wheel),
         contact_force=force,
         frequencies_hz=w1 * np.arange(1, n + 1) / (2.0 * jnp.pi),
-        spectral_radius=spectral_radius,
+        spectral_radius=radius,
         singularity_margin=margin,
-        near_singular=margin < NEAR_SINGULAR_MARGIN,
+        near_singular=near,
         iterations=iterations,
         converged=converged,
     )
 
 
-_solve_jit = jax.jit(_solve, static_argnums=(3, 4, 5, 6, 8, 9, 10))
+_solve_jit = jax.jit(solve, static_argnames=("n_harmonics", "solver", "low_velocity", "diagnostics", "max_iterations", "n_kappa"))
 
 
-def parametric_amplitudes(track, vehicle, speed, n_harmonics: int = DEFAULT_HARMONICS):
-    """Fast path for objectives (no input checks, no eigenvalue diagnostics): ``(rail_amplitude,
-    wheel_amplitude, contact_force)`` of :func:`parametric_response`, direct solver, low velocity.
-    Callers must validate their inputs (the optimiser does, in ``make_problem``)."""
-    r = _solve(track, vehicle, speed, int(n_harmonics), "direct", True, 1, 1e-12, default_nodes(2 * n_harmonics), 1, False)
-    return r.rail_amplitude, r.wheel_amplitude, r.contact_force
+def check_parametric(function_name, track, vehicle, speed, n_harmonics, solver="direct", low_velocity=True,
+                     diagnostics=False, max_iterations=200, tolerance=1e-12, n_kappa=None):
+    """The eager checks of :func:`parametric_response` (concrete values; nothing is computed).
 
-
-def _check_parametric(function_name, track, vehicle, speed, n_harmonics, solver, low_velocity, max_iterations, tolerance):
-    if not isinstance(track, Track):
-        raise TypeError(f"{function_name}: track must be a railvib_jax.Track, got {type(track).__name__}")
-    if not hasattr(vehicle, "dynamic_stiffness") or not hasattr(vehicle, "static_load"):
-        raise TypeError(f"{function_name}: vehicle must be a railvib_jax.vehicles model, got {type(vehicle).__name__}")
-    if not isinstance(n_harmonics, (int, np.integer)) or isinstance(n_harmonics, bool) or not 1 <= n_harmonics <= 20:
-        raise ValueError(f"{function_name}: n_harmonics={n_harmonics!r} must be an integer in [1, 20]")
-    if solver not in SOLVERS:
-        raise ValueError(f"{function_name}: solver={solver!r} is not one of {SOLVERS}")
-    if not isinstance(low_velocity, bool):
-        raise ValueError(f"{function_name}: low_velocity={low_velocity!r} must be True or False")
-    if not isinstance(max_iterations, (int, np.integer)) or max_iterations < 1:
-        raise ValueError(f"{function_name}: max_iterations={max_iterations!r} must be an integer >= 1")
-    if not (isinstance(tolerance, float | int) and 0 < tolerance < 1):
-        raise ValueError(f"{function_name}: tolerance={tolerance!r} must be a number in (0, 1)")
-    check_inputs(function_name, track, None, speed=speed)
-    if is_concrete(speed):
-        v = np.asarray(speed, dtype=np.float64)
-        if np.any(v <= 0):
-            raise ValueError(f"{function_name}: speed={v.ravel()[np.argmax(v.ravel() <= 0)]:g} m/s must be > 0")
-        concrete_track = all(is_concrete(leaf) and np.ndim(leaf) == 0 for leaf in jax.tree_util.tree_leaves(track))
-        if concrete_track:
-            f_top = 2 * n_harmonics * float(np.max(v)) / float(track.sleeper_spacing)
-            f_max = min(max_frequency(track), vehicle.max_frequency_hz())
-            if f_top > f_max:
-                raise ValueError(
-                    f"{function_name}: speed={float(np.max(v)):g} m/s with n_harmonics={n_harmonics} needs the "
-                    f"receptances up to {f_top:.6g} Hz, above the valid range {f_max:.6g} Hz "
-                    "(of the track, or of the vehicle's table)"
-                )
+    Returns the resolved ``n_kappa``.
+    """
+    _checks.integer(function_name, "n_harmonics", n_harmonics, 1, 20)
+    _checks.one_of(function_name, "solver", solver, SOLVERS)
+    _checks.boolean(function_name, "low_velocity", low_velocity)
+    _checks.boolean(function_name, "diagnostics", diagnostics)
+    _checks.integer(function_name, "max_iterations", max_iterations, 1, 100_000)
+    _checks.in_range(function_name, "tolerance", tolerance, "-", 0.0, 1.0, lo_inclusive=False, hi_inclusive=False)
+    n_kappa = default_kappa_nodes() if n_kappa is None else _checks.integer(function_name, "n_kappa", n_kappa, 16, 1 << 16)
+    _checks.check_track(function_name, track)
+    _checks.check_vehicle(function_name, vehicle)
+    _checks.check_positions(function_name, speed=(speed, "m/s"))
+    _checks.positive(function_name, "speed", speed, "m/s")
+    concrete = all(_checks.is_concrete(v) for v in jax.tree_util.tree_leaves((track, vehicle, speed)))
+    if concrete and np.size(speed):
+        v_top = float(np.max(np.asarray(speed, dtype=np.float64)))
+        f_top = n_harmonics * v_top / float(track.sleeper_spacing)
+        f_max = min(float(_checks.max_frequency(track)), float(vehicle.max_frequency_hz()))
+        if f_top > f_max:
+            raise ValueError(
+                f"{function_name}: speed={v_top:g} m/s with n_harmonics={n_harmonics} needs the receptances up to "
+                f"{f_top:.6g} Hz (n_harmonics x speed / sleeper_spacing), above the valid range {f_max:.6g} Hz "
+                "(of the track, or of the vehicle's table)"
+            )
+    return n_kappa
 
 
 def parametric_response(
     track,
     vehicle,
     speed,
-    n_harmonics: int = DEFAULT_HARMONICS,
     *,
+    n_harmonics: int = DEFAULT_HARMONICS,
     solver: str = "direct",
     low_velocity: bool = True,
+    diagnostics: bool = False,
     max_iterations: int = 200,
     tolerance: float = 1e-12,
-    n_nodes: int | None = None,
     n_kappa: int | None = None,
 ) -> ParametricResponse:
     """Response of wheel and rail at the sleeper-passing frequency and its harmonics.
 
-    Solves Nordborg's eq. 15, ``x = A x + b`` truncated to ``m = -N..N``.
+    Solves Nordborg's eq. 15, ``x = A x + b`` truncated to ``m = -N..N`` (docs/theory.md
+    section 6).  Works eagerly and under ``jax.jit``, ``jax.vmap`` (over speeds, tracks,
+    vehicles) and ``jax.grad``; inside a transformation a speed that is not finite and > 0, or
+    whose harmonics leave the valid frequency range, raises at run time with the same message.
 
     Args:
         track: the track.
-        vehicle: a model from :mod:`railvib_jax.vehicles` (static load and contact-point
+        vehicle: a :class:`railvib_jax.vehicles.Vehicle` (static load and contact-point
             dynamic stiffness).
         speed: train speed v [m/s], a scalar (``jax.vmap`` over speeds and tracks).
-        n_harmonics: N, the highest harmonic of ``f_s = v / l`` kept (static).
+        n_harmonics: N, the highest harmonic of ``f_s = v / l`` kept (keyword, static);
+            the default 4 keeps 2|x_1| within 1e-5 (relative) of the converged value.
         solver: ``"direct"`` (LU solve of ``(I - A) x = b``), ``"iteration"`` (the seed's
             ``x^{k+1} = A x^k + b``; converges only if the spectral radius of A is < 1,
             i.e. when every kept harmonic ``N f_s`` lies below the wheel/track resonance;
             check ``converged``) or ``"three-term"`` (seed eq. 17).
-        low_velocity: use the seed's low-velocity coefficients ``a_n(w)`` (eq. 7, default)
-            or the velocity-dependent ones (eq. 6; see :func:`moving_receptance_coefficients`).
+        low_velocity: the seed's low-velocity coefficients ``a_n(w)`` (eq. 7, default) or
+            the velocity-dependent ones (eq. 6; :func:`moving_receptance_coefficients`).
+        diagnostics: also compute the eigenvalues of A (``spectral_radius``,
+            ``singularity_margin``, ``near_singular``); they cost more than the solve.
         max_iterations, tolerance: for ``solver="iteration"`` (relative update norm).
-        n_nodes: Gauss-Legendre nodes of the bay quadrature (default
-            ``default_nodes(2 N)``).
         n_kappa: wavenumber quadrature nodes for ``low_velocity=False``.
 
     Returns:
@@ -237,15 +290,14 @@ def parametric_response(
         >>> round(float(r.rail_amplitude[0]) * 1e6, 2)  # [um]; 2 P |a_1(0)| = 16.48 as v -> 0
         16.49
     """
-    _check_parametric(
-        "parametric_response", track, vehicle, speed, n_harmonics, solver, low_velocity, max_iterations, tolerance
+    n_kappa = check_parametric(
+        "parametric_response", track, vehicle, speed, n_harmonics, solver, low_velocity, diagnostics, max_iterations, tolerance, n_kappa
     )
-    n_nodes = default_nodes(2 * n_harmonics) if n_nodes is None else int(n_nodes)
-    n_kappa = default_kappa_nodes() if n_kappa is None else int(n_kappa)
     result = _solve_jit(
-        track, vehicle, speed, int(n_harmonics), solver, low_velocity, int(max_iterations), float(tolerance), n_nodes, n_kappa
+        track, vehicle, speed, n_harmonics=int(n_harmonics), solver=solver, low_velocity=low_velocity,
+        diagnostics=diagnostics, max_iterations=int(max_iterations), tolerance=tolerance, n_kappa=n_kappa if not low_velocity else 0,
     )
-    if solver == "iteration" and is_concrete(result.converged) and not bool(np.all(result.converged)):
+    if solver == "iteration" and _checks.is_concrete(result.converged) and not bool(np.all(result.converged)):
         raise ValueError(
             f"parametric_response: the iteration did not converge (spectral radius of A = "
             f"{float(np.max(result.spectral_radius)):.3g}; it must be < 1, i.e. every harmonic below the "
@@ -254,6 +306,11 @@ def parametric_response(
     return result
 
 
-def sleeper_passing_amplitude(track, vehicle, speed, n_harmonics: int = DEFAULT_HARMONICS):
-    """``2 |x_1|`` [m]: peak rail (= wheel, for a rigid contact) displacement at f_s = v/l."""
-    return parametric_response(track, vehicle, speed, n_harmonics).rail_amplitude[0]
+def sleeper_passing_amplitude(track, vehicle, speed, *, n_harmonics: int = DEFAULT_HARMONICS):
+    """``2 |x_1|`` [m]: peak rail (= wheel, for a rigid contact) displacement at ``f_s = v/l``.
+
+    :func:`parametric_response` at its defaults (direct solve, no diagnostics); ``speed``
+    [m/s].  Transformation-safe like it: ``jax.jit(jax.vmap(jax.vmap(...)))`` over tracks and
+    speeds is the intended use for sweeps.
+    """
+    return parametric_response(track, vehicle, speed, n_harmonics=n_harmonics).rail_amplitude[0]

@@ -28,46 +28,42 @@ def _bed_impedance(track, omega):
 
 
 def _beam_sleeper(track, omega):
-    """Free-free Euler beam on a Winkler bed, loaded at the rail seat(s).
+    """Free-free Euler beam on a Winkler bed, loaded at the rail seat(s) (T1, T2).
 
     ``B* w'''' + (k_bed - m_s w^2) w = sum of unit point forces``.  The solution is the
-    infinite-beam-on-bed Green's function plus four free waves, two from each end,
-    fixed by zero moment and shear at both ends (one 4x4 complex solve).  Every term is
-    bounded by one, so the solve is well conditioned at any frequency.
+    infinite-beam-on-bed Green's function plus four free waves, two from each end, fixed by
+    zero moment and shear at both ends.  By the sleeper's symmetry the loads split into a
+    symmetric and an antisymmetric pair about the centre; each pair needs the conditions at
+    one end only (the free waves from the right end are +-1 times those from the left), a
+    2x2 system solved by Cramer's rule.  Every term is bounded by one, so the solve is well
+    conditioned at any frequency.
     """
     length = track.sleeper_length
     half = 0.5 * length
     bend = hysteretic(track.sleeper_bending_stiffness, track.sleeper_loss_factor, omega)
     lam = (track.sleeper_mass_per_length * omega**2 - _bed_impedance(track, omega)) / bend
-    q = lam.astype(jnp.complex128) ** 0.25  # principal root, arg in (-pi/4, pi/4]
+    q = jnp.sqrt(jnp.sqrt(lam.astype(jnp.complex128)))  # principal fourth root, arg in (-pi/4, pi/4]
     kappa = jnp.stack([jnp.where(q.imag >= 0, q, -q), 1j * q])  # the two roots with Im >= 0
     amp = 1j / (4.0 * bend * kappa**3)  # g(z) = sum_j amp_j exp(i kappa_j |z|)
-
-    z0 = track.rail_seat
-    if track.sleeper_loading == "one-rail":
-        sources = jnp.stack([z0])
-    else:
-        sources = jnp.stack([z0, -z0])
-
-    def source_derivative(z, p, right_of_source):
-        # d^p/dz^p of sum_sources g(z - zs), evaluated on the given side of every source.
-        sign = jnp.where(right_of_source, 1.0, -1.0)
-        dist = jnp.abs(z - sources)[:, None]  # (sources, 1) against (1, roots)
-        return jnp.sum((amp * (sign * 1j * kappa) ** p)[None, :] * jnp.exp(1j * kappa[None, :] * dist))
-
-    decay = jnp.exp(1j * kappa * length)
     ik = 1j * kappa
-    rows, rhs = [], []
-    for z_end, from_left in ((-half, True), (half, False)):
-        for p in (2, 3):
-            left_waves = ik**p * (1.0 if from_left else decay)  # exp(i kappa (z + L/2))
-            right_waves = (-ik) ** p * (decay if from_left else 1.0)  # exp(i kappa (L/2 - z))
-            rows.append(jnp.concatenate([left_waves, right_waves]))
-            rhs.append(-source_derivative(z_end, p, right_of_source=not from_left))
-    coeffs = jnp.linalg.solve(jnp.stack(rows), jnp.stack(rhs))
-    free = coeffs[:2] * jnp.exp(1j * kappa * (z0 + half)) + coeffs[2:] * jnp.exp(1j * kappa * (half - z0))
-    direct = jnp.sum(amp[None, :] * jnp.exp(1j * kappa[None, :] * jnp.abs(z0 - sources)[:, None]))
-    return direct + jnp.sum(free)
+    decay = jnp.exp(1j * kappa * length)
+    z0 = track.rail_seat
+    at_seat_left = jnp.exp(1j * kappa * (z0 + half))  # e^{i k (z0 + L/2)}: left-end waves at z0
+    at_seat_right = jnp.exp(1j * kappa * (half - z0))  # right-end waves at z0; also source -z0 seen from z = -L/2
+
+    def pair(sign):
+        # Loads 1/2 at z0 and sign/2 at -z0; free waves A_j e^{i k (z + L/2)} + sign A_j e^{i k (L/2 - z)}.
+        # At the left end z = -L/2 (left of both sources): w'' = w''' = 0.
+        m = [ik**p + sign * (-ik) ** p * decay for p in (2, 3)]  # rows p, columns j
+        r = [-0.5 * jnp.sum(amp * (-ik) ** p * (at_seat_left + sign * at_seat_right)) for p in (2, 3)]
+        det = m[0][0] * m[1][1] - m[0][1] * m[1][0]
+        coeffs = jnp.stack([r[0] * m[1][1] - m[0][1] * r[1], m[0][0] * r[1] - r[0] * m[1][0]]) / det
+        direct = 0.5 * jnp.sum(amp * (1.0 + sign * jnp.exp(1j * kappa * jnp.abs(2.0 * z0))))
+        return direct + jnp.sum(coeffs * (at_seat_left + sign * at_seat_right))
+
+    if track.sleeper_loading == "both-rails":
+        return 2.0 * pair(1.0)  # alpha(z0|z0) + alpha(z0|-z0): the symmetric pair with unit loads
+    return pair(1.0) + pair(-1.0)
 
 
 def _rigid_sleeper(track, omega, roll: bool):
