@@ -52,6 +52,9 @@ DEFAULT_ACCURACY = 1e-5
 NEAR_SINGULAR_MARGIN = 1e-3
 
 SOLVERS = ("direct", "iteration", "three-term")
+#: Up to this N the direct solve is unrolled element-wise arithmetic (fast, but its program
+#: grows like N^3); above it, LAPACK's LU of the full complex system.
+UNROLLED_MAX_HARMONICS = 6
 
 
 class ParametricResponse(NamedTuple):
@@ -106,25 +109,33 @@ def coefficient_table(track, speed, n_harmonics: int, low_velocity: bool = True,
     return static, rows
 
 
-def system(track, vehicle, speed, n_harmonics: int, low_velocity: bool = True, n_kappa: int = 0):
+def system(track, vehicle, speed, n_harmonics: int, low_velocity: bool = True, n_kappa: int = 0, *, as_lists: bool = False):
     """``(A, b, D)`` of ``x = A x + b`` (seed eq. 15): A [-] (2N+1, 2N+1), b [m], ``D(W_m)`` [N/m].
 
-    A is returned as nested lists (:mod:`._linalg`), ``A[m][n]`` for m, n = -N..N at index N + m.
+    ``A[m, n] = -a_{m-n}(W_n) D(W_n)`` for m, n = -N..N at index N + m; with ``as_lists`` A is
+    nested lists (:mod:`._linalg`) for the element-wise solve.
     """
     n = n_harmonics
     static, rows = coefficient_table(track, speed, n, low_velocity, n_kappa)
     w1 = 2.0 * jnp.pi * speed / track.sleeper_spacing
-    d = jax.vmap(vehicle.dynamic_stiffness)(w1 * np.arange(-n, n + 1))  # D(W_n)
-
-    def coefficient(j, k):  # a_j(W_k), j = -2N..2N; a_j(-W) = conj(a_-j(W)) (real time signals)
-        if k == 0:
-            return static[j + 2 * n]
-        if k > 0:
-            return rows[k - 1, j + 2 * n]
-        return jnp.conj(rows[-k - 1, -j + 2 * n])
-
-    amat = [[-coefficient(i - k, k) * d[k + n] for k in range(-n, n + 1)] for i in range(-n, n + 1)]
+    m = np.arange(-n, n + 1)
+    d = jax.vmap(vehicle.dynamic_stiffness)(w1 * m)  # D(W_n)
     b = -vehicle.static_load * static[n : 3 * n + 1]
+    if as_lists:
+
+        def coefficient(j, k):  # a_j(W_k), j = -2N..2N; a_j(-W) = conj(a_-j(W)) (real time signals)
+            if k == 0:
+                return static[j + 2 * n]
+            if k > 0:
+                return rows[k - 1, j + 2 * n]
+            return jnp.conj(rows[-k - 1, -j + 2 * n])
+
+        amat = [[-coefficient(i - k, k) * d[k + n] for k in range(-n, n + 1)] for i in range(-n, n + 1)]
+        return amat, b, d
+    table = jnp.concatenate([static[None], rows], axis=0)  # rows n = 0..N, columns j = -2N..2N
+    full = jnp.concatenate([jnp.conj(table[:0:-1, ::-1]), table], axis=0)  # rows n = -N..N
+    idx = (m[:, None] - m[None, :]) + 2 * n
+    amat = -full[np.broadcast_to(np.arange(2 * n + 1)[None, :], idx.shape), idx] * d[None, :]
     return amat, b, d
 
 
@@ -167,19 +178,21 @@ def solve(track, vehicle, speed, n_harmonics, solver="direct", low_velocity=True
     """The kernel of :func:`parametric_response` for one speed (pure; no eager checks)."""
     n = n_harmonics
     speed = _traced_checks(track, vehicle, speed, n)
-    rows, b, d = system(track, vehicle, speed, n, low_velocity, n_kappa)
+    unrolled = solver == "direct" and n <= UNROLLED_MAX_HARMONICS and not diagnostics
+    amat, b, d = system(track, vehicle, speed, n, low_velocity, n_kappa, as_lists=unrolled)
     radius = margin = near = None
-    if solver == "direct":
+    if unrolled:
         # D(0) = 0 (a vehicle adds no static stiffness), so x_0 does not enter the other rows, and
         # x_-m = conj(x_m): solve for x_1..x_N from rows m = 1..N (A[m][n] x_n + A[m][-n] conj(x_n)).
         xs = la.solve_conjugate_linear(
-            [[rows[n + i][n + j] for j in range(1, n + 1)] for i in range(1, n + 1)],
-            [[rows[n + i][n - j] for j in range(1, n + 1)] for i in range(1, n + 1)],
+            [[amat[n + i][n + j] for j in range(1, n + 1)] for i in range(1, n + 1)],
+            [[amat[n + i][n - j] for j in range(1, n + 1)] for i in range(1, n + 1)],
             [b[n + i] for i in range(1, n + 1)],
         )
-        x0 = b[n] + sum(rows[n][n + j] * xs[j - 1] + rows[n][n - j] * jnp.conj(xs[j - 1]) for j in range(1, n + 1))
+        x0 = b[n] + sum(amat[n][n + j] * xs[j - 1] + amat[n][n - j] * jnp.conj(xs[j - 1]) for j in range(1, n + 1))
         x = jnp.stack([jnp.conj(v) for v in xs[::-1]] + [x0] + xs)
-    amat = la.to_array(rows) if solver != "direct" or diagnostics else None
+    elif solver == "direct":
+        x = jnp.linalg.solve(jnp.eye(2 * n + 1, dtype=amat.dtype) - amat, b)
     if diagnostics or solver == "iteration":
         radius, margin = _eigen_diagnostics(amat)
         near = margin < NEAR_SINGULAR_MARGIN
