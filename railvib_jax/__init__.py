@@ -9,6 +9,7 @@ from . import roughness, tracks, vehicles
 from ._ballast import ballast_force
 from ._checks import max_frequency
 from ._coefficients import default_nodes, receptance_coefficients
+from ._design import rolling_noise_proxy, static_deflection
 from ._green import FloquetWaves
 from ._parametric import ParametricResponse, parametric_response, sleeper_passing_amplitude
 from ._modulation import (
@@ -84,6 +85,8 @@ __all__ = [
     "decay_rate",
     "pinned_pinned_frequency",
     "max_frequency",
+    "static_deflection",
+    "rolling_noise_proxy",
 ]
 
 __version__ = "0.1.0"

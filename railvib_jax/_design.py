@@ -1,0 +1,106 @@
+"""Track-design quantities: the static deflection constraint and the rolling-noise proxy.
+
+Two scalar functions of a :class:`~railvib_jax.Track` that the track-design optimiser
+(``optimise/``) needs besides the response at the sleeper-passing frequency:
+
+* :func:`static_deflection`: the largest static rail deflection in a bay under a wheel load
+  (the design constraint);
+* :func:`rolling_noise_proxy`: a rolling-noise proxy from the track decay rate (the noise
+  objective of a vibration/noise trade-off).
+
+Both are pure, compose with ``jax.jit``, ``jax.vmap`` and ``jax.grad`` (with respect to every
+float field of the track and to the load), and check their inputs eagerly where they are
+concrete (railvib_jax._checks).
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from . import _checks
+from ._receptance import decay_rate, point_receptance
+
+__all__ = ["static_deflection", "rolling_noise_proxy", "NOISE_BANDS_HZ"]
+
+#: Third-octave band centres [Hz] of the rolling-noise proxy: 250-2000 Hz, where the rail's
+#: radiation dominates rolling noise (D. J. Thompson, *Railway Noise and Vibration*, 2009;
+#: the TWINS model).  Module-level float64 array, checked at import.
+NOISE_BANDS_HZ = np.array([250.0, 315.0, 400.0, 500.0, 630.0, 800.0, 1000.0, 1250.0, 1600.0, 2000.0])
+assert NOISE_BANDS_HZ.dtype == np.float64 and np.all(np.diff(NOISE_BANDS_HZ) > 0)
+
+
+@jax.jit
+def _static_deflection(track, load):
+    l = track.sleeper_spacing
+    g = point_receptance(track, jnp.stack([0.0 * l, 0.5 * l]), 0.0).real  # G_0(0|0), G_0(l/2|l/2)
+    return load * jnp.max(g)
+
+
+def static_deflection(track, load):
+    """Largest static rail deflection in the bay under a wheel load [m].
+
+    ``w = P max(G_0(0|0), G_0(l/2|l/2))``: the static point receptance ``G_0(x|x)`` is even
+    about the support (``x = 0``) and about mid-span (``x = l/2``), so those are its extrema
+    (above the support it is least, at mid-span largest for every track tested; the tests
+    compare with a dense scan of the bay).  Positive for a downward wheel load ``P > 0``
+    (the receptance is displacement per force in the same direction).
+
+    Args:
+        track: the track (an unbatched :class:`~railvib_jax.Track`; ``jax.vmap`` over
+            stacked tracks).
+        load: static wheel load ``P`` [N], > 0, any shape (broadcast against the scalar
+            receptance).
+
+    Returns:
+        float64 array of ``load``'s shape [m].
+
+    Example:
+        >>> import jax; jax.config.update("jax_enable_x64", True)
+        >>> from railvib_jax import static_deflection, tracks
+        >>> round(float(static_deflection(tracks.table1(), 100e3)) * 1e3, 4)  # [mm] at 100 kN
+        0.9209
+    """
+    name = "static_deflection"
+    _checks.check_track(name, track)
+    _checks.reject_low_precision(name, load=load)
+    _checks.positive(name, "load", load, "N")
+    return _static_deflection(track, load)
+
+
+@jax.jit
+def _rolling_noise_proxy(track):
+    inverse = 1.0 / decay_rate(track, 2.0 * jnp.pi * jnp.asarray(NOISE_BANDS_HZ))  # [m/dB]
+    return 10.0 * jnp.log10(jnp.mean(inverse))
+
+
+def rolling_noise_proxy(track):
+    """Rolling-noise proxy from the track decay rate [dB re 1 m/dB].
+
+    ``L = 10 log10( mean_b 1 / Delta(f_b) )`` over the third-octave band centres
+    ``f_b = 250, 315, ..., 2000 Hz`` (:data:`NOISE_BANDS_HZ`), ``Delta`` the decay rate
+    [dB/m] of the least-decaying free wave (:func:`~railvib_jax.decay_rate`).  The rail
+    radiates like a source of length about ``8.7 / Delta`` [m]: a wave ``exp(-beta |x|)``
+    has ``int |y|^2 dx = 1 / beta`` and ``Delta = 20 log10(e) beta = 8.69 beta``; so a higher
+    decay rate means less rail noise for the same contact force (D. J. Thompson, *Railway
+    Noise and Vibration*, 2009; the TWINS model).  Only differences between tracks are
+    meaningful: +3 dB is twice the mean radiating length.
+
+    Args:
+        track: the track (an unbatched :class:`~railvib_jax.Track`; ``jax.vmap`` over
+            stacked tracks).  Its validated frequency range must reach 2000 Hz.
+
+    Returns:
+        float64 scalar [dB re 1 m/dB].
+
+    Example:
+        >>> import jax; jax.config.update("jax_enable_x64", True)
+        >>> from railvib_jax import rolling_noise_proxy, tracks
+        >>> round(float(rolling_noise_proxy(tracks.table1())), 2)  # [dB re 1 m/dB]
+        -3.18
+    """
+    name = "rolling_noise_proxy"
+    _checks.check_track(name, track)
+    _checks.check_frequency(name, track, 2.0 * np.pi * NOISE_BANDS_HZ[-1], name="omega (top noise band, 2000 Hz)")
+    return _rolling_noise_proxy(track)
