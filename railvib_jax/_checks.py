@@ -43,6 +43,7 @@ __all__ = [
     "traced",
     "max_frequency",
     "max_omega",
+    "concrete_max_frequency",
     "require_x64",
     "reject_low_precision",
 ]
@@ -174,6 +175,13 @@ def max_frequency(track):
     return (K_X_MAX / track.sleeper_spacing) ** 2 * jnp.sqrt(track.rail_bending_stiffness / track.rail_mass_per_length) / (2.0 * jnp.pi)
 
 
+def concrete_max_frequency(track) -> float:
+    """:func:`max_frequency` of a concrete, unbatched track as a Python float [Hz] (NumPy, so it
+    also works while an enclosing ``jit`` traces other inputs)."""
+    ei = float(track.rail_youngs_modulus) * float(track.rail_second_moment)
+    return float((K_X_MAX / float(track.sleeper_spacing)) ** 2 * math.sqrt(ei / float(track.rail_mass_per_length)) / (2 * math.pi))
+
+
 def max_omega(track):
     """:func:`max_frequency` in rad/s."""
     return 2.0 * jnp.pi * max_frequency(track)
@@ -189,7 +197,7 @@ def check_frequency(function_name: str, track, omega, *, name: str = "omega", li
     arr = real(function_name, name, omega, "rad/s")
     if arr is None or arr.size == 0 or not _concrete_track(track):
         return
-    f_max = float(max_frequency(track))
+    f_max = concrete_max_frequency(track)
     what = f"the validated range of this track (rail wavenumber times sleeper spacing |k| l <= {K_X_MAX:g})"
     if limit_hz is not None and limit_hz < f_max:
         f_max, what = float(limit_hz), "the vehicle's tabulated range"

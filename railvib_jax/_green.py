@@ -6,7 +6,7 @@ the rail between supports obeys ``z(x) = Phi(x) z(0)`` (Krylov transfer matrix,
 ``-w / (alpha_s EI*)`` (matrix ``J``).  The one-bay map from just right of a
 support to just right of the next is ``P = J Phi(l)``; its eigenvalues are the
 Floquet multipliers ``mu = e^gamma`` in reciprocal pairs, with
-``c = cosh gamma`` solving the quadratic of physics.md section 2 (written here
+``c = cosh gamma`` solving the dispersion quadratic (T7; written here
 in Krylov functions, so it is entire in ``w^2``).
 
 A unit force at ``x0`` makes ``w'''`` jump by ``1/EI*``.  The jump splits into

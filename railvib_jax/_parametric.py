@@ -245,7 +245,7 @@ def check_parametric(function_name, track, vehicle, speed, n_harmonics, solver="
     if concrete and np.size(speed):
         v_top = float(np.max(np.asarray(speed, dtype=np.float64)))
         f_top = n_harmonics * v_top / float(track.sleeper_spacing)
-        f_max = min(float(_checks.max_frequency(track)), float(vehicle.max_frequency_hz()))
+        f_max = min(_checks.concrete_max_frequency(track), float(vehicle.max_frequency_hz()))
         if f_top > f_max:
             raise ValueError(
                 f"{function_name}: speed={v_top:g} m/s with n_harmonics={n_harmonics} needs the receptances up to "

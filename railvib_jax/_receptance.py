@@ -14,7 +14,7 @@ import functools
 import jax
 import jax.numpy as jnp
 
-from . import _green
+from . import _checks, _green
 from ._checks import check_inputs
 from ._supports import support_receptance_scalar
 
@@ -32,9 +32,17 @@ def _vectorized(scalar_fn, track, *args):
     return jnp.vectorize(functools.partial(scalar_fn, track))(*args)
 
 
+def _in_range(function_name, track, omega):
+    """``omega`` with a run-time check (survives jit/vmap/grad) that it is finite and within
+    the validated range ``|omega| <= 2 pi max_frequency(track)``."""
+    omega = jnp.asarray(omega)
+    ok = jnp.all(jnp.abs(omega) <= _checks.max_omega(track))  # False for NaN
+    return _checks.traced(omega, ok, f"{function_name}: omega is not finite or above the validated range of the track (railvib_jax.max_frequency)")
+
+
 @jax.jit
 def _support_receptance(track, omega):
-    return _vectorized(support_receptance_scalar, track, omega)
+    return _vectorized(support_receptance_scalar, track, _in_range("support_receptance", track, omega))
 
 
 def support_receptance(track, omega):
@@ -42,7 +50,7 @@ def support_receptance(track, omega):
 
     ``alpha_s = 1 / (K_p (1 - i eta_p sign w) - i w c_p) + alpha_sleeper(w)``, the
     sleeper term from ``track.sleeper_model`` and ``track.sleeper_loading``
-    (physics.md section 2).
+    (docs/theory.md section 1).
 
     Args:
         track: the track.
@@ -63,7 +71,7 @@ def support_receptance(track, omega):
 
 @jax.jit
 def _receptance(track, x, x0, omega):
-    return _vectorized(_green.green_scalar, track, x, x0, omega)
+    return _vectorized(_green.green_scalar, track, x, x0, _in_range("receptance", track, omega))
 
 
 def receptance(track, x, x0, omega):
@@ -103,7 +111,7 @@ def _point_scalar(track, x, omega):
 
 @jax.jit
 def _point_receptance(track, x, omega):
-    return _vectorized(_point_scalar, track, x, omega)
+    return _vectorized(_point_scalar, track, x, _in_range("point_receptance", track, omega))
 
 
 def point_receptance(track, x, omega):
@@ -129,6 +137,7 @@ def point_receptance(track, x, omega):
 
 @jax.jit
 def _floquet(track, omega):
+    omega = _in_range("floquet_waves", track, omega)
     return jnp.vectorize(lambda w: _green.bay_operators(track, w).waves)(omega)
 
 
@@ -169,6 +178,7 @@ def pinned_pinned_frequency(track):
 
     The first bending mode of one bay with its ends pinned: a Floquet wave with
     nodes at every support (``k l = pi``), so the supports do not restrain it.
+    A JAX scalar (jit/vmap/grad-able).
     """
     check_inputs("pinned_pinned_frequency", track)
     l = track.sleeper_spacing

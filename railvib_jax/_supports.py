@@ -1,15 +1,17 @@
 """Support receptance: rail pad in series with a sleeper on a ballast bed.
 
-Conventions (physics.md section 1): time dependence exp(-i w t); a hysteretic
+Conventions (docs/theory.md, Conventions): time dependence exp(-i w t); a hysteretic
 loss factor turns K into K (1 - i eta sign w); a viscous damper c adds -i w c.
 All functions here are for one scalar frequency ``omega`` [rad/s]; callers vmap.
 """
 
 from __future__ import annotations
 
+import abc
+
 import jax.numpy as jnp
 
-__all__ = ["pad_dynamic_stiffness", "sleeper_receptance", "support_receptance_scalar", "hysteretic"]
+__all__ = ["SleeperModel", "SLEEPER_MODELS", "pad_dynamic_stiffness", "sleeper_receptance", "support_receptance_scalar", "hysteretic"]
 
 
 def hysteretic(stiffness, loss_factor, omega):
@@ -79,17 +81,60 @@ def _rigid_sleeper(track, omega, roll: bool):
     return heave + track.rail_seat**2 / (bed * length**3 / 12.0 - inertia * omega**2)
 
 
-def sleeper_receptance(track, omega):
-    """Receptance of the sleeper (on its bed) at the rail seat [m/N].
+class SleeperModel(abc.ABC):
+    """A sleeper model: its receptance at the rail seat on its bed (docs/theory.md section 1).
 
-    ``beam``: free-free beam on a Winkler bed; ``rigid``: heave + roll of a rigid
-    sleeper of mass m_s L_s and roll inertia m_s L_s^3 / 12 on the same bed;
-    ``mass``: heave only (the textbook mass on a spring-damper).  With
-    ``both-rails`` loading the second, in-phase rail load at ``-z0`` is included.
+    ``Track.sleeper_model`` names one of :data:`SLEEPER_MODELS`; a model reads the sleeper
+    and bed fields of the track and ``track.sleeper_loading``.
     """
-    if track.sleeper_model == "beam":
+
+    name: str
+
+    @abc.abstractmethod
+    def receptance(self, track, omega):
+        """Receptance at the rail seat [m/N] at one scalar ``omega`` [rad/s]."""
+
+
+class BeamSleeper(SleeperModel):
+    """Free-free Euler beam on a Winkler bed (T1, T2; Table 1's model)."""
+
+    name = "beam"
+
+    def receptance(self, track, omega):
         return _beam_sleeper(track, omega)
-    return _rigid_sleeper(track, omega, roll=track.sleeper_model == "rigid")
+
+
+class RigidSleeper(SleeperModel):
+    """Rigid sleeper in heave and roll on the bed (T3)."""
+
+    name = "rigid"
+
+    def receptance(self, track, omega):
+        return _rigid_sleeper(track, omega, roll=True)
+
+
+class MassSleeper(SleeperModel):
+    """A lumped mass on the bed's spring and damper, heave only (T4)."""
+
+    name = "mass"
+
+    def receptance(self, track, omega):
+        return _rigid_sleeper(track, omega, roll=False)
+
+
+#: The sleeper models by name (the values ``Track.sleeper_model`` accepts).
+SLEEPER_MODELS: dict[str, SleeperModel] = {m.name: m for m in (BeamSleeper(), RigidSleeper(), MassSleeper())}
+
+
+def sleeper_receptance(track, omega):
+    """Receptance of the sleeper (on its bed) at the rail seat [m/N], by ``track.sleeper_model``.
+
+    ``beam``: free-free beam on a Winkler bed; ``rigid``: heave + roll of a rigid sleeper of
+    mass m_s L_s and roll inertia m_s L_s^3 / 12 on the same bed; ``mass``: heave only (the
+    textbook mass on a spring-damper).  With ``both-rails`` loading the second, in-phase rail
+    load at ``-z0`` is included.
+    """
+    return SLEEPER_MODELS[track.sleeper_model].receptance(track, omega)
 
 
 def support_receptance_scalar(track, omega):

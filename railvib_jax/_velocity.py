@@ -32,7 +32,9 @@ import jax.numpy as jnp
 import numpy as np
 
 from . import _green
+from . import _checks
 from ._beam import K_X_MAX, krylov, transfer_matrix
+from ._quadrature import gauss_legendre
 
 __all__ = [
     "transform_scalar",
@@ -52,10 +54,7 @@ def default_kappa_nodes() -> int:
     return 512
 
 
-@functools.lru_cache(maxsize=None)
-def _gl(n):
-    u, w = np.polynomial.legendre.leggauss(n)
-    return 0.5 * (u + 1.0), 0.5 * w
+_gl = gauss_legendre
 
 
 def _bay_integral(lam, kappa, a, b):
@@ -103,7 +102,8 @@ def transform_any_scalar(track, kappa, x0, omega):
 def moving_coefficients_scalar(track, omega, speed, n_max: int, n_kappa: int):
     """Velocity-dependent ``a_{-n_max..n_max}(w0; v)`` [m/N] (T12) at one ``omega`` [rad/s]."""
     l = track.sleeper_spacing
-    u_t, w_t = np.polynomial.legendre.leggauss(n_kappa)
+    u_t, w_t = gauss_legendre(n_kappa)
+    u_t, w_t = 2.0 * u_t - 1.0, 2.0 * w_t  # on [-1, 1]
     c = 2.0 * np.pi / l  # mapping scale [1/m]: the first bay harmonic
     omega_max = (K_X_MAX / l) ** 2 * jnp.sqrt(track.rail_bending_stiffness / track.rail_mass_per_length)
     k_top = jnp.minimum(1000.0, 0.9 * (omega_max - jnp.abs(omega)) / speed)
@@ -131,6 +131,8 @@ def moving_coefficients_scalar(track, omega, speed, n_max: int, n_kappa: int):
 
 @jax.jit
 def _transform(track, kappa, x0, omega):
+    ok = jnp.all(jnp.abs(omega) <= _checks.max_omega(track)) & jnp.all(jnp.isfinite(kappa)) & jnp.all(jnp.isfinite(x0))
+    omega = _checks.traced(jnp.asarray(omega), ok, "receptance_transform: omega above the validated range of the track, or a non-finite kappa, x0 or omega")
     return jnp.vectorize(functools.partial(transform_any_scalar, track))(kappa, x0, omega)
 
 
@@ -140,19 +142,19 @@ def receptance_transform(track, kappa, x0, omega):
     Closed form (seed Appendix A1; docs/theory.md T11).  ``kappa`` [1/m] real, ``x0`` [m]
     any position, ``omega`` [rad/s]; all broadcast.
     """
-    from ._checks import check_inputs
-
-    check_inputs("receptance_transform", track, omega, kappa=kappa, x0=x0)
+    _checks.check_inputs("receptance_transform", track, omega, kappa=kappa, x0=x0)
     return _transform(track, kappa, x0, omega)
 
 
 @functools.partial(jax.jit, static_argnames=("n_max", "n_kappa"))
 def _moving(track, omega, speed, n_max, n_kappa):
+    ok = jnp.all(jnp.abs(omega) <= _checks.max_omega(track)) & jnp.all(jnp.isfinite(speed) & (speed > 0))
+    speed = _checks.traced(jnp.asarray(speed), ok, "moving_receptance_coefficients: speed must be finite and > 0 m/s and omega within the validated range of the track")
     fn = lambda w, v: moving_coefficients_scalar(track, w, v, n_max, n_kappa)  # noqa: E731
     return jnp.vectorize(fn, signature="(),()->(n)")(omega, speed)
 
 
-def moving_receptance_coefficients(track, omega, speed, n_max: int, n_kappa: int | None = None):
+def moving_receptance_coefficients(track, omega, speed, n_max: int, *, n_kappa: int | None = None):
     """Velocity-dependent moving-point coefficients ``a_{-n_max..n_max}(omega; v)`` [m/N].
 
     ``y_v(t) = sum_n a_n(w0; v) exp(-i (w0 + W_n) t)`` is the rail displacement under a unit
@@ -160,11 +162,9 @@ def moving_receptance_coefficients(track, omega, speed, n_max: int, n_kappa: int
     they tend to :func:`receptance_coefficients` as v -> 0 (for hysteretic losses at
     ``omega = 0``, to the static solution with complex stiffnesses: see docs/theory.md).
     """
-    from ._checks import check_inputs
-
-    if not isinstance(n_max, (int, np.integer)) or n_max < 0:
-        raise ValueError(f"moving_receptance_coefficients: n_max={n_max!r} must be an integer >= 0")
-    check_inputs("moving_receptance_coefficients", track, omega, speed=speed)
-    if np.any(np.asarray(speed) <= 0):
-        raise ValueError(f"moving_receptance_coefficients: speed={float(np.min(speed)):g} m/s must be > 0")
-    return _moving(track, omega, speed, int(n_max), default_kappa_nodes() if n_kappa is None else int(n_kappa))
+    name = "moving_receptance_coefficients"
+    n_max = _checks.integer(name, "n_max", n_max, 0, 1000)
+    n_kappa = default_kappa_nodes() if n_kappa is None else _checks.integer(name, "n_kappa", n_kappa, 16, 1 << 16)
+    _checks.check_inputs(name, track, omega, speed=speed)
+    _checks.positive(name, "speed", speed, "m/s")  # eager on concrete speeds; traced ones are checked in _moving
+    return _moving(track, omega, speed, n_max, n_kappa)

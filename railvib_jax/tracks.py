@@ -25,6 +25,7 @@ import numpy as np
 
 from ._precision import is_concrete
 from ._pytree import register_bypassing_init
+from ._supports import SLEEPER_MODELS as _SLEEPER_MODELS
 
 __all__ = [
     "Track",
@@ -39,7 +40,7 @@ __all__ = [
     "stack",
 ]
 
-SLEEPER_MODELS = ("beam", "rigid", "mass")
+SLEEPER_MODELS = tuple(_SLEEPER_MODELS)  # "beam", "rigid", "mass" (railvib_jax._supports)
 SLEEPER_LOADINGS = ("one-rail", "both-rails")
 
 # (field, unit, lower, lower inclusive?, upper, upper inclusive?)
@@ -74,7 +75,7 @@ class Track:
     """Vertical track model: Euler-Bernoulli rail on periodic discrete supports.
 
     Each support is a rail pad in series with a sleeper on a ballast bed
-    (physics.md section 2; Nordborg, Table 1).  Defaults are Table 1.
+    (docs/theory.md sections 1-2; Nordborg, Table 1).  Defaults are Table 1.
 
     Attributes (SI units):
         rail_youngs_modulus: E [Pa].

@@ -220,8 +220,11 @@ class TabulatedVehicle(Vehicle):
 
 
     def max_frequency_hz(self):
-        """The last tabulated frequency [Hz] (a JAX scalar: traceable, differentiable)."""
-        return jnp.max(jnp.asarray(self.frequencies_hz))
+        """The last tabulated frequency [Hz]: a float for a concrete table, a JAX scalar when
+        the table is traced (under jit, vmap or grad with respect to the vehicle)."""
+        if is_concrete(self.frequencies_hz):
+            return float(np.max(np.asarray(self.frequencies_hz)))
+        return jnp.max(self.frequencies_hz)
 
 
 _register(
