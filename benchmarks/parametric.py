@@ -1,27 +1,33 @@
-"""Benchmark: the parametric response (seed eq. 15) over speeds and over a batch of tracks.
+"""Benchmark: the public parametric response (seed eq. 15) over a batch of tracks x speeds.
 
-Pinned to one CPU core (``os.sched_setaffinity`` before JAX starts).  In one process:
+In one process, on all cores of the machine (2 here):
 
-* one track (Table 1, 600 kg / 100 kN), 200 speeds: compile time, run time, evaluations/s;
-* 1000 tracks (pad and ballast stiffness varied) x 64 speeds: run time, evaluations/s;
-* reverse-mode gradient of the summed amplitude over the 200 speeds with respect to every
-  track field, as a ratio to the forward pass;
-* a NumPy baseline of the same method (benchmarks/numpy_baseline.py coefficients, then a
-  batched dense solve) on the 200 speeds.
+* the public ``sleeper_passing_amplitude`` at its defaults under ``jit(vmap(vmap))`` over
+  1000 tracks (pad and ballast stiffness varied) x 64 speeds: compile time, evaluations/s;
+* the same call on the previous implementation (commit ``PREVIOUS``: Gauss-Legendre bay
+  quadrature, N = 5, LAPACK solve and eigenvalues), extracted with ``git archive`` and
+  imported under its own name, on the same batch: the speed-up and the agreement;
+* a NumPy baseline of the quadrature method (benchmarks/numpy_baseline.py) on 200 speeds of
+  one track, against the public function on the same speeds;
+* the reverse-mode gradient of a 64-speed objective with respect to every track field, as a
+  ratio to the forward pass, and its compile time;
+* the accuracy of the default truncation: 2|x_1| at N = 4 against N = 12 on the tracks of the
+  seed's Figs. 6-13 at f_s = 5-150 Hz.
 
     python benchmarks/parametric.py        # writes benchmarks/results/parametric.json
 """
 
 from __future__ import annotations
 
-import os
+import importlib
 import pathlib
+import subprocess
 import sys
+import tarfile
+import tempfile
 import time
 
-os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})
-
-import jax  # noqa: E402
+import jax
 
 jax.config.update("jax_enable_x64", True)
 
@@ -35,85 +41,137 @@ sys.path.insert(0, str(HERE))
 import numpy_baseline as npb  # noqa: E402
 from _common import best_of, write_result  # noqa: E402
 
-N = rv._parametric.DEFAULT_HARMONICS
+#: The last commit of the previous implementation (quadrature coefficients, LAPACK, eigenvalues).
+PREVIOUS = "e349410"
 
 
-def numpy_parametric(track, mass, load, speeds):
-    """Same method in NumPy: a_j(W_n) by the half-bay quadrature, A, then a batched solve."""
-    n_coef, nodes = 2 * N, rv.default_nodes(2 * N)
+def load_previous():
+    """The package at PREVIOUS as module ``railvib_prev`` (its imports are relative), or None."""
+    tmp = pathlib.Path(tempfile.mkdtemp(prefix="railvib-prev-"))
+    archive = tmp / "prev.tar"
+    try:
+        with archive.open("wb") as fh:
+            subprocess.run(["git", "-C", str(HERE.parent), "archive", PREVIOUS, "railvib_jax"], stdout=fh, check=True)
+    except (OSError, subprocess.CalledProcessError):
+        return None
+    with tarfile.open(archive) as tar:
+        tar.extractall(tmp, filter="data")
+    (tmp / "railvib_jax").rename(tmp / "railvib_prev")
+    sys.path.insert(0, str(tmp))
+    return importlib.import_module("railvib_prev")
+
+
+def batch_of_tracks(lib, n_tracks, seed=0):
+    rng = np.random.default_rng(seed)
+    kp, kb = rng.uniform(20e6, 1e9, n_tracks), rng.uniform(15e6, 2e8, n_tracks)
+    return lib.tracks.stack([lib.Track(pad_stiffness=a, ballast_stiffness=b) for a, b in zip(kp, kb)])
+
+
+def time_batch(lib, n_tracks, speeds, repeats=3):
+    veh = lib.vehicles.seed_wheel()
+    batch = batch_of_tracks(lib, n_tracks)
+    fn = jax.jit(jax.vmap(lambda t: jax.vmap(lambda v: lib.sleeper_passing_amplitude(t, veh, v))(speeds)))
+    t0 = time.perf_counter()
+    compiled = fn.lower(batch).compile()
+    compile_s = time.perf_counter() - t0
+    out = np.asarray(compiled(batch))
+    run_s = best_of(lambda: compiled(batch).block_until_ready(), repeats)
+    return out, compile_s, run_s
+
+
+def numpy_parametric(track, mass, load, speeds, n=5):
+    """The quadrature method in NumPy: a_j(W_n) by the half-bay rule, A, a batched solve."""
+    n_coef, nodes = 2 * n, 12 + 2 * n
     w1 = 2 * np.pi * speeds / track.sleeper_spacing
-    omegas = (w1[:, None] * np.arange(N + 1)[None, :]).ravel()
-    table = npb.coefficients(track, omegas, n_coef, nodes).T.reshape(speeds.size, N + 1, 2 * n_coef + 1)
+    omegas = (w1[:, None] * np.arange(n + 1)[None, :]).ravel()
+    table = npb.coefficients(track, omegas, n_coef, nodes).T.reshape(speeds.size, n + 1, 2 * n_coef + 1)
     static = npb.coefficients(track, np.array([0.0]), n_coef, nodes)[:, 0]
     full = np.concatenate([np.conj(table[:, :0:-1, ::-1]), table], axis=1)
-    m = np.arange(-N, N + 1)
+    m = np.arange(-n, n + 1)
     d = -mass * (w1[:, None] * m[None, :]) ** 2
-    idx = (m[:, None] - m[None, :]) + 2 * N
-    a_mn = full[:, np.broadcast_to(np.arange(2 * N + 1)[None, :], idx.shape), idx]
+    idx = (m[:, None] - m[None, :]) + 2 * n
+    a_mn = full[:, np.broadcast_to(np.arange(2 * n + 1)[None, :], idx.shape), idx]
     amat = -a_mn * d[:, None, :]
-    b = -load * static[N : 3 * N + 1]
-    x = np.linalg.solve(np.eye(2 * N + 1)[None] - amat, np.broadcast_to(b, (speeds.size, 2 * N + 1))[..., None])[..., 0]
-    return 2 * np.abs(x[:, N + 1])
+    b = -load * static[n : 3 * n + 1]
+    x = np.linalg.solve(np.eye(2 * n + 1)[None] - amat, np.broadcast_to(b, (speeds.size, 2 * n + 1))[..., None])[..., 0]
+    return 2 * np.abs(x[:, n + 1])
+
+
+def truncation_accuracy():
+    """Worst relative change of 2|x_1| between the default N and N = 12 (Figs. 6-13 tracks)."""
+    worst = 0.0
+    for fig in range(6, 14):
+        for label, track in rv.tracks.figure_variants(fig).items():
+            veh = rv.vehicles.rigid_wheel(600.0, 25e3 if "25 kN" in label else 100e3)
+            speeds = np.linspace(5.0, 150.0, 30) * float(track.sleeper_spacing)
+            default = jax.vmap(lambda v: rv.sleeper_passing_amplitude(track, veh, v))(speeds)
+            converged = jax.vmap(lambda v: rv.parametric_response(track, veh, v, n_harmonics=12).rail_amplitude[0])(speeds)
+            worst = max(worst, float(np.max(np.abs(np.asarray(default) / np.asarray(converged) - 1))))
+    return worst
 
 
 def main():
-    track = rv.tracks.table1()
-    veh = rv.vehicles.seed_wheel()
-    speeds = np.linspace(3.0, 100.0, 200)
-
-    one = jax.jit(jax.vmap(lambda t, v: rv.parametric_response(t, veh, v).rail_amplitude[0], in_axes=(None, 0)))
-    t0 = time.perf_counter()
-    one_c = one.lower(track, speeds).compile()
-    compile_one = time.perf_counter() - t0
-    amp = np.asarray(one_c(track, speeds))
-    amp_np = numpy_parametric(track, veh.mass, veh.static_load, speeds)
-    agreement = float(np.max(np.abs(amp_np / amp - 1)))
-    assert agreement < 1e-10, agreement
-    t_one = best_of(lambda: one_c(track, speeds).block_until_ready())
-    t_np = best_of(lambda: numpy_parametric(track, veh.mass, veh.static_load, speeds), 3)
-
-    rng = np.random.default_rng(0)
-    n_tracks, n_speeds = 1000, 64
-    batch = rv.tracks.stack(
-        [rv.Track(pad_stiffness=kp, ballast_stiffness=kb) for kp, kb in zip(rng.uniform(20e6, 1e9, n_tracks), rng.uniform(15e6, 2e8, n_tracks))]
-    )
-    sp64 = np.linspace(5.0, 100.0, n_speeds)
-    many = jax.jit(jax.vmap(lambda t: jax.vmap(lambda v: rv.parametric_response(t, veh, v).rail_amplitude[0])(sp64)))
-    t0 = time.perf_counter()
-    many_c = many.lower(batch).compile()
-    compile_many = time.perf_counter() - t0
-    out = np.asarray(many_c(batch))
+    n_tracks, speeds = 1000, np.linspace(5.0, 100.0, 64)
+    out, compile_s, run_s = time_batch(rv, n_tracks, speeds)
     assert np.all(np.isfinite(out))
-    t_many = best_of(lambda: many_c(batch).block_until_ready(), 2)
-
-    total = lambda t: jnp.sum(jax.vmap(lambda v: rv.parametric_response(t, veh, v).rail_amplitude[0])(speeds))  # noqa: E731
-    fwd = jax.jit(total).lower(track).compile()
-    grad = jax.jit(jax.grad(total)).lower(track).compile()
-    t_fwd = best_of(lambda: fwd(track).block_until_ready())
-    t_grad = best_of(lambda: jax.block_until_ready(grad(track)))
-
     result = {
         "jax_version": jax.__version__,
-        "cpu_cores_used": len(os.sched_getaffinity(0)),
-        "harmonics": N,
-        "one_track_200_speeds": {
-            "compile_s": compile_one,
-            "run_s": t_one,
-            "evaluations_per_s": speeds.size / t_one,
-            "numpy_run_s": t_np,
-            "speedup_vs_numpy": t_np / t_one,
-            "numpy_vs_jax_max_rel_diff": agreement,
+        "devices": jax.device_count(),
+        "default_harmonics": rv.DEFAULT_HARMONICS,
+        "public_sleeper_passing_amplitude_1000_tracks_x_64_speeds": {
+            "compile_s": compile_s,
+            "run_s": run_s,
+            "evaluations_per_s": n_tracks * speeds.size / run_s,
         },
-        "batch_1000_tracks_x_64_speeds": {
-            "compile_s": compile_many,
-            "run_s": t_many,
-            "evaluations_per_s": n_tracks * n_speeds / t_many,
-        },
-        "gradient_all_track_fields_200_speeds": {
-            "forward_s": t_fwd,
-            "reverse_grad_s": t_grad,
-            "ratio_grad_to_forward": t_grad / t_fwd,
-        },
+    }
+
+    prev = load_previous()
+    if prev is not None:
+        out_prev, compile_prev, run_prev = time_batch(prev, n_tracks, speeds, repeats=2)
+        result["previous_implementation_same_batch"] = {
+            "commit": PREVIOUS,
+            "harmonics": 5,
+            "compile_s": compile_prev,
+            "run_s": run_prev,
+            "evaluations_per_s": n_tracks * speeds.size / run_prev,
+            "speedup_of_public_function": run_prev / run_s,
+            "max_rel_diff_default_vs_previous": float(np.max(np.abs(out / out_prev - 1))),
+        }
+
+    track, veh = rv.tracks.table1(), rv.vehicles.seed_wheel()
+    sp200 = np.linspace(3.0, 100.0, 200)
+    one = jax.jit(jax.vmap(lambda v: rv.sleeper_passing_amplitude(track, veh, v)))
+    amp = np.asarray(one(sp200))
+    amp_np = numpy_parametric(track, 600.0, 100e3, sp200)
+    t_one = best_of(lambda: one(sp200).block_until_ready())
+    t_np = best_of(lambda: numpy_parametric(track, 600.0, 100e3, sp200), 3)
+    result["one_track_200_speeds_vs_numpy"] = {
+        "run_s": t_one,
+        "numpy_quadrature_N5_run_s": t_np,
+        "speedup_vs_numpy": t_np / t_one,
+        "max_rel_diff_default_vs_numpy_N5": float(np.max(np.abs(amp / amp_np - 1))),
+    }
+
+    total = lambda t: jnp.sum(jax.vmap(lambda v: rv.sleeper_passing_amplitude(t, veh, v))(speeds))  # noqa: E731
+    t0 = time.perf_counter()
+    fwd = jax.jit(total).lower(track).compile()
+    compile_fwd = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    grad = jax.jit(jax.grad(total)).lower(track).compile()
+    compile_grad = time.perf_counter() - t0
+    t_fwd = best_of(lambda: fwd(track).block_until_ready(), 20)
+    t_grad = best_of(lambda: jax.block_until_ready(grad(track)), 20)
+    result["gradient_all_track_fields_64_speeds"] = {
+        "forward_compile_s": compile_fwd,
+        "grad_compile_s": compile_grad,
+        "forward_s": t_fwd,
+        "reverse_grad_s": t_grad,
+        "ratio_grad_to_forward": t_grad / t_fwd,
+    }
+    result["default_accuracy"] = {
+        "quantity": "max relative change of 2|x_1|, default N vs N = 12, Figs. 6-13 tracks, f_s = 5-150 Hz",
+        "value": truncation_accuracy(),
+        "stated": 1e-5,
     }
     write_result("parametric", result)
 

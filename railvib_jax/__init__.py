@@ -1,7 +1,7 @@
 """railvib-jax: a differentiable model of vertical rail vibration on discrete sleepers.
 
 Pure functions of a :class:`Track` pytree, in SI units, time dependence
-``exp(-i omega t)``, displacement positive upwards (physics.md section 1).
+``exp(-i omega t)``, displacement positive upwards (docs/theory.md, Conventions).
 Enable float64 before use: ``jax.config.update("jax_enable_x64", True)``.
 """
 
@@ -11,28 +11,13 @@ from ._checks import max_frequency
 from ._coefficients import default_nodes, receptance_coefficients
 from ._design import rolling_noise_proxy, static_deflection
 from ._green import FloquetWaves
-from ._parametric import ParametricResponse, parametric_response, sleeper_passing_amplitude
-from ._modulation import (
-    BandLevels,
-    ContactCoefficients,
-    ContactPSD,
-    band_level,
-    band_levels,
-    bending_wave_speed,
-    bending_wavenumber,
-    contact_force,
-    contact_force_coefficients,
-    contact_psd,
-    critical_speed,
-    green_energy,
-    modulation_spectrum,
-    moving_force_spectrum,
-    passage_energy,
-    rail_esd,
-    third_octave_bands,
-)
+from ._parametric import DEFAULT_HARMONICS, ParametricResponse, parametric_response, sleeper_passing_amplitude
+from ._bands import BandLevels, band_level, band_levels, check_band_level_inputs, third_octave_bands
+from ._contact import ContactCoefficients, RoughnessResponse, contact_force, contact_force_coefficients, roughness_response
+from ._energy import green_energy
+from ._kinematics import CriticalSpeed, bending_wave_speed, bending_wavenumber, critical_speed
+from ._spectra import ContactPSD, contact_psd, modulation_spectrum, moving_force_spectrum, passage_energy, rail_esd
 from ._precision import PrecisionError
-from ._roughness import RoughnessResponse, roughness_response
 from ._velocity import moving_receptance_coefficients, receptance_transform
 from ._receptance import (
     decay_rate,
@@ -52,6 +37,7 @@ __all__ = [
     "sleeper_passing_amplitude",
     "ballast_force",
     "ParametricResponse",
+    "DEFAULT_HARMONICS",
     "roughness_response",
     "RoughnessResponse",
     "receptance_transform",
@@ -73,6 +59,8 @@ __all__ = [
     "band_level",
     "BandLevels",
     "third_octave_bands",
+    "check_band_level_inputs",
+    "CriticalSpeed",
     "roughness",
     "PrecisionError",
     "FloquetWaves",
