@@ -1,9 +1,10 @@
-"""Bay Fourier coefficients a_n: quadrature convergence, an independent reference, paper targets."""
+"""Bay Fourier coefficients a_n: the closed form against quadrature and an independent
+reference, quadrature convergence, paper targets."""
 
 import jax
 import numpy as np
 import pytest
-from conftest import assert_close
+from conftest import all_test_tracks, assert_close
 
 import railvib_jax as rv
 import reference as ref
@@ -18,14 +19,51 @@ def test_gauss_legendre_converges_geometrically(table1, f_hz):
     0.4 decades per node until the rounding floor; the default is at that floor."""
     omega = 2 * np.pi * f_hz
     n_max = 4
-    exact = np.asarray(rv.receptance_coefficients(table1, omega, n_max, n_nodes=80))
+    exact = np.asarray(rv.receptance_coefficients(table1, omega, n_max))  # closed form: no nodes
     scale = abs(exact[n_max])
     nodes = np.arange(3, 9)
-    err = np.array([np.max(np.abs(np.asarray(rv.receptance_coefficients(table1, omega, n_max, int(n))) - exact)) for n in nodes])
+    quad = lambda n: np.asarray(rv.receptance_coefficients(table1, omega, n_max, method="quadrature", n_nodes=int(n)))  # noqa: E731
+    err = np.array([np.max(np.abs(quad(n) - exact)) for n in nodes])
     slope, _ = np.polyfit(nodes, np.log10(err / scale), 1)
     assert slope < -0.4, (slope, err / scale)
-    default = np.asarray(rv.receptance_coefficients(table1, omega, n_max))
-    assert np.max(np.abs(default - exact)) < 1e-13 * scale
+    # At the quadrature's default (16 nodes) both methods agree to rounding: eps for the
+    # quadrature, eps / eta_r = 6e-14 for (T10a) near k l = pi (927 Hz), with a factor 10.
+    assert np.max(np.abs(quad(rv.default_nodes(n_max)) - exact)) < 1e-12 * scale
+
+
+@pytest.mark.parametrize("name", ["table1", "fig6: pad 20 MN/m", "fig8: pad 500 MN/m", "rigid sleeper", "mass sleeper", "both rails", "pad damping"])
+def test_closed_form_against_quadrature(name):
+    """The closed form (T10a, T10b) against 48-node Gauss-Legendre quadrature of G(x|x) on the
+    half bay (converged to rounding below 3 kHz: 12 + n_max nodes already are), a_0..a_10 at
+    0-3 kHz, 0.3 Hz around f_pp and at half the validated range.  Rounding model: both
+    methods combine the projectors, whose rounding grows like eps exp(|k| l); measured worst
+    4e-13 exp(|k| l) -> tolerance 1e-12 exp(|k| l) of |a_0| (2e-10 at 3 kHz, 5e-9 at half the
+    range, |k| l = 8.5)."""
+    track = all_test_tracks()[name]
+    f_pp = float(rv.pinned_pinned_frequency(track))
+    f = np.concatenate([[0.0, 1e-3, 1.0], np.linspace(5.0, 3000.0, 120), f_pp + np.linspace(-0.3, 0.3, 7)])
+    closed = np.asarray(rv.receptance_coefficients(track, 2 * np.pi * f, 10))
+    quad = np.asarray(rv.receptance_coefficients(track, 2 * np.pi * f, 10, method="quadrature", n_nodes=48))
+    kl = lambda f: float(track.sleeper_spacing) * (float(track.rail_mass_per_length) * (2 * np.pi * f) ** 2 / float(track.rail_bending_stiffness)) ** 0.25  # noqa: E731
+    tol = 1e-12 * np.exp(kl(f))[:, None] * np.abs(quad[:, 10:11])
+    assert np.all(np.abs(closed - quad) <= tol), np.max(np.abs(closed - quad) / tol)
+    half = 0.5 * float(rv.max_frequency(track))
+    top = np.asarray(rv.receptance_coefficients(track, 2 * np.pi * half, 10))
+    top_q = np.asarray(rv.receptance_coefficients(track, 2 * np.pi * half, 10, method="quadrature", n_nodes=64))
+    assert np.max(np.abs(top - top_q)) < 1e-12 * np.exp(kl(half)) * abs(top_q[10])
+
+
+def test_closed_form_lossless_rail_near_pinned_pinned():
+    """With every loss zero the rail gets the limiting loss 1e-10, and (T10a) loses
+    eps / (|P^2 - 16 lam| / |16 lam|) near k l = pi: measured at most 7e-6 of |a_0| within
+    1e-4 Hz of f_pp (bound 2e-5), back to rounding 1 Hz away."""
+    track = rv.Track(rail_loss_factor=0.0, pad_loss_factor=0.0, ballast_damping=0.0, sleeper_loss_factor=0.0)
+    f_pp = float(rv.pinned_pinned_frequency(track))
+    for df, bound in ((0.0, 2e-5), (1e-4, 2e-5), (1.0, 1e-11)):
+        w = 2 * np.pi * (f_pp + df)
+        closed = np.asarray(rv.receptance_coefficients(track, w, 4))
+        quad = np.asarray(rv.receptance_coefficients(track, w, 4, method="quadrature", n_nodes=48))
+        assert np.max(np.abs(closed - quad)) < bound * abs(quad[4]), (df, np.max(np.abs(closed - quad)) / abs(quad[4]))
 
 
 @pytest.mark.parametrize("f_hz", [0.0, 300.0, 927.0])
@@ -88,7 +126,21 @@ def test_shapes_and_bad_arguments(table1):
         with pytest.raises(ValueError, match="n_max"):
             rv.receptance_coefficients(table1, 0.0, bad)
     with pytest.raises(ValueError, match="n_nodes"):
-        rv.receptance_coefficients(table1, 0.0, 2, n_nodes=0)
+        rv.receptance_coefficients(table1, 0.0, 2, method="quadrature", n_nodes=0)
+    with pytest.raises(ValueError, match="method"):
+        rv.receptance_coefficients(table1, 0.0, 2, method="magic")
+    with pytest.raises(ValueError, match="omega"):
+        rv.receptance_coefficients(table1, 1e6, 2)
+
+
+def test_range_check_survives_jit_and_vmap(table1):
+    """Above the validated range (or NaN) the traced check stops the program (it used to give
+    numbers silently under vmap)."""
+    f = jax.jit(jax.vmap(lambda w: rv.receptance_coefficients(table1, w, 2)))
+    assert np.all(np.isfinite(np.asarray(f(np.array([0.0, 1e3])))))
+    for bad in (1e6, np.nan):
+        with pytest.raises(Exception, match="validated range"):
+            jax.block_until_ready(f(np.array([0.0, bad])))
 
 
 def test_jit_vmap_compose(table1):

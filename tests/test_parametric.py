@@ -23,21 +23,67 @@ def _all_figure_tracks():
     return out
 
 
-@pytest.mark.slow
-def test_truncation_convergence_and_default():
-    """2|x_1| for N = 1..6 against N = 10 on every figure track at f_s = 5-150 Hz: the default
-    N is the smallest with a worst relative change below 1e-6."""
-    worst = {}
+def test_default_truncation_meets_stated_accuracy():
+    """The stated default accuracy (DEFAULT_ACCURACY = 1e-5, relative, on 2|x_1|) against the
+    converged N = 12 on every figure track at f_s = 5-150 Hz, and the truncation error falling
+    with N (measured worst: N = 2: 6e-4, 3: 3.4e-5, 4: 2.0e-6, 5: 4.3e-7)."""
+    tracks = list(_all_figure_tracks().values())
+    batch = rv.tracks.stack(tracks)
     fs = np.linspace(5.0, 150.0, 30)
-    for track in _all_figure_tracks().values():
-        speeds = fs * float(track.sleeper_spacing)
-        f = lambda n: np.asarray(jax.vmap(lambda v: rv.parametric_response(track, SEED, v, n).rail_amplitude[0])(speeds))  # noqa: E731
-        ref = f(10)
-        for n in range(1, 7):
-            worst[n] = max(worst.get(n, 0.0), float(np.max(np.abs(f(n) - ref) / ref)))
-    converged = min(n for n in worst if worst[n] < 1e-6)
-    assert converged == rv._parametric.DEFAULT_HARMONICS, worst
-    assert worst[1] > worst[3] > worst[5]  # truncation error falls with N
+    spacing = np.array([float(t.sleeper_spacing) for t in tracks])
+
+    def amplitudes(n):
+        f = lambda t, sp: jax.vmap(lambda v: rv.parametric_response(t, SEED, v, n_harmonics=n).rail_amplitude[0])(sp)  # noqa: E731
+        return np.asarray(jax.jit(jax.vmap(f))(batch, spacing[:, None] * fs[None, :]))
+
+    ref = amplitudes(12)
+    worst = {n: float(np.max(np.abs(amplitudes(n) / ref - 1))) for n in (2, 3, rv.DEFAULT_HARMONICS)}
+    assert worst[rv.DEFAULT_HARMONICS] < rv._parametric.DEFAULT_ACCURACY, worst
+    assert worst[2] > worst[3] > worst[rv.DEFAULT_HARMONICS], worst
+
+
+def test_keyword_options_and_opt_in_diagnostics(table1):
+    with pytest.raises(TypeError):
+        rv.parametric_response(table1, SEED, 10.0, 4)  # numerical options are keyword-only
+    plain = rv.parametric_response(table1, SEED, 30.0)
+    assert plain.spectral_radius is None and plain.near_singular is None
+    diag = rv.parametric_response(table1, SEED, 30.0, diagnostics=True)
+    assert 0 < float(diag.singularity_margin) and not bool(diag.near_singular)
+    # diagnostics=True solves with LAPACK's pivoted LU of the full complex system: the same x.
+    assert_close(plain.x, diag.x, rtol=1e-12)
+
+
+def test_element_wise_solve_against_lapack():
+    """The unrolled block elimination without pivoting (default) against LAPACK's pivoted LU
+    (the ``diagnostics=True`` path) on an undamped track under a 50 t wheel, whose wheel/track
+    resonance makes the diagonal 1 + a_0 D pass through zero: equal to 1e-9 wherever the
+    system's singularity margin is above 0.05 (then cond(I - A) < ~100 and the pivots stay
+    well away from zero); near the singular speed both are large and differ more."""
+    undamped = rv.Track(rail_loss_factor=0.0, pad_loss_factor=0.0, sleeper_loss_factor=0.0, ballast_damping=0.0, sleeper_model="mass")
+    heavy = vehicles.rigid_wheel(5e4, 100e3)
+    speeds = np.linspace(1.0, 100.0, 400)
+    plain = jax.jit(jax.vmap(lambda v: rv.parametric_response(undamped, heavy, v).x))(speeds)
+    diag = jax.jit(jax.vmap(lambda v: rv.parametric_response(undamped, heavy, v, diagnostics=True)))(speeds)
+    rel = np.max(np.abs(np.asarray(plain) - np.asarray(diag.x)), axis=1) / np.max(np.abs(np.asarray(diag.x)), axis=1)
+    safe = np.asarray(diag.singularity_margin) > 0.05
+    assert safe.sum() > 300
+    assert np.max(rel[safe]) < 1e-9, np.max(rel[safe])
+
+
+def test_traced_checks_survive_jit_and_vmap(table1):
+    """A speed that is negative, NaN, or so high that N f_s leaves the validated range raises
+    inside jit/vmap too (it gave numbers silently before)."""
+    f = jax.jit(jax.vmap(lambda v: rv.sleeper_passing_amplitude(table1, SEED, v)))
+    assert np.all(np.isfinite(np.asarray(f(np.array([5.0, 50.0])))))
+    for bad in (-3.0, np.nan, 5000.0):
+        with pytest.raises(Exception, match="speed must be finite and > 0"):
+            jax.block_until_ready(f(np.array([5.0, bad])))
+    g = jax.jit(jax.grad(lambda v: rv.sleeper_passing_amplitude(table1, SEED, v)))
+    assert np.isfinite(float(g(30.0)))
+    with pytest.raises(Exception, match="speed must be finite"):
+        jax.block_until_ready(g(-1.0))
+    with pytest.raises(ValueError, match="use jax.vmap"):
+        rv.sleeper_passing_amplitude(rv.tracks.stack([table1, table1]), SEED, 10.0)
 
 
 def test_low_speed_limit(table1):
@@ -77,7 +123,7 @@ def test_three_term_close_to_full_at_low_speed(table1):
 
 def test_conjugate_structure_and_outputs(table1):
     r = rv.parametric_response(table1, SEED, 30.0)
-    n = rv._parametric.DEFAULT_HARMONICS
+    n = rv.DEFAULT_HARMONICS
     x = np.asarray(r.x)
     assert_close(x[::-1], np.conj(x), rtol=1e-10)
     assert abs(x[n].imag) < 1e-12 * abs(x[n])
@@ -92,7 +138,7 @@ def test_contact_spring_wheel_displacement(table1):
     k_h = float(vehicles.hertz_contact_stiffness(100e3))
     veh = vehicles.seed_wheel(contact_stiffness=k_h)
     r = rv.parametric_response(table1, veh, 30.0)
-    n = rv._parametric.DEFAULT_HARMONICS
+    n = rv.DEFAULT_HARMONICS
     w = 2 * np.pi * np.asarray(r.frequencies_hz)
     x = np.asarray(r.x)[n + 1 :]
     y_wheel = x + np.asarray(r.contact_force) / k_h
@@ -125,18 +171,18 @@ def test_instability_flag():
     for track in _all_figure_tracks().values():
         speeds = np.linspace(5.0, 150.0, 8) * float(track.sleeper_spacing)
         for veh in (SEED, vehicles.light_traffic_wheel()):
-            r = jax.vmap(lambda v: rv.parametric_response(track, veh, v))(speeds)
+            r = jax.vmap(lambda v: rv.parametric_response(track, veh, v, diagnostics=True))(speeds)
             assert not np.any(np.asarray(r.near_singular)) and float(np.min(r.singularity_margin)) > 0.1
     undamped = rv.Track(rail_loss_factor=0.0, pad_loss_factor=0.0, sleeper_loss_factor=0.0, ballast_damping=0.0, sleeper_model="mass")
     heavy = vehicles.rigid_wheel(5e4, 100e3)
-    margin = jax.jit(jax.vmap(lambda v: rv.parametric_response(undamped, heavy, v).singularity_margin))
+    margin = jax.jit(jax.vmap(lambda v: rv.parametric_response(undamped, heavy, v, diagnostics=True).singularity_margin))
     speeds = np.linspace(1.0, 100.0, 2000)
     coarse = np.asarray(margin(speeds))
     v0 = speeds[np.argmin(coarse)]
     fine_speeds = np.linspace(v0 - 0.1, v0 + 0.1, 4001)
     fine = np.asarray(margin(fine_speeds))
     assert fine.min() < rv._parametric.NEAR_SINGULAR_MARGIN
-    flagged = rv.parametric_response(undamped, heavy, fine_speeds[np.argmin(fine)])
+    flagged = rv.parametric_response(undamped, heavy, fine_speeds[np.argmin(fine)], diagnostics=True)
     assert bool(flagged.near_singular)
 
 
@@ -191,10 +237,10 @@ def test_gradients_track_and_vehicle_against_finite_differences(table1, speed):
 
 
 def test_bad_inputs(table1):
-    with pytest.raises(ValueError, match="speed=-3 m/s must be > 0"):
+    with pytest.raises(ValueError, match=r"speed=-3 m/s is outside the allowed range \(0, inf\) m/s"):
         rv.parametric_response(table1, SEED, -3.0)
     with pytest.raises(ValueError, match="n_harmonics"):
-        rv.parametric_response(table1, SEED, 10.0, 0)
+        rv.parametric_response(table1, SEED, 10.0, n_harmonics=0)
     with pytest.raises(ValueError, match="solver"):
         rv.parametric_response(table1, SEED, 10.0, solver="magic")
     with pytest.raises(ValueError, match="above the valid range"):
@@ -253,7 +299,7 @@ def test_tabulated_vehicle_interpolation_and_csv(tmp_path, table1):
     b = rv.parametric_response(table1, table, 30.0).rail_amplitude
     assert_close(a, b, rtol=1e-14)
     with pytest.raises(ValueError, match="above the valid range"):
-        rv.parametric_response(table1, loaded, 200.0)  # 5 f_s > 1500 Hz
+        rv.parametric_response(table1, loaded, 260.0)  # 4 f_s = 1600 Hz > 1500 Hz
     bad = tmp_path / "bad.csv"
     bad.write_text("f,re\n1,2\n")
     with pytest.raises(ValueError, match="header"):

@@ -20,7 +20,7 @@ def test_moving_wheel_time_domain(speed):
     low-velocity ones, whose phase misses the lag of the deflection bowl behind the moving
     load (first order in v: 2 % at 15 m/s, 4 % at 30 m/s for this track)."""
     veh = rv.vehicles.rigid_wheel(600.0, 100e3, contact_stiffness=K_H)
-    n = rv._parametric.DEFAULT_HARMONICS
+    n = rv.DEFAULT_HARMONICS
     coarse_w, coarse_r = td.moving_wheel_harmonic(TRACK, 600.0, 100e3, K_H, speed, elements_per_bay=8, steps_per_bay=128)
     fine_w, fine_r = td.moving_wheel_harmonic(TRACK, 600.0, 100e3, K_H, speed, elements_per_bay=16, steps_per_bay=256)
     assert abs(fine_r - coarse_r) < 2e-4 * abs(fine_r) and abs(fine_w - coarse_w) < 2e-4 * abs(fine_w)
@@ -47,7 +47,7 @@ def test_ballast_force_time_domain(speed):
 
     veh = rv.vehicles.rigid_wheel(600.0, 100e3, contact_stiffness=K_H)
     _, _, b_td = td.moving_wheel_harmonic(TRACK, 600.0, 100e3, K_H, speed, return_ballast=True)
-    b = np.asarray(ballast_force_harmonics(TRACK, veh, speed, rv._parametric.DEFAULT_HARMONICS, 1))
+    b = np.asarray(ballast_force_harmonics(TRACK, veh, speed, rv.DEFAULT_HARMONICS, 1))
     assert abs(abs(b[1]) / abs(b_td) - 1) < 2e-3
     assert abs(np.angle(b[1] / b_td)) < 0.1  # same phase but for the low-velocity lag
     assert abs(b[0] + 100e3) < 1e-6 * 100e3  # B_0 = -P: static equilibrium of the support reactions

@@ -1,5 +1,6 @@
 """Spatial transform of G, velocity-dependent coefficients, and the roughness comparison."""
 
+import jax
 import numpy as np
 import pytest
 from conftest import assert_close
@@ -93,3 +94,14 @@ def test_roughness_contact_spring_lowers_force(table1):
     assert f_s < f_r
     with pytest.raises(ValueError, match="wavelength=-1 m must be > 0"):
         rv.roughness_response(table1, veh_rigid, 1e-5, -1.0, 40.0)
+
+
+def test_moving_coefficients_under_jit_and_vmap(table1):
+    """Bug fix: the speed check used np.asarray(speed), so jit and vmap over speeds failed."""
+    speeds = np.array([10.0, 40.0])
+    eager = np.stack([np.asarray(rv.moving_receptance_coefficients(table1, 300.0, v, 1, n_kappa=128)) for v in speeds])
+    batched = jax.jit(jax.vmap(lambda v: rv.moving_receptance_coefficients(table1, 300.0, v, 1, n_kappa=128)))(speeds)
+    # jit folds the constants differently: agreement to the quadrature's rounding, not bitwise.
+    assert_close(batched, eager, rtol=1e-9)
+    with pytest.raises(Exception, match="speed must be finite and > 0"):
+        jax.block_until_ready(jax.jit(lambda v: rv.moving_receptance_coefficients(table1, 300.0, v, 1, n_kappa=128))(-1.0))
