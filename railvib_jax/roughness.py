@@ -22,11 +22,14 @@ spectrum in ``Phi k`` (p = -1), ``I = ln 2 / 3``, and ``I(p) ~ 2^(1/6) - 2^(-1/6
 band centres ``log Phi`` is interpolated linearly in ``log k``, so a power law is reproduced
 exactly and the band levels of the interpolated spectrum return the table.
 
-The spectra are pytrees: their numbers pass through ``jax.jit`` and can be differentiated.
+Every spectrum is a :class:`RoughnessSpectrum` (subclass it for a model of your own): a pytree
+whose numbers pass through ``jax.jit``, ``jax.vmap`` and ``jax.grad``, with ``psd(k)`` and
+``wavenumber_range()`` written in ``jax.numpy`` (docs/theory.md section 9).
 """
 
 from __future__ import annotations
 
+import abc
 import csv
 import dataclasses
 import pathlib
@@ -35,10 +38,13 @@ from typing import Any
 import jax.numpy as jnp
 import numpy as np
 
+from . import _checks
 from ._precision import is_concrete
+from ._quadrature import MAX_NODES, gauss_legendre
 from ._pytree import register_bypassing_init
 
 __all__ = [
+    "RoughnessSpectrum",
     "PowerLaw",
     "ThirdOctaveSpectrum",
     "seed_spectrum",
@@ -54,6 +60,40 @@ REFERENCE_ROUGHNESS = 1e-6
 #: Relative width of a third-octave band, ``(k_hi - k_lo) / k_c = 2^(1/6) - 2^(-1/6)``.
 THIRD_OCTAVE_BANDWIDTH = 2.0 ** (1.0 / 6.0) - 2.0 ** (-1.0 / 6.0)
 _HALF_BAND = 2.0 ** (1.0 / 6.0)
+#: Tolerance [tenths of a decade] when reading band limits as nominal third-octave centres: the
+#: nominal values (IEC 61260-1: 160, 1600, 3150 Hz, 500 mm, ...) differ from the exact
+#: ``10^(n/10)`` by at most 0.041 tenths (160 vs 158.49), a band is 1.
+_NOMINAL_TOLERANCE = 0.05
+
+
+def base10_third_octaves(low, high):
+    """The base-10 third-octave series ``10^(n/10)`` [any unit], ascending, from ``low`` to
+    ``high`` > 0, the limits read as nominal band centres (``3150`` selects ``10^3.5 = 3162.3``).
+
+    The one implementation behind :func:`third_octave_wavelengths` and
+    :func:`railvib_jax.third_octave_bands`.
+    """
+    low, high = float(low), float(high)
+    if not (np.isfinite(low) and np.isfinite(high) and 0 < low <= high):
+        raise ValueError(f"third-octave series: need finite limits 0 < low <= high, got {low:g}, {high:g}")
+    n = np.arange(np.ceil(10 * np.log10(low) - _NOMINAL_TOLERANCE), np.floor(10 * np.log10(high) + _NOMINAL_TOLERANCE) + 1)
+    return 10.0 ** (n / 10.0)
+
+
+class RoughnessSpectrum(abc.ABC):
+    """What every roughness spectrum provides: a one-sided wavenumber PSD and its range.
+
+    Subclasses are frozen dataclasses registered as pytrees (physical values as leaves), with
+    both methods written in ``jax.numpy`` so that they trace under ``jit``/``vmap``/``grad``.
+    """
+
+    @abc.abstractmethod
+    def psd(self, wavenumber):
+        """``Phi(k)`` [m^3] (one-sided) at ``wavenumber`` k [rad/m] > 0, any shape."""
+
+    @abc.abstractmethod
+    def wavenumber_range(self):
+        """``(k_min, k_max)`` [rad/m]: where :meth:`psd` is defined (JAX scalars)."""
 
 
 def _power_band_integral(exponent):
@@ -67,7 +107,7 @@ def _power_band_integral(exponent):
 
 
 @dataclasses.dataclass(frozen=True)
-class PowerLaw:
+class PowerLaw(RoughnessSpectrum):
     """``Phi(k) = level (k / reference_wavenumber)^exponent`` [m^3] (the seed: exponent -1.83).
 
     Attributes:
@@ -92,14 +132,15 @@ class PowerLaw:
         return self.level * (wavenumber / self.reference_wavenumber) ** self.exponent
 
     def wavenumber_range(self):
-        return 0.0, np.inf
+        """``(0, inf)`` [rad/m]: a power law is defined for every ``k > 0``."""
+        return jnp.asarray(0.0), jnp.asarray(jnp.inf)
 
 
 register_bypassing_init(PowerLaw, ["level", "reference_wavenumber", "exponent"], [])
 
 
 @dataclasses.dataclass(frozen=True)
-class ThirdOctaveSpectrum:
+class ThirdOctaveSpectrum(RoughnessSpectrum):
     """A roughness spectrum from third-octave band levels.
 
     Attributes:
@@ -126,11 +167,9 @@ class ThirdOctaveSpectrum:
                 raise ValueError(f"ThirdOctaveSpectrum: wavelengths must be > 0 m and distinct, got {lam}")
 
     def _table(self):
-        order = np.argsort(-np.asarray(self.wavelengths, dtype=np.float64)) if is_concrete(self.wavelengths) else None
         lam = jnp.asarray(self.wavelengths)
-        lev = jnp.asarray(self.levels_db)
-        if order is not None:
-            lam, lev = lam[order], lev[order]
+        order = jnp.argsort(-lam)  # traceable: the wavelengths may be traced (grad w.r.t. the spectrum)
+        lam, lev = lam[order], jnp.asarray(self.levels_db)[order]
         k_c = 2.0 * jnp.pi / lam  # ascending
         log_k = jnp.log(k_c)
         log_ms = jnp.log(REFERENCE_ROUGHNESS**2) + lev * (jnp.log(10.0) / 10.0)  # band mean squares
@@ -147,28 +186,35 @@ class ThirdOctaveSpectrum:
         return jnp.exp(log_phi[i] + t * (log_phi[i + 1] - log_phi[i]))
 
     def wavenumber_range(self):
-        k = 2.0 * np.pi / np.asarray(self.wavelengths, dtype=np.float64)
-        return float(k.min() / _HALF_BAND), float(k.max() * _HALF_BAND)
+        """``(k_c,min 2^(-1/6), k_c,max 2^(1/6))`` [rad/m], JAX scalars (traceable)."""
+        k = 2.0 * jnp.pi / jnp.asarray(self.wavelengths)
+        return jnp.min(k) / _HALF_BAND, jnp.max(k) * _HALF_BAND
 
 
 register_bypassing_init(ThirdOctaveSpectrum, ["wavelengths", "levels_db"], [])
 
 
 def third_octave_wavelengths(longest=0.5, shortest=0.005):
-    """Standard third-octave band-centre wavelengths [m] from ``longest`` to ``shortest``
-    (base-10 series ``10^(n/10)`` m, as in EN 15610)."""
-    n = np.arange(np.ceil(10 * np.log10(shortest) - 1e-9), np.floor(10 * np.log10(longest) + 1e-9) + 1)
-    return 10.0 ** (n[::-1] / 10.0)
+    """Standard third-octave band-centre wavelengths [m] from ``longest`` to ``shortest``, both
+    read as nominal centres (base-10 series ``10^(n/10)`` m, as in EN 15610; descending).
+
+    Example:
+        >>> lam = third_octave_wavelengths(0.5, 0.005)
+        >>> lam.size, round(float(lam[0]), 4), round(float(lam[-1]), 5)  # 500 mm ... 5 mm
+        (21, 0.5012, 0.00501)
+    """
+    return base10_third_octaves(shortest, longest)[::-1]
 
 
 def third_octave_levels(spectrum, wavelengths, n_nodes: int = 16):
     """Band levels [dB re 1 um] of ``spectrum`` in the third-octave bands centred on
     ``wavelengths`` [m] (Gauss-Legendre in ``log k`` over each band)."""
-    u, w = np.polynomial.legendre.leggauss(n_nodes)
+    _checks.check_roughness("third_octave_levels", spectrum)
+    u, w = gauss_legendre(_checks.integer("third_octave_levels", "n_nodes", n_nodes, 1, MAX_NODES))
     k_c = 2.0 * jnp.pi / jnp.atleast_1d(jnp.asarray(wavelengths))
     log_half = np.log(_HALF_BAND)
-    k = k_c[:, None] * jnp.exp(log_half * u)[None, :]  # (bands, nodes)
-    mean_square = jnp.sum(spectrum.psd(k) * k * (log_half * w)[None, :], axis=-1)  # int Phi dk = int Phi k dlogk
+    k = k_c[:, None] * jnp.exp(log_half * (2.0 * u - 1.0))[None, :]  # (bands, nodes) over [k_c 2^-1/6, k_c 2^1/6]
+    mean_square = jnp.sum(spectrum.psd(k) * k * (2.0 * log_half * w)[None, :], axis=-1)  # int Phi dk = int Phi k dlogk
     return 10.0 * jnp.log10(mean_square / REFERENCE_ROUGHNESS**2)
 
 
