@@ -5,8 +5,11 @@
 * the exact Doppler spectrum (eq. 23) of the Fig. 14 case on 4096 output frequencies.
 
 Each beside a NumPy implementation of the same formulas (benchmarks/numpy_baseline.py) in the
-same process; answers are compared first.  JAX: compile time on its own, then the minimum of
-repeated runs.  The 256-track NumPy baseline is timed on 16 tracks and scaled linearly.
+same process; answers are compared first.  JAX: the public functions (``rv.passage_energy``,
+``rv.modulation_spectrum``) under one ``jax.jit``, compile time on its own, then the minimum of
+repeated runs.  The 256-track NumPy baseline is timed on 16 tracks and scaled linearly; the
+NumPy eq. 23 is given the b_n, the JAX one computes them (one contact-force quadrature, a
+negligible part of 4096 x 65 transforms).
 
     python benchmarks/modulation.py          # writes benchmarks/results/modulation.json
 """
@@ -23,11 +26,9 @@ import jax
 
 jax.config.update("jax_enable_x64", True)
 
-import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
 import railvib_jax as rv  # noqa: E402
-from railvib_jax import _modulation  # noqa: E402
 
 HERE = pathlib.Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
@@ -36,7 +37,8 @@ from _common import best_of, write_result  # noqa: E402
 
 N_FREQ, N_TRACKS, N_OUT, NP_TRACKS = 2000, 256, 4096, 16
 SPEED = 220 / 3.6
-N_MAX = _modulation.DEFAULT_MODULATION_HARMONICS
+N_MAX = 32  # the default n_max of the modulation functions (harmonics -32..32)
+N_PANELS, N_NODES = 8, 16  # their default bay panels and energy nodes, as in the NumPy baseline
 
 
 def timed_compile(fn, *args):
@@ -56,7 +58,7 @@ def main():
 
     # 1. ESD on 2000 frequencies, one track (the unit-roughness energy; Phi(k0)/v is a scale).
     def esd(t, w):
-        return _modulation._batched(lambda om: _modulation._energy_terms(t, wheel, x0, om, SPEED, N_MAX, 8, 16)[0], w)
+        return rv.passage_energy(t, wheel, x0, w, SPEED, n_max=N_MAX, n_panels=N_PANELS, n_nodes=N_NODES)
 
     esd_c, esd_compile = timed_compile(esd, track, w0)
     ours = np.asarray(esd_c(track, w0))
@@ -84,16 +86,16 @@ def main():
     # 3. Exact Doppler spectrum (eq. 23), Fig. 14 case, 4096 output frequencies.
     f0 = SPEED / 0.066
     w = 2 * np.pi * np.linspace(700.0, 1160.0, N_OUT)
-    b = np.asarray(rv.contact_force_coefficients(track, wheel, 2 * np.pi * f0, unit).b)
+    b = np.asarray(rv.contact_force_coefficients(track, wheel, 2 * np.pi * f0, unit, n_max=N_MAX).b)
 
-    def spectrum(t, bb, ww):
-        return _modulation._batched(lambda om: _modulation.spectrum_scalar(t, bb, 2 * np.pi * f0, SPEED, x0, om), ww)
+    def spectrum(t, ww):
+        return rv.modulation_spectrum(t, wheel, x0, ww, 2 * np.pi * f0, SPEED, unit, n_max=N_MAX, n_panels=N_PANELS)
 
-    spec_c, spec_compile = timed_compile(spectrum, track, jnp.asarray(b), w)
-    y = np.asarray(spec_c(track, b, w))
+    spec_c, spec_compile = timed_compile(spectrum, track, w)
+    y = np.asarray(spec_c(track, w))
     y_np = npb.modulation_spectrum(track, b, 2 * np.pi * f0, SPEED, x0, w)
     spec_err = float(np.max(np.abs(y - y_np)) / np.max(np.abs(y_np)))
-    spec_jax = best_of(lambda: spec_c(track, b, w).block_until_ready(), 3)
+    spec_jax = best_of(lambda: spec_c(track, w).block_until_ready(), 3)
     spec_np = best_of(lambda: npb.modulation_spectrum(track, b, 2 * np.pi * f0, SPEED, x0, w), 1)
 
     result = {

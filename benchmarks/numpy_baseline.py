@@ -82,7 +82,7 @@ def coefficients(tr, w, n_max, n_nodes):
     return (np.cos(np.pi * n[:, None] * u[None, :]) * wts[None, :]) @ alpha  # (2n+1, F)
 
 
-# --- modulation (issue 4): the same formulas as railvib_jax._modulation / _velocity -----------
+# --- modulation (issue 4): the same formulas as railvib_jax._energy, _contact, _spectra, _velocity
 
 
 def bay_waves(tr, w):
