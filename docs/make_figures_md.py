@@ -32,7 +32,7 @@ titles={6:"pad stiffness, normal ballast",7:"pad stiffness, soft ballast",8:"pad
 a0,a1=d['fig4']['a0_m_per_N'],d['fig4']['a1_m_per_N']
 parts=[f"""# The seed's figures, reproduced
 
-Made by `railvib figures --out docs/figures` (or `python -m railvib_jax.figures`): a PNG and a
+Made by `railvib figures --out docs/figures` (or `python -m optimise.figures`): a PNG and a
 CSV per figure and `summary.json` with the numbers quoted here. The seed's axes did not
 survive its OCR, so each figure states its own: displacement levels are **dB re 1 µm** of
 the peak displacement amplitude (`2|x_1|` for the parametric response), frequencies in Hz.

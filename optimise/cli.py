@@ -3,17 +3,65 @@
 Subcommands:
     railvib optimise  recommend a track construction for a line's speeds (the main job)
     railvib targets   the seed paper's validation targets for a track (a_1(0), 2 P |a_1(0)|, f_pp)
-    railvib figures   the seed's Figs. 4-13 as PNG + CSV (and a velocity comparison)
+    railvib figures   the seed's Figs. 4-15 as PNG + CSV (and a velocity comparison)
     railvib sweep     a grid of track fields x speeds into a resumable Zarr store
+
+``main`` parses and validates, enables float64 and the persistent compilation cache
+(``$XDG_CACHE_HOME/railvib-jax/jax``, default ``~/.cache/railvib-jax/jax``; off with
+``--no-cache`` or ``RAILVIB_NO_CACHE=1``), and calls importable functions.  Errors are one
+line and exit code 2; :class:`optimise.problem.ProblemError` is reported under the flag of the
+parameter it names.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
+import os
+import pathlib
 import sys
 
 import jax
+
+#: make_problem / run_sweep parameter -> the flag that sets it.
+FLAGS = {
+    "base": "--track",
+    "vehicle": "--vehicle",
+    "variables": "--vary",
+    "axes": "--vary",
+    "bounds": "--bounds",
+    "speeds": "--speeds",
+    "objective": "--objective",
+    "aggregation": "--aggregate",
+    "weights": "--traffic",
+    "load_scale": "--traffic",
+    "max_deflection": "--max-deflection",
+    "noise": "--noise",
+    "out": "--out",
+    "shard": "--shard",
+}
+
+
+def cache_dir() -> pathlib.Path:
+    """``$XDG_CACHE_HOME/railvib-jax/jax`` (``~/.cache/railvib-jax/jax`` when unset)."""
+    root = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return pathlib.Path(root) / "railvib-jax" / "jax"
+
+
+def enable_compilation_cache(path=None):
+    """Persist compiled XLA programs in ``path`` (default :func:`cache_dir`), every program
+    however small or quick to compile (CPU programs included); a second run with the same
+    shapes then skips XLA compilation.  Returns the folder, or None if it cannot be created."""
+    path = pathlib.Path(path) if path is not None else cache_dir()
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError:
+        return None
+    jax.config.update("jax_compilation_cache_dir", str(path))
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
+    jax.config.update("jax_persistent_cache_min_entry_size_bytes", -1)
+    return path
 
 
 class _Parser(argparse.ArgumentParser):
@@ -34,20 +82,31 @@ def _positive_float(name):
     return parse
 
 
+def _global_options(parser, default):
+    parser.add_argument(
+        "--no-cache", action="store_true", default=default,
+        help="do not use the persistent compilation cache (also: RAILVIB_NO_CACHE=1); by default compiled "
+        f"programs are kept in {cache_dir()} so that later runs start fast",
+    )
+    return parser
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="railvib", description="Vertical rail vibration on discrete sleepers (railvib-jax).")
+    parser = _global_options(_Parser(prog="railvib", description="Vertical rail vibration on discrete sleepers (railvib-jax)."), False)
+    # The subcommands accept the global options too (after the subcommand name); SUPPRESS
+    # keeps a subcommand from resetting a value given before it.
+    common = _global_options(argparse.ArgumentParser(add_help=False), argparse.SUPPRESS)
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    t = sub.add_parser("targets", help="print the seed paper's validation targets for a track")
+    t = sub.add_parser("targets", help="print the seed paper's validation targets for a track", parents=[common])
     t.add_argument("--track", default="table1", help="preset name or TOML file of Track fields [SI] (default: table1)")
     t.add_argument("--load", type=_positive_float("--load"), default=100e3, help="static wheel load P [N] (default: 100e3)")
     t.add_argument("--json", action="store_true", help="print the result as JSON on stdout")
-    from railvib_jax.figures import build_parser as figures_parser
-
-    figures_parser(sub.add_parser("figures", help="write the seed's Figs. 4-13 (PNG, CSV) into a folder"))
     from .cli_optimise import add_optimise_parser, add_sweep_parser
+    from .figures import add_arguments as add_figures_arguments
 
-    add_optimise_parser(sub)
-    add_sweep_parser(sub)
+    add_figures_arguments(sub.add_parser("figures", help="write the seed's Figs. 4-15 (PNG, CSV) into a folder", parents=[common]))
+    add_optimise_parser(sub, parents=[common])
+    add_sweep_parser(sub, parents=[common])
     return parser
 
 
@@ -127,7 +186,11 @@ def _optimise(args) -> int:
         raise ValueError(f"--starts {args.starts} must be in [1, 64]")
     if not 1 <= args.steps <= 5000:
         raise ValueError(f"--steps {args.steps} must be in [1, 5000]")
-    out = __import__("pathlib").Path(args.out)
+    if not 0 <= args.pareto <= 33 or args.pareto == 1:
+        raise ValueError(f"--pareto {args.pareto}: 0 (off) or 2 to 33 points")
+    if not (args.max_deflection > 0 and args.max_deflection < float("inf")):
+        raise ValueError(f"--max-deflection must be > 0 mm, got {args.max_deflection:g} mm")
+    out = pathlib.Path(args.out)
     if out.exists() and not out.is_dir():
         raise ValueError(f"--out {str(out)!r} exists and is not a folder")
     variables = tuple(v.strip() for v in args.vary.split(",") if v.strip())
@@ -155,25 +218,21 @@ def _optimise(args) -> int:
         if step == 1 or step % 10 == 0:
             print(f"  step {step:4d}: best objective {value:8.3f} dB", file=sys.stderr, flush=True)
 
-    if not 0 <= args.pareto <= 33 or args.pareto == 1:
-        raise ValueError(f"--pareto {args.pareto}: 0 (off) or 2 to 33 points")
     report = run_optimisation(problem, args.out, n_starts=args.starts, max_steps=args.steps, progress=progress, pareto_points=args.pareto)
     if args.json:
         print(json.dumps(report, indent=2))
     else:
         print(_table(report))
         if "pareto_front" in report:
-            noise_unit = report["noise_proxy_db"]["unit"]
-            print(f"Pareto front (vibration [dB] / noise ({args.noise}) [{noise_unit}]): " + ", ".join(f"{p['vibration_db']:.1f}/{p['noise_proxy_db']:.1f}" for p in report["pareto_front"]["points"]))
+            noise_unit = report["noise_db"]["unit"]
+            print(f"Pareto front (vibration [dB] / noise ({args.noise}) [{noise_unit}]): " + ", ".join(f"{p['vibration_db']:.1f}/{p['noise_db']:.1f}" for p in report["pareto_front"]["points"]))
         print(f"wrote report.json, levels.csv, levels.png, convergence.png{', pareto.csv, pareto.png' if 'pareto_front' in report else ''} to {args.out}/")
     return 0
 
 
 def _sweep(args) -> int:
-    import pathlib
-
-    from .cli_optimise import build_vehicle, parse_speeds
-    from .sweep import parse_axis, plot_sweep, run_sweep
+    from .cli_optimise import build_vehicle, parse_axis, parse_speeds
+    from .sweep import plot_sweep, run_sweep
     from .tracks_io import load_track
 
     axes = [parse_axis(v) for v in args.vary]
@@ -194,7 +253,7 @@ def _sweep(args) -> int:
     out = pathlib.Path(args.out)
     if out.exists() and not out.is_dir():
         raise ValueError(f"--out {str(out)!r} exists and is not a folder")
-    n_points = int(__import__("numpy").prod([len(a.values) for a in axes])) * speeds.size
+    n_points = math.prod(len(a.values) for a in axes) * speeds.size
     print(f"sweep: {' x '.join(f'{a.name}[{len(a.values)}]' for a in axes)} x {speeds.size} speeds = {n_points} points on {jax.local_device_count()} device(s)", file=sys.stderr, flush=True)
     summary = run_sweep(base, vehicle, axes, speeds, out, objective=args.objective, shard=shard, progress=lambda m: print(m, file=sys.stderr, flush=True))
     if shard == (0, 1) and plot_sweep(out, out.with_suffix(".png")):
@@ -204,9 +263,12 @@ def _sweep(args) -> int:
 
 
 def main(argv=None) -> int:
-    jax.config.update("jax_enable_x64", True)
     parser = build_parser()
     args = parser.parse_args(argv)
+    jax.config.update("jax_enable_x64", True)
+    if not (getattr(args, "no_cache", False) or os.environ.get("RAILVIB_NO_CACHE", "") not in ("", "0")):
+        enable_compilation_cache()
+    from .problem import ProblemError
     from .tracks_io import load_track
 
     try:
@@ -215,10 +277,9 @@ def main(argv=None) -> int:
         if args.command == "sweep":
             return _sweep(args)
         if args.command == "figures":
-            from railvib_jax.figures import main as figures_main
+            from .figures import run as figures
 
-            argv_f = ["--out", args.out] + (["--no-velocity"] if args.no_velocity else [])
-            return figures_main(argv_f)
+            return figures(args)
         if args.command == "targets":
             result = targets(load_track(args.track), args.load)
             if args.json:
@@ -226,6 +287,9 @@ def main(argv=None) -> int:
             else:
                 _print_targets(result)
             return 0
+    except ProblemError as exc:
+        print(f"railvib: error: {FLAGS.get(exc.parameter, exc.parameter)}: {exc.detail}", file=sys.stderr)
+        return 2
     except ValueError as exc:
         print(f"railvib: error: {exc}", file=sys.stderr)
         return 2

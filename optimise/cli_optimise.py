@@ -1,17 +1,18 @@
-"""Argument parsing for ``railvib optimise`` (all validation happens before any work)."""
+"""Argument parsing for ``railvib optimise`` and ``railvib sweep`` (all validation happens
+before any work; messages name the flags)."""
 
 from __future__ import annotations
 
-import argparse
 import csv
 import math
 import pathlib
 
 import numpy as np
 
-from .problem import AGGREGATIONS, DEFAULT_VARIABLES, OBJECTIVES
+from .problem import AGGREGATIONS, DEFAULT_VARIABLES, FLOAT_FIELDS, NOISE_MODELS, OBJECTIVES
+from .sweep import Axis
 
-__all__ = ["add_optimise_parser", "add_sweep_parser", "parse_speeds", "parse_bounds", "read_traffic", "build_vehicle"]
+__all__ = ["add_optimise_parser", "add_sweep_parser", "parse_speeds", "parse_bounds", "parse_axis", "read_traffic", "build_vehicle"]
 
 
 def parse_speeds(text: str) -> np.ndarray:
@@ -56,6 +57,33 @@ def parse_bounds(items) -> dict:
                 raise ValueError(f"--bounds {part!r}: expected FIELD=LOW:HIGH in SI units, e.g. pad_stiffness=30e6:800e6") from None
             out[name.strip()] = (lo, hi)
     return out
+
+
+def parse_axis(text: str) -> Axis:
+    """``FIELD=START:STOP:COUNT[:log]`` (SI values)."""
+    try:
+        name, spec = text.split("=")
+        parts = spec.split(":")
+        start, stop, count = float(parts[0]), float(parts[1]), int(parts[2])
+        scale = parts[3] if len(parts) == 4 else "lin"
+        if len(parts) not in (3, 4) or scale not in ("lin", "log"):
+            raise ValueError
+    except (ValueError, IndexError):
+        raise ValueError(f"--vary {text!r}: expected FIELD=START:STOP:COUNT[:log], e.g. pad_stiffness=20e6:1e9:32:log") from None
+    name = name.strip()
+    if name not in FLOAT_FIELDS:
+        raise ValueError(f"--vary {text!r}: unknown track field {name!r}; fields: {', '.join(FLOAT_FIELDS)}")
+    if not (1 <= count <= 4096):
+        raise ValueError(f"--vary {text!r}: COUNT must be in [1, 4096]")
+    if not (math.isfinite(start) and math.isfinite(stop)):
+        raise ValueError(f"--vary {text!r}: START and STOP must be finite")
+    if scale == "log":
+        if start <= 0 or stop <= 0:
+            raise ValueError(f"--vary {text!r}: a log axis needs START, STOP > 0")
+        values = np.geomspace(start, stop, count)
+    else:
+        values = np.linspace(start, stop, count)
+    return Axis(name, values)
 
 
 def read_traffic(path: str):
@@ -118,8 +146,8 @@ def add_common_arguments(p, speeds_default):
     p.add_argument("--objective", choices=list(OBJECTIVES), default="displacement", help="quantity at f_s: displacement (contact point, dB re 1 um, default), wheel (dB re 1 um), force (contact force, dB re 1 N), ballast_force (total force into the ballast, dB re 1 N)")
 
 
-def add_sweep_parser(sub):
-    p = sub.add_parser("sweep", help="evaluate a grid of track fields x speeds into a Zarr store (resumable)")
+def add_sweep_parser(sub, parents=()):
+    p = sub.add_parser("sweep", help="evaluate a grid of track fields x speeds into a Zarr store (resumable)", parents=list(parents))
     p.add_argument("--vary", action="append", required=True, help="FIELD=START:STOP:COUNT[:log] in SI units (repeatable: one grid axis each)")
     add_common_arguments(p, "50:250:10")
     p.add_argument("--out", default="sweep.zarr", help="Zarr store (a folder; xarray.open_zarr reads it); resumed if it exists")
@@ -127,8 +155,8 @@ def add_sweep_parser(sub):
     return p
 
 
-def add_optimise_parser(sub):
-    p = sub.add_parser("optimise", help="recommend a track construction for a line's speeds (the main job)")
+def add_optimise_parser(sub, parents=()):
+    p = sub.add_parser("optimise", help="recommend a track construction for a line's speeds (the main job)", parents=list(parents))
     add_common_arguments(p, "50:250:5")
     p.add_argument("--vary", default=",".join(DEFAULT_VARIABLES), help=f"design variables, comma-separated Track fields (default {','.join(DEFAULT_VARIABLES)})")
     p.add_argument("--bounds", action="append", help="FIELD=LOW:HIGH in SI units (repeatable, or comma-separated)")
@@ -138,7 +166,7 @@ def add_optimise_parser(sub):
     p.add_argument("--pareto", type=int, default=0, help="also compute a vibration-vs-rolling-noise Pareto front with this many points (0: off)")
     p.add_argument(
         "--noise",
-        choices=["decay", "esd"],
+        choices=list(NOISE_MODELS),
         default="decay",
         help="noise objective of --pareto: decay (1/decay-rate proxy, dB re 1 m/dB; default) or esd (rail energy at mid-span, "
         "excitation 700-1400 Hz, modulated contact force near f_pp at the top speed, dB re 1 nm^2 s; slower)",

@@ -1,7 +1,7 @@
 """The seed's figures, reproduced: PNG + CSV per figure and a summary.json of the numbers
 quoted in docs/figures.md.
 
-    python -m railvib_jax.figures --out figures        (or: railvib figures --out figures)
+    railvib figures --out figures        (or: python -m optimise.figures --out figures)
 
 Fig. 4: static point receptance through a bay.  Fig. 5: wheel and rail response to a
 roughness of wavelength l and amplitude 16.5 um.  Figs. 6-13: wheel (= rail) displacement
@@ -16,7 +16,6 @@ Levels of Figs. 4-13 are dB re 1 um (peak displacement); frequencies in Hz.
 
 from __future__ import annotations
 
-import argparse
 import csv
 import json
 import pathlib
@@ -24,7 +23,7 @@ import sys
 
 import numpy as np
 
-__all__ = ["make_figures", "main"]
+__all__ = ["make_figures", "add_arguments", "run"]
 
 DB_REF_M = 1e-6  # displacement level reference [m]
 FS_HZ = np.geomspace(5.0, 150.0, 120)
@@ -272,26 +271,24 @@ def _modulation_figures(out, plt, progress) -> dict:
     return summary
 
 
-def build_parser(parser=None):
-    parser = parser or argparse.ArgumentParser(prog="python -m railvib_jax.figures", description=__doc__.splitlines()[0])
+def add_arguments(parser):
+    """The ``railvib figures`` options."""
     parser.add_argument("--out", default="railvib-figures", help="output folder (created) [default: railvib-figures]")
     parser.add_argument("--no-velocity", action="store_true", help="skip the slower velocity-dependent comparison")
     return parser
 
 
-def main(argv=None) -> int:
-    import jax
-
-    jax.config.update("jax_enable_x64", True)
-    args = build_parser().parse_args(argv)
+def run(args) -> int:
+    """``railvib figures``: write the figures into ``args.out`` (ValueError for a bad folder)."""
     out = pathlib.Path(args.out)
     if out.exists() and not out.is_dir():
-        print(f"railvib: error: --out {str(out)!r} exists and is not a folder", file=sys.stderr)
-        return 2
+        raise ValueError(f"--out {str(out)!r} exists and is not a folder")
     make_figures(out, include_velocity=not args.no_velocity, progress=lambda m: print(m, file=sys.stderr, flush=True))
     print(f"wrote figures 4-15 (PNG, CSV) and summary.json to {out}/")
     return 0
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    from .cli import main
+
+    sys.exit(main(["figures", *sys.argv[1:]]))

@@ -1,7 +1,7 @@
 """The optax loop: projected Adam in the scaled log-space, several starts in parallel.
 
-``init``/``update`` are jitted once (a test asserts no retracing); each step updates all
-starts together with ``vmap``.  Convergence: the best penalised objective over all starts has
+The step is compiled once per problem shape (the problem is an argument; a test counts the
+traces); it updates all starts together with ``vmap``.  Convergence: the best penalised objective over all starts has
 changed by less than ``tol_db`` over the last ``patience`` steps (or ``max_steps`` is reached).
 The recommendation is the best *feasible* design seen at any step (static deflection within
 the limit); the baseline is the first start, so a feasible baseline is never beaten by a worse
@@ -10,6 +10,7 @@ recommendation.  If no feasible design is seen, ValueError.
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from typing import Callable, NamedTuple
@@ -21,10 +22,7 @@ import optax
 
 from .problem import DesignProblem
 
-__all__ = ["OptimiserResult", "optimise", "make_step", "TRACE_COUNT"]
-
-#: Number of times the optimiser step has been traced (tests assert it stays at one per problem).
-TRACE_COUNT = {"step": 0}
+__all__ = ["OptimiserResult", "optimise", "make_step", "make_optimizer", "projected_update", "projected_adam_init", "projected_adam_step"]
 
 
 class OptimiserResult(NamedTuple):
@@ -38,27 +36,58 @@ class OptimiserResult(NamedTuple):
     starts: int
     first_step_s: float  # compile + first step
     mean_step_s: float  # later steps
+    levels_db: np.ndarray  # per-speed levels at u (the optimiser's harmonics)
+    deflection_ratio: float  # static deflection / limit at u
+    start_levels_db: np.ndarray  # per-speed levels at the first start (the baseline, clipped to the bounds)
+    start_deflection_ratio: float  # and its deflection ratio
+
+
+def make_optimizer(learning_rate: float) -> optax.GradientTransformation:
+    """Adam whose step size decays 3 % per step (0.05 -> 0.002 over 100 steps): large moves
+    first, then a settled optimum instead of Adam's oscillation around it.  One start's
+    transformation; callers ``vmap`` its ``init``/``update`` over starts."""
+    return optax.adam(optax.exponential_decay(learning_rate, transition_steps=1, decay_rate=0.97, end_value=1e-3))
+
+
+def projected_update(tx: optax.GradientTransformation, grads, state, u):
+    """One projected step for a batch of starts: ``tx.update`` per start, then the projection
+    onto the box ``[0, 1]^V`` of the scaled bounds.  Returns ``(new_u, new_state)``."""
+    updates, state = jax.vmap(tx.update)(grads, state, u)
+    return jnp.clip(optax.apply_updates(u, updates), 0.0, 1.0), state
+
+
+@functools.partial(jax.jit, static_argnames=("learning_rate",))
+def projected_adam_init(u, *, learning_rate: float):
+    """Adam states for a batch of starts ``u`` (starts, V)."""
+    return jax.vmap(make_optimizer(learning_rate).init)(u)
+
+
+@functools.partial(jax.jit, static_argnames=("learning_rate",))
+def projected_adam_step(problem: DesignProblem, u, state, *, learning_rate: float):
+    """One projected Adam step on the penalised objective for a batch of starts ``u``
+    (starts, V); the problem is an argument (a pytree), so one compiled program serves every
+    problem of the same shapes and choices.
+
+    Returns ``(new_u, new_state, values, grads, (ratios, levels))``; everything but ``new_u``
+    and ``new_state`` belongs to ``u`` (evaluated before the update): the penalised objective,
+    its gradient, the deflection ratios and the per-speed levels of each start.
+    """
+    value_and_grad = jax.value_and_grad(DesignProblem.penalised_with_aux, argnums=1, has_aux=True)
+    (values, aux), grads = jax.vmap(value_and_grad, in_axes=(None, 0))(problem, u)
+    new_u, state = projected_update(make_optimizer(learning_rate), grads, state, u)
+    return new_u, state, values, grads, aux
 
 
 def make_step(problem: DesignProblem, learning_rate: float):
-    """(init, step) for projected Adam on the penalised objective, vmapped over starts."""
-    # Step size decays 3 % per step (0.05 -> 0.002 over 100 steps): large moves first, then a
-    # settled optimum instead of Adam's oscillation around it.
-    tx = optax.adam(optax.exponential_decay(learning_rate, transition_steps=1, decay_rate=0.97, end_value=1e-3))
-    value_and_grad = jax.value_and_grad(problem.penalised)
-
-    def init(u):
-        return jax.vmap(tx.init)(u)
+    """``(init(u), step(u, state))``: :func:`projected_adam_init` and
+    :func:`projected_adam_step` bound to ``problem`` and ``learning_rate``."""
+    learning_rate = float(learning_rate)
+    init = functools.partial(projected_adam_init, learning_rate=learning_rate)
 
     def step(u, state):
-        TRACE_COUNT["step"] += 1  # runs at trace time only
-        values, grads = jax.vmap(value_and_grad)(u)
-        feasible = jax.vmap(lambda ui: problem.deflection_ratio(problem.to_track(ui)) <= 1.0)(u)
-        updates, state = jax.vmap(tx.update)(grads, state, u)
-        new_u = jnp.clip(optax.apply_updates(u, updates), 0.0, 1.0)  # projection onto the bounds
-        return new_u, state, values, feasible, grads
+        return projected_adam_step(problem, u, state, learning_rate=learning_rate)
 
-    return jax.jit(init), jax.jit(step)
+    return init, step
 
 
 def _starts(problem: DesignProblem, n_starts: int, seed: int) -> np.ndarray:
@@ -87,18 +116,20 @@ def optimise(
     init, step = make_step(problem, learning_rate)
     u = jnp.asarray(_starts(problem, n_starts, seed))
     state = init(u)
-    base_u = np.clip(problem.to_u(problem.base), 0.0, 1.0)
     best_u, best_val = None, math.inf
     history = []
     converged = False
     n = 0
     timings = []
+    start = None
     for n in range(1, max_steps + 1):
         u_prev = np.asarray(u)
         t0 = time.perf_counter()
-        u, state, values, feasible, _ = step(u, state)
-        values, feasible = np.asarray(values), np.asarray(feasible)
+        u, state, values, _, (ratios, levels) = step(u, state)
+        values, feasible = np.asarray(values), np.asarray(ratios) <= 1.0
         timings.append(time.perf_counter() - t0)
+        if start is None:
+            start = float(ratios[0]), np.asarray(levels[0])
         # values/feasible belong to u_prev (evaluated before the update).
         for i in np.flatnonzero(feasible):
             if values[i] < best_val:
@@ -112,13 +143,14 @@ def optimise(
     if best_u is None:
         raise ValueError(
             "no design within the bounds meets the static deflection limit "
-            f"({problem.max_deflection * 1e3:g} mm): raise --max-deflection or widen the stiffness bounds"
+            f"({problem.max_deflection * 1e3:g} mm): raise the deflection limit or widen the stiffness bounds"
         )
     evaluations = n * n_starts * problem.speeds.size
     # Sensitivities at the recommendation from the same compiled step (its gradient is the
     # objective's where the design is feasible: the penalty and its slope vanish there).
     rep = jnp.asarray(np.repeat(np.asarray(best_u)[None, :], n_starts, axis=0))
-    grads = np.asarray(step(rep, init(rep))[4][0])
+    _, _, _, grads, (ratios, levels) = step(rep, init(rep))
+    grads = np.asarray(grads[0])
     span = np.log(problem.upper) - np.log(problem.lower)
     sens = {name: float(np.log(2.0) * g / w) for name, g, w in zip(problem.variables, grads, span)}
     return OptimiserResult(
@@ -132,4 +164,8 @@ def optimise(
         starts=n_starts,
         first_step_s=timings[0],
         mean_step_s=float(np.mean(timings[1:])) if len(timings) > 1 else 0.0,
+        levels_db=np.asarray(levels[0]),
+        deflection_ratio=float(ratios[0]),
+        start_levels_db=start[1],
+        start_deflection_ratio=start[0],
     )

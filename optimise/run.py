@@ -18,16 +18,9 @@ import numpy as np
 
 from .optimizer import optimise
 from .problem import BOUND_REASONS, NOISE_MODELS, OBJECTIVES, DesignProblem
+from .tracks_io import vehicle_to_dict
 
 __all__ = ["run_optimisation", "vehicle_to_dict"]
-
-
-def vehicle_to_dict(vehicle) -> dict:
-    out = {"model": type(vehicle).__name__}
-    for f in dataclasses.fields(vehicle):
-        v = getattr(vehicle, f.name)
-        out[f.name] = v if isinstance(v, (bool, str)) else (np.asarray(v).tolist())
-    return out
 
 
 def _plots(out, problem, base_levels, rec_levels, history, unit):
@@ -66,23 +59,15 @@ def _pareto(problem, n_points, out, unit):
     front, base = pareto_front(problem, n_points)
     rows = []
     for p in front:
-        track = problem.to_track(jnp.asarray(p["u"]))
-        rows.append(
-            {
-                "weight_noise": p["weight_noise"],
-                "vibration_db": p["vibration_db"],
-                "noise_proxy_db": p["noise_db"],
-                "design": {n: float(getattr(track, n)) for n in problem.variables},
-            }
-        )
+        rows.append({"weight_noise": p["weight_noise"], "vibration_db": p["vibration_db"], "noise_db": p["noise_db"], "design": problem.design(p["u"])})
     with open(out / "pareto.csv", "w", newline="") as fh:
         w = csv.writer(fh)
         noise_unit = NOISE_MODELS[problem.noise][1]
         w.writerow(["weight_noise", f"vibration_{unit.replace(' ', '_')}", f"noise_{problem.noise}_{noise_unit.replace(' ', '_')}"] + list(problem.variables))
         for r in rows:
-            w.writerow([f"{r['weight_noise']:.4g}", f"{r['vibration_db']:.6f}", f"{r['noise_proxy_db']:.6f}"] + [f"{r['design'][n]:.6g}" for n in problem.variables])
+            w.writerow([f"{r['weight_noise']:.4g}", f"{r['vibration_db']:.6f}", f"{r['noise_db']:.6f}"] + [f"{r['design'][n]:.6g}" for n in problem.variables])
     fig, ax = plt.subplots(figsize=(6, 4))
-    ax.plot([r["vibration_db"] for r in rows], [r["noise_proxy_db"] for r in rows], "o-", label="Pareto front")
+    ax.plot([r["vibration_db"] for r in rows], [r["noise_db"] for r in rows], "o-", label="Pareto front")
     ax.plot([base["vibration_db"]], [base["noise_db"]], "s", label="baseline")
     ax.set(xlabel=f"vibration: {problem.aggregation} level at f_s [{unit}]", ylabel=f"noise ({problem.noise}) [{NOISE_MODELS[problem.noise][1]}]", title="vibration vs noise")
     ax.grid(True, alpha=0.3)
@@ -90,21 +75,27 @@ def _pareto(problem, n_points, out, unit):
     fig.tight_layout()
     fig.savefig(out / "pareto.png", dpi=120)
     plt.close(fig)
-    return {"baseline": {"vibration_db": base["vibration_db"], "noise_proxy_db": base["noise_db"]}, "points": rows}
+    return {"noise_model": problem.noise, "baseline": {"vibration_db": base["vibration_db"], "noise_db": base["noise_db"]}, "points": rows}
 
 
 def run_optimisation(problem: DesignProblem, out, *, n_starts=4, max_steps=150, progress=None, pareto_points=0) -> dict:
     t0 = time.perf_counter()
     result = optimise(problem, n_starts=n_starts, max_steps=max_steps, progress=progress)
-    recommended = problem.to_track(jnp.asarray(result.u))
-    recommended = dataclasses.replace(problem.base, **{n: float(getattr(recommended, n)) for n in problem.variables})
-    levels = jax.jit(problem.levels)
-    base_levels = np.asarray(levels(problem.base))
-    rec_levels = np.asarray(levels(recommended))
-    base_agg = float(problem.aggregate(jnp.asarray(base_levels)))
-    rec_agg = float(problem.aggregate(jnp.asarray(rec_levels)))
-    defl = float(problem.deflection_ratio(recommended)) * problem.max_deflection
-    base_defl = float(problem.deflection_ratio(problem.base)) * problem.max_deflection
+    recommended = dataclasses.replace(problem.base, **problem.design(result.u))
+    # The levels and deflections come from the optimiser's own compiled step (no second
+    # program): the recommendation's from its last call, the baseline's from the first start,
+    # which is the baseline unless that lies outside the bounds.
+    rec_levels, defl = result.levels_db, result.deflection_ratio * problem.max_deflection
+    u_base = problem.to_u(problem.base)
+    if np.all((u_base >= 0.0) & (u_base <= 1.0)):
+        base_levels, base_defl = result.start_levels_db, result.start_deflection_ratio * problem.max_deflection
+    else:
+        evaluate = jax.jit(lambda t: (problem.levels(t), problem.deflection_ratio(t)))
+        base_levels, base_ratio = (np.asarray(a) for a in evaluate(problem.base))
+        base_defl = float(base_ratio) * problem.max_deflection
+    aggregate = jax.jit(problem.aggregate)
+    base_agg, rec_agg = (float(aggregate(jnp.asarray(v))) for v in (base_levels, rec_levels))
+    noise = [float(problem.noise_level(t)) for t in (problem.base, recommended)]
     sens = result.sensitivities_db_per_doubling
     unit = OBJECTIVES[problem.objective][1]
     constraints = [
@@ -147,12 +138,12 @@ def run_optimisation(problem: DesignProblem, out, *, n_starts=4, max_steps=150, 
         "bounds": {n: {"low": float(lo), "high": float(hi), "reason": BOUND_REASONS.get(n, "user-given")} for n, lo, hi in zip(problem.variables, problem.lower, problem.upper)},
         "constraints": constraints,
         "sensitivities_db_per_doubling": sens,
-        "noise_proxy_db": {
+        "noise_db": {
             "model": problem.noise,
             "description": NOISE_MODELS[problem.noise][0],
             "unit": NOISE_MODELS[problem.noise][1],
-            "baseline": float(problem.noise_level(problem.base)),
-            "recommended": float(problem.noise_level(recommended)),
+            "baseline": noise[0],
+            "recommended": noise[1],
         },
         "optimiser": {
             "method": "projected Adam (optax) in log-space, multi-start (vmap)",

@@ -20,84 +20,47 @@ the same store.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
-import math
 import pathlib
 import time
 from typing import NamedTuple
 
 import jax
-import jax.numpy as jnp
 import numpy as np
 
 import railvib_jax as rv
-from railvib_jax.tracks import FLOAT_FIELDS
 
-from railvib_jax._ballast import ballast_force_harmonics
+from .problem import N_HARMONICS, OBJECTIVES, ProblemError, check_frequency_range, level_db
+from .tracks_io import vehicle_to_dict
 
-from .problem import OBJECTIVES
+FLOAT_FIELDS = rv.tracks.FLOAT_FIELDS
 
-__all__ = ["Axis", "parse_axis", "run_sweep", "EVALUATIONS_PER_BATCH"]
+__all__ = ["Axis", "run_sweep", "plot_sweep", "EVALUATIONS_PER_BATCH"]
 
 #: Memory budget: (design, speed) evaluations per device batch (~50 kB of intermediates each).
 EVALUATIONS_PER_BATCH = 8192
 
 
 class Axis(NamedTuple):
+    """One grid axis: a float Track field and its values [SI]."""
+
     name: str
     values: np.ndarray
 
 
-def parse_axis(text: str) -> Axis:
-    """``FIELD=START:STOP:COUNT[:log]`` (SI values)."""
-    try:
-        name, spec = text.split("=")
-        parts = spec.split(":")
-        start, stop, count = float(parts[0]), float(parts[1]), int(parts[2])
-        scale = parts[3] if len(parts) == 4 else "lin"
-        if len(parts) not in (3, 4) or scale not in ("lin", "log"):
-            raise ValueError
-    except (ValueError, IndexError):
-        raise ValueError(f"--vary {text!r}: expected FIELD=START:STOP:COUNT[:log], e.g. pad_stiffness=20e6:1e9:32:log") from None
-    name = name.strip()
-    if name not in FLOAT_FIELDS:
-        raise ValueError(f"--vary {text!r}: unknown track field {name!r}; fields: {', '.join(FLOAT_FIELDS)}")
-    if not (1 <= count <= 4096):
-        raise ValueError(f"--vary {text!r}: COUNT must be in [1, 4096]")
-    if not (math.isfinite(start) and math.isfinite(stop)):
-        raise ValueError(f"--vary {text!r}: START and STOP must be finite")
-    if scale == "log":
-        if start <= 0 or stop <= 0:
-            raise ValueError(f"--vary {text!r}: a log axis needs START, STOP > 0")
-        values = np.geomspace(start, stop, count)
-    else:
-        values = np.linspace(start, stop, count)
-    return Axis(name, values)
-
-
-def _evaluate_fn(base, vehicle, speeds, names, objective, n_harmonics):
-    reference = OBJECTIVES[objective][2]
-    index = [FLOAT_FIELDS.index(n) for n in names]
-    leaves0, treedef = jax.tree_util.tree_flatten(base)
+@functools.partial(jax.jit, static_argnames=("names", "objective", "n_harmonics"))
+def _evaluate(base, vehicle, speeds, designs, *, names, objective, n_harmonics):
+    """Over the designs (rows of field values, ``names``): levels (designs, speeds) [dB] and the
+    static deflection (designs,) [m].  Tracks, vehicle and speeds are arguments: one compiled
+    program per batch shape, whatever their values."""
 
     def one_design(values):
-        leaves = list(leaves0)
-        for i, v in zip(index, values):
-            leaves[i] = v
-        track = jax.tree_util.tree_unflatten(treedef, leaves)
+        track = dataclasses.replace(base, **{name: values[i] for i, name in enumerate(names)})
+        levels = jax.vmap(lambda v: level_db(track, vehicle, v, objective, n_harmonics=n_harmonics))(speeds)
+        return levels, rv.static_deflection(track, vehicle.static_load)
 
-        def one_speed(v):
-            if objective == "ballast_force":
-                return 20.0 * jnp.log10(2.0 * jnp.abs(ballast_force_harmonics(track, vehicle, v, n_harmonics, 1)[1]) / reference)
-            rail, wheel, force = rv._parametric.parametric_amplitudes(track, vehicle, v, n_harmonics)
-            amp = {"displacement": rail[0], "wheel": wheel[0], "force": 2.0 * jnp.abs(force[0])}[objective]
-            return 20.0 * jnp.log10(amp / reference)
-
-        levels = jax.vmap(one_speed)(jnp.asarray(speeds))
-        g = rv.point_receptance(track, jnp.stack([0.0 * track.sleeper_spacing, 0.5 * track.sleeper_spacing]), 0.0).real
-        return levels, vehicle.static_load * jnp.max(g)
-
-    return jax.jit(jax.vmap(one_design))
+    return jax.vmap(one_design)(designs)
 
 
 def _open_store(path, axes, speeds_kmh, meta, n_units, unit_shape):
@@ -110,7 +73,7 @@ def _open_store(path, axes, speeds_kmh, meta, n_units, unit_shape):
         group = zarr.open_group(str(path), mode="a")
         old = json.loads(group.attrs.get("railvib_sweep", "{}"))
         if old != meta:
-            raise ValueError(f"--out {str(path)!r} holds a different sweep; choose another folder or delete it")
+            raise ProblemError("out", f"{str(path)!r} holds a different sweep; choose another folder or delete it", "run_sweep")
         return group
     group = zarr.open_group(str(path), mode="w", zarr_format=2)
     group.attrs["railvib_sweep"] = json.dumps(meta)
@@ -135,19 +98,32 @@ def _open_store(path, axes, speeds_kmh, meta, n_units, unit_shape):
     return group
 
 
-def run_sweep(base, vehicle, axes, speeds, out, *, objective="displacement", n_harmonics=3, shard=(0, 1), progress=print, stop_after=None):
-    """Evaluate the grid; returns a summary dict.  ``stop_after`` (units) simulates a kill."""
+def run_sweep(base, vehicle, axes, speeds, out, *, objective="displacement", n_harmonics=N_HARMONICS, shard=(0, 1), progress=print,
+              evaluations_per_batch=EVALUATIONS_PER_BATCH):
+    """Evaluate the grid ``axes`` x ``speeds`` [m/s] into the Zarr store ``out``; returns a summary
+    dict.  ``progress(message)`` is called after every batch of at most ``evaluations_per_batch``
+    (design, speed) evaluations (the memory budget), once its units are written: interrupting
+    there (or anywhere) loses at most the batch in flight; the same call again resumes.
+    Raises ProblemError (naming ``axes``, ``speeds``, ``out``...) before any work."""
     import zarr
 
     if len({a.name for a in axes}) != len(axes):
-        raise ValueError("--vary: a field is listed twice")
+        raise ProblemError("axes", "a field is listed twice", "run_sweep")
     for a in axes:  # validate every value before any work
         for v in (a.values.min(), a.values.max()):
             try:
                 dataclasses.replace(base, **{a.name: float(v)})
             except ValueError as exc:
-                raise ValueError(f"--vary {a.name}: {exc}") from None
-    rv.parametric_response(base, vehicle, float(np.max(speeds)), n_harmonics)
+                raise ProblemError("axes", f"{a.name}: {exc}", "run_sweep") from None
+    if not (isinstance(evaluations_per_batch, int) and evaluations_per_batch >= 1):
+        raise ProblemError("evaluations_per_batch", f"{evaluations_per_batch!r} must be an integer >= 1", "run_sweep")
+    speeds = np.asarray(speeds, dtype=np.float64)
+    if speeds.ndim != 1 or speeds.size == 0 or np.any(~np.isfinite(speeds)) or np.any(speeds <= 0):
+        raise ProblemError("speeds", "must be a non-empty 1-d array of finite speeds > 0 [m/s]", "run_sweep")
+    check_frequency_range(
+        base, vehicle, speeds, n_harmonics, [a.name for a in axes], [float(a.values.min()) for a in axes],
+        [float(a.values.max()) for a in axes], function="run_sweep",
+    )
     index, count = shard
     shape = tuple(len(a.values) for a in axes)
     unit_shape = shape[:-1]
@@ -162,7 +138,7 @@ def run_sweep(base, vehicle, axes, speeds, out, *, objective="displacement", n_h
         "objective_description": OBJECTIVES[objective][0],
         "unit": OBJECTIVES[objective][1],
         "base_track": base.as_dict(),
-        "vehicle": {"mass": float(vehicle.mass), "static_load": float(vehicle.static_load)},
+        "vehicle": vehicle_to_dict(vehicle),
         "n_harmonics": n_harmonics,
     }
     if index > 0:  # process 0 creates the store: wait until it says it is ready
@@ -176,7 +152,7 @@ def run_sweep(base, vehicle, axes, speeds, out, *, objective="displacement", n_h
                 pass
             time.sleep(0.2)
         else:
-            raise ValueError(f"--shard {index}/{count}: the store {str(out)!r} was not created by process 0 within 120 s")
+            raise ProblemError("shard", f"{index}/{count}: the store {str(out)!r} was not created by process 0 within 120 s", "run_sweep")
     group = _open_store(out, axes, speeds_kmh, meta, n_units, unit_shape)
     done = np.asarray(group["unit_done"][:])
     mine = [u for u in range(n_units) if u % count == index and not done[u]]
@@ -185,10 +161,10 @@ def run_sweep(base, vehicle, axes, speeds, out, *, objective="displacement", n_h
         return {"units": n_units, "computed": 0, "evaluations_per_s": None}
     devices = jax.local_devices()  # each process shards its own units over its own devices
     per_unit = n_last * len(speeds)
-    batch_units = max(1, EVALUATIONS_PER_BATCH // per_unit)
+    batch_units = max(1, evaluations_per_batch // per_unit)
     mesh = jax.sharding.Mesh(np.array(devices), ("designs",))
     sharding = jax.sharding.NamedSharding(mesh, jax.sharding.PartitionSpec("designs"))
-    fn = _evaluate_fn(base, vehicle, speeds, [a.name for a in axes], objective, n_harmonics)
+    names = tuple(a.name for a in axes)
     last_values = axes[-1].values
     computed, t0 = 0, time.perf_counter()
     for start in range(0, len(mine), batch_units):
@@ -197,7 +173,7 @@ def run_sweep(base, vehicle, axes, speeds, out, *, objective="displacement", n_h
         designs = np.array([[axes[d].values[m[d]] for d in range(len(axes) - 1)] + [v] for m in multi for v in last_values])
         pad = (-designs.shape[0]) % len(devices)
         padded = np.concatenate([designs, np.repeat(designs[-1:], pad, axis=0)]) if pad else designs
-        levels, defl = fn(jax.device_put(padded, sharding))
+        levels, defl = _evaluate(base, vehicle, speeds, jax.device_put(padded, sharding), names=names, objective=objective, n_harmonics=n_harmonics)
         levels = np.asarray(levels)[: designs.shape[0]].reshape(len(units), n_last, len(speeds))
         defl = np.asarray(defl)[: designs.shape[0]].reshape(len(units), n_last)
         for k, (u, m) in enumerate(zip(units, multi)):
@@ -205,9 +181,6 @@ def run_sweep(base, vehicle, axes, speeds, out, *, objective="displacement", n_h
             group["static_deflection_m"][tuple(m) + (slice(None),)] = defl[k]
             group["unit_done"][u] = True
             computed += 1
-            if stop_after is not None and computed >= stop_after:
-                zarr.consolidate_metadata(str(out))
-                raise KeyboardInterrupt("stopped on request")
         rate = computed * per_unit / (time.perf_counter() - t0)
         progress(f"  {computed}/{len(mine)} units ({100 * computed / len(mine):.0f} %), {rate:.0f} evaluations/s")
     zarr.consolidate_metadata(str(out))

@@ -1,4 +1,5 @@
-"""Reading tracks from the command line: a preset name or a TOML file of Track fields."""
+"""Tracks and vehicles in and out: a preset name or a TOML file of Track fields from the
+command line, and plain dicts of both for report.json and sweep stores."""
 
 from __future__ import annotations
 
@@ -6,10 +7,13 @@ import dataclasses
 import pathlib
 import tomllib
 
-from railvib_jax import Track, tracks
-from railvib_jax.tracks import FLOAT_FIELDS
+import numpy as np
 
-__all__ = ["PRESETS", "load_track", "track_to_dict"]
+from railvib_jax import Track, tracks
+
+FLOAT_FIELDS = tracks.FLOAT_FIELDS
+
+__all__ = ["PRESETS", "load_track", "track_to_dict", "vehicle_to_dict"]
 
 PRESETS = {
     "table1": tracks.table1,
@@ -51,3 +55,12 @@ def load_track(spec: str) -> Track:
 def track_to_dict(track: Track) -> dict:
     """Field name -> value (SI floats; the two static fields as strings)."""
     return track.as_dict()
+
+
+def vehicle_to_dict(vehicle) -> dict:
+    """``{"model": class name, field: value}`` of any railvib_jax vehicle (arrays as lists)."""
+    out = {"model": type(vehicle).__name__}
+    for f in dataclasses.fields(vehicle):
+        v = getattr(vehicle, f.name)
+        out[f.name] = v if isinstance(v, (bool, str)) else np.asarray(v).tolist()
+    return out

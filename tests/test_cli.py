@@ -1,12 +1,19 @@
 """The railvib command line (run in-process through main(); one subprocess for the script)."""
 
 import json
+import os
 import subprocess
 import sys
 
 import pytest
 
+from optimise import cli
 from optimise.cli import main
+
+
+@pytest.fixture(autouse=True)
+def _no_persistent_cache(monkeypatch):
+    monkeypatch.setenv("RAILVIB_NO_CACHE", "1")  # main() must not write to the user's cache
 
 
 def test_targets_json(capsys):
@@ -63,6 +70,35 @@ def test_bad_track_files(tmp_path, content, message, capsys):
     assert message in err and err.count("\n") == 1
 
 
-def test_console_script_runs():
-    out = subprocess.run([sys.executable, "-m", "optimise.cli", "targets"], capture_output=True, text=True, check=True)
+def test_cache_switches(monkeypatch, capsys):
+    """The persistent cache is on by default; --no-cache (before or after the subcommand) and
+    RAILVIB_NO_CACHE=1 switch it off."""
+    calls = []
+    monkeypatch.setattr(cli, "enable_compilation_cache", lambda *args: calls.append(args))
+    monkeypatch.delenv("RAILVIB_NO_CACHE")
+    for argv, enabled in ((["targets"], 1), (["targets", "--no-cache"], 0), (["--no-cache", "targets"], 0)):
+        calls.clear()
+        assert main([*argv, "--json"]) == 0
+        assert len(calls) == enabled, argv
+    monkeypatch.setenv("RAILVIB_NO_CACHE", "1")
+    calls.clear()
+    assert main(["targets", "--json"]) == 0 and not calls
+    capsys.readouterr()
+
+
+def test_cache_dir(monkeypatch, tmp_path):
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    assert cli.cache_dir() == tmp_path / "railvib-jax" / "jax"
+    monkeypatch.delenv("XDG_CACHE_HOME")
+    monkeypatch.setenv("HOME", str(tmp_path))
+    assert cli.cache_dir() == tmp_path / ".cache" / "railvib-jax" / "jax"
+
+
+def test_console_script_runs_and_fills_the_cache(tmp_path):
+    """As a user runs it (a fresh process, the cache on): the compiled programs land in
+    $XDG_CACHE_HOME/railvib-jax/jax."""
+    env = {k: v for k, v in os.environ.items() if k != "RAILVIB_NO_CACHE"}
+    env["XDG_CACHE_HOME"] = str(tmp_path)
+    out = subprocess.run([sys.executable, "-m", "optimise.cli", "targets"], capture_output=True, text=True, check=True, env=env)
     assert "pinned-pinned" in out.stdout
+    assert any((tmp_path / "railvib-jax" / "jax").iterdir())

@@ -10,7 +10,7 @@ from optimise.cli import main
 @pytest.fixture(scope="module")
 def summary(tmp_path_factory):
     out = tmp_path_factory.mktemp("figs")
-    assert main(["figures", "--out", str(out), "--no-velocity"]) == 0
+    assert main(["figures", "--out", str(out), "--no-velocity", "--no-cache"]) == 0
     for n in range(4, 16):
         assert (out / f"fig{n:02d}.png").stat().st_size > 10_000
         assert (out / f"fig{n:02d}.csv").read_text().count("\n") > 100
@@ -61,7 +61,7 @@ def test_seed_statements_figs_6_to_13(summary):
 def test_bad_out(tmp_path, capsys):
     f = tmp_path / "file"
     f.write_text("x")
-    assert main(["figures", "--out", str(f)]) == 2
+    assert main(["figures", "--out", str(f), "--no-cache"]) == 2
     assert "not a folder" in capsys.readouterr().err
 
 

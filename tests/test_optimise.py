@@ -1,5 +1,6 @@
 """The track-design optimiser and `railvib optimise`."""
 
+import dataclasses
 import json
 
 import jax
@@ -8,30 +9,103 @@ import numpy as np
 import pytest
 
 import railvib_jax as rv
+from conftest import assert_close
 from optimise import optimizer
 from optimise.cli import main
-from optimise.problem import make_problem
+from optimise.problem import ProblemError, make_problem
 
 SPEEDS = np.arange(80.0, 161.0, 10.0) / 3.6
 
 
+@pytest.fixture(autouse=True)
+def _no_persistent_cache(monkeypatch):
+    monkeypatch.setenv("RAILVIB_NO_CACHE", "1")  # main() must not write to the user's cache
+
+
 def _problem(**kw):
-    kw.setdefault("variables", ("ballast_stiffness", "ballast_damping"))
+    # The fast tests share one problem shape (2 variables, 9 speeds, 2 starts): one compile.
+    kw.setdefault("variables", ("pad_stiffness", "ballast_stiffness"))
     return make_problem(rv.tracks.table1(), rv.vehicles.seed_wheel(), SPEEDS, **kw)
 
 
-def test_step_compiles_once():
-    problem = _problem()
-    before = optimizer.TRACE_COUNT["step"]
-    result = optimizer.optimise(problem, n_starts=2, max_steps=12, patience=100)
+def _counting(monkeypatch, name, calls, fail=False):
+    """Replace rv.NAME by a wrapper that records each call (a trace, inside jit) or fails."""
+    real = getattr(rv, name)
+
+    def wrapper(*args, **kwargs):
+        if fail:
+            raise AssertionError(f"rv.{name} was called")
+        calls.append(name)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(rv, name, wrapper)
+
+
+def test_step_compiles_once(monkeypatch):
+    """The model is traced once for all steps and the final sensitivities, and not again for a
+    problem that differs only in its numbers (bounds, limit, speeds, base track)."""
+    calls = []
+    _counting(monkeypatch, "parametric_response", calls)
+    optimizer.projected_adam_step.clear_cache()
+    result = optimizer.optimise(_problem(), n_starts=2, max_steps=12, patience=100)
     assert result.steps == 12
-    assert optimizer.TRACE_COUNT["step"] - before == 1
+    assert calls == ["parametric_response"]
+    other = make_problem(
+        rv.tracks.table1(pad_stiffness=300e6), rv.vehicles.light_traffic_wheel(), SPEEDS * 1.1,
+        variables=("pad_stiffness", "ballast_stiffness"), bounds={"ballast_stiffness": (20e6, 150e6)}, max_deflection=3e-3,
+    )
+    optimizer.optimise(other, n_starts=2, max_steps=3)
+    assert calls == ["parametric_response"]
+
+
+def test_make_problem_validates_without_the_model(monkeypatch):
+    """make_problem checks every objective, noise model and the frequency range with arithmetic
+    only; its errors name its own parameters, never a command-line flag."""
+    for name in ("parametric_response", "ballast_force", "band_level", "rolling_noise_proxy", "static_deflection"):
+        _counting(monkeypatch, name, [], fail=True)
+    track, wheel = rv.tracks.table1(), rv.vehicles.seed_wheel()
+    for objective in ("displacement", "wheel", "force", "ballast_force"):
+        for noise in ("decay", "esd"):
+            make_problem(track, wheel, SPEEDS, objective=objective, noise=noise)
+    cases = [
+        (dict(bounds={"pad_stiffness": (-5e6, 8e8)}), "bounds", "0 < LOW < HIGH"),
+        (dict(variables=("pad_stifness",)), "variables", "unknown track field 'pad_stifness'"),
+        (dict(variables=()), "variables", "at least one"),
+        (dict(objective="noise"), "objective", "'noise' is not one of"),
+        (dict(aggregation="max"), "aggregation", "'max' is not one of"),
+        (dict(noise="loud"), "noise", "'loud' is not one of"),
+        (dict(max_deflection=-1.0), "max_deflection", "must be a finite number > 0"),
+        (dict(weights=np.zeros(SPEEDS.size)), "weights", "not all zero"),
+        (dict(n_harmonics=0), "n_harmonics", r"integer in \[1, 20\]"),
+    ]
+    for kwargs, parameter, message in cases:
+        with pytest.raises(ProblemError, match=message) as exc:
+            make_problem(track, wheel, SPEEDS, **kwargs)
+        assert exc.value.parameter == parameter and str(exc.value).startswith(f"make_problem: {parameter}: ")
+        assert "--" not in str(exc.value)
+    # A table that ends below the esd band: rejected before any work.
+    table = rv.vehicles.tabulated(np.array([10.0, 1000.0]), np.array([-1e-9, -1e-12]) + 0j, 100e3)
+    with pytest.raises(ProblemError, match="'esd' needs the wheel receptance up to 1400 Hz"):
+        make_problem(track, table, np.array([20.0]), noise="esd", variables=("pad_stiffness",))
+
+
+def test_frequency_range_is_checked_at_the_worst_corner_of_the_box():
+    """N f_s / max_frequency grows with the sleeper spacing (max_frequency ~ 1/l^2): at
+    2800 m/s the longest spacing in the bounds (0.75 m) leaves the validated range, although the
+    base (0.65 m) and the shortest spacing (0.5 m) do not."""
+    track, wheel = rv.tracks.table1(), rv.vehicles.seed_wheel()
+    v = np.array([2800.0])
+    for l in (0.5, 0.65):
+        assert 3 * v[0] / l < float(rv.max_frequency(dataclasses.replace(track, sleeper_spacing=l)))
+    make_problem(track, wheel, v, variables=("pad_stiffness",))
+    with pytest.raises(ProblemError, match=r"sleeper_spacing=0.75 m \(a bound\), above the valid range of the track"):
+        make_problem(track, wheel, v, variables=("pad_stiffness", "sleeper_spacing"))
 
 
 @pytest.mark.slow
 def test_optimum_against_brute_force_grid():
     """Two variables: within 0.2 dB of a 48 x 48 grid's best (same objective), with fewer evaluations."""
-    problem = _problem()
+    problem = _problem(variables=("ballast_stiffness", "ballast_damping"))
     result = optimizer.optimise(problem, n_starts=2, max_steps=150)
     g = np.linspace(0.0, 1.0, 48)
     grid = jnp.asarray(np.stack(np.meshgrid(g, g, indexing="ij"), -1).reshape(-1, 2))
@@ -43,17 +117,18 @@ def test_optimum_against_brute_force_grid():
 
 
 def test_deflection_limit_never_violated_and_binds():
-    problem = _problem(variables=("pad_stiffness", "ballast_stiffness"), max_deflection=1.2e-3)
+    problem = _problem(max_deflection=1.2e-3)
     result = optimizer.optimise(problem, n_starts=2, max_steps=60)
-    ratio = float(problem.deflection_ratio(problem.to_track(jnp.asarray(result.u))))
+    ratio = float(rv.static_deflection(problem.to_track(jnp.asarray(result.u)), 100e3)) / 1.2e-3
+    assert result.deflection_ratio == pytest.approx(ratio, rel=1e-12)
     assert ratio <= 1.0 and ratio > 0.97  # softening is limited by the deflection: it binds
     with pytest.raises(ValueError, match="no design within the bounds meets"):
-        optimizer.optimise(_problem(max_deflection=1e-5), n_starts=1, max_steps=3)
+        optimizer.optimise(_problem(max_deflection=1e-5), n_starts=2, max_steps=3)
 
 
 def test_sensitivities_against_finite_differences():
     problem = _problem()
-    result = optimizer.optimise(problem, n_starts=1, max_steps=1)
+    result = optimizer.optimise(problem, n_starts=2, max_steps=1)
     u = result.u
     span = np.log(problem.upper) - np.log(problem.lower)
     f = jax.jit(lambda u: problem.aggregate(problem.levels(problem.to_track(u))))
@@ -70,16 +145,19 @@ def test_sensitivities_against_finite_differences():
 
 def test_cli_end_to_end(tmp_path, capsys):
     out = tmp_path / "run"
-    argv = ["optimise", "--speeds", "80:160:20", "--vary", "pad_stiffness,ballast_damping", "--steps", "25", "--starts", "2", "--out", str(out), "--json"]
+    argv = ["optimise", "--speeds", "80:160:10", "--vary", "pad_stiffness,ballast_stiffness", "--steps", "25", "--starts", "2", "--out", str(out), "--json"]
     assert main(argv) == 0
     report = json.loads(capsys.readouterr().out)
     for key in (
         "baseline_track", "recommended_track", "vehicle", "speeds_m_per_s", "baseline_levels_db",
-        "recommended_levels_db", "objective", "constraints", "sensitivities_db_per_doubling",
+        "recommended_levels_db", "objective", "constraints", "sensitivities_db_per_doubling", "noise_db",
     ):
         assert key in report
+    # The noise level names its model (with --noise esd it is no proxy).
+    assert "noise_proxy_db" not in report and report["noise_db"]["model"] == "decay"
+    assert report["noise_db"]["baseline"] == pytest.approx(float(rv.rolling_noise_proxy(rv.tracks.table1())), abs=1e-9)
     assert set(report["recommended_track"]) >= set(rv.tracks.FLOAT_FIELDS)
-    assert len(report["recommended_levels_db"]) == len(report["speeds_m_per_s"]) == 5
+    assert len(report["recommended_levels_db"]) == len(report["speeds_m_per_s"]) == 9
     assert report["objective"]["reduction_db"] >= 0
     defl = [c for c in report["constraints"] if c["name"] == "static_rail_deflection"][0]
     assert defl["value"] <= defl["limit"]
@@ -91,32 +169,57 @@ def test_cli_end_to_end(tmp_path, capsys):
     base = rv.tracks.table1()
     amp = lambda t: np.array([float(rv.sleeper_passing_amplitude(t, rv.vehicles.seed_wheel(), v)) for v in report["speeds_m_per_s"]])  # noqa: E731
     assert np.max(amp(rec)) < np.max(amp(base))
+    # The report's levels (from the optimiser's compiled step) are those of the tracks it names.
+    assert_close(report["recommended_levels_db"], 20 * np.log10(amp(rec) / 1e-6), rtol=0, atol=2e-3)  # N = 3 against the default N
+    assert_close(report["baseline_levels_db"], 20 * np.log10(amp(base) / 1e-6), rtol=0, atol=2e-3)
 
 
 @pytest.mark.parametrize(
     "argv, message",
     [
-        (["--bounds", "pad_stiffness=-5e6:800e6"], "0 < LOW < HIGH"),
+        (["--bounds", "pad_stiffness=-5e6:800e6"], "--bounds: pad_stiffness=(-5e+06, 8e+08) must satisfy 0 < LOW < HIGH"),
         (["--speeds", "250:50:5"], "reversed"),
         (["--speeds", "50:250:0"], "STEP must be > 0"),
         (["--speeds", "fast"], "START:STOP:STEP"),
-        (["--vary", "pad_stifness"], "unknown track field 'pad_stifness'"),
+        (["--vary", "pad_stifness"], "--vary: unknown track field 'pad_stifness'"),
         (["--track", "missing.toml"], "cannot read"),
         (["--max-deflection", "-1"], "--max-deflection must be > 0"),
         (["--aggregate", "traffic"], "needs --traffic"),
         (["--traffic", "nofile.csv", "--aggregate", "traffic"], "cannot read"),
         (["--load", "-3"], "--load -3 N must be > 0"),
-        (["--speeds", "50:9000:50"], "above the valid range"),
+        (["--speeds", "50:12000:50"], "--speeds: the top speed 3333.33 m/s (12000 km/h)"),
+        (["--pareto", "1"], "--pareto 1: 0 (off) or 2 to 33 points"),
+        (["--pareto", "3", "--noise", "esd", "--speeds", "50:4000:50"], "--noise: 'esd' needs the track's receptance up to"),
     ],
 )
-def test_cli_bad_input(tmp_path, capsys, argv, message):
+def test_cli_bad_input(tmp_path, capsys, monkeypatch, argv, message):
+    """One line, exit code 2, no output folder, and no model evaluation (nothing compiled)."""
+    for name in ("parametric_response", "ballast_force", "band_level", "rolling_noise_proxy", "static_deflection"):
+        _counting(monkeypatch, name, [], fail=True)
     out = tmp_path / "never"
     assert main(["optimise", "--out", str(out)] + argv) == 2
     err = capsys.readouterr().err
-    assert message in err and err.count("\n") == 1 and "Traceback" not in err
+    assert message in err and err.count("\n") == 1 and "Traceback" not in err and "make_problem" not in err
     assert not out.exists()
 
 
+def test_traffic_aggregation(tmp_path):
+    """The traffic CSV gives speeds, shares and loads; the aggregate is the share-weighted
+    energy mean of the levels, each scaled by its load (the response is linear in the load)."""
+    from optimise.cli_optimise import read_traffic
+
+    f = tmp_path / "traffic.csv"
+    f.write_text("speed_km_per_h,share,static_load_N\n80,0.5,100000\n120,0.3,100000\n160,0.2,60000\n")
+    speeds, shares, loads = read_traffic(str(f))
+    assert_close(speeds, np.array([80.0, 120.0, 160.0]) / 3.6, rtol=1e-15)
+    problem = make_problem(rv.tracks.table1(), rv.vehicles.seed_wheel(), speeds, aggregation="traffic", weights=shares, load_scale=loads / 100e3)
+    levels = np.array([20.0, 26.0, 23.0])
+    expected = 10 * np.log10(0.5 * 10**2.0 + 0.3 * 10**2.6 + 0.2 * 10**2.3)
+    assert float(problem.aggregate(jnp.asarray(levels))) == pytest.approx(expected, abs=1e-12)
+    assert_close(problem.load_scale, [1.0, 1.0, 0.6], rtol=1e-15)
+
+
+@pytest.mark.slow
 def test_traffic_mix(tmp_path, capsys):
     f = tmp_path / "traffic.csv"
     f.write_text("speed_km_per_h,share,static_load_N\n80,0.5,100000\n120,0.3,100000\n160,0.2,60000\n")
@@ -159,7 +262,7 @@ def test_ballast_force_objective(tmp_path, capsys):
 def test_pareto_front_vibration_vs_noise():
     """Soft pads lower the vibration at f_s but raise the rolling-noise proxy (lower decay
     rate): the front runs from soft to stiff pads, non-dominated, the end points optimal for
-    each objective alone; the noise proxy matches decay_rate directly."""
+    each objective alone (the proxy itself is checked in tests/test_design.py)."""
     from optimise.pareto import pareto_front
 
     problem = make_problem(rv.tracks.table1(), rv.vehicles.seed_wheel(), np.arange(150.0, 251.0, 25.0) / 3.6, variables=("pad_stiffness",))
@@ -170,15 +273,14 @@ def test_pareto_front_vibration_vs_noise():
     assert vib == sorted(vib) and noise == sorted(noise, reverse=True)  # a trade-off, non-dominated
     pads = [float(problem.to_track(jnp.asarray(p["u"])).pad_stiffness) for p in front]
     assert pads[0] < pads[-1]  # soft pads for vibration, stiff pads for noise
-    bands = np.array([250.0, 315.0, 400.0, 500.0, 630.0, 800.0, 1000.0, 1250.0, 1600.0, 2000.0])
-    direct = 10 * np.log10(np.mean(1 / np.asarray(rv.decay_rate(rv.tracks.table1(), 2 * np.pi * bands))))
-    assert base["noise_db"] == pytest.approx(direct, abs=1e-10)
+    assert base["noise_db"] == pytest.approx(float(rv.rolling_noise_proxy(rv.tracks.table1())), abs=1e-10)
 
 
+@pytest.mark.slow
 def test_esd_noise_objective_matches_public_band_level():
-    """--noise esd: the problem's noise level is the public band level (seed eq. 24) of the
+    """noise="esd": the problem's noise level is the public band level (seed eq. 24) of the
     rail at mid-span, top speed, 700-1400 Hz, seed spectrum, the wheel on a Hertz contact at its
-    static load; its gradient is finite; a bad --noise is rejected before any work."""
+    static load; its gradient is finite."""
     from optimise.problem import ESD_BAND_HZ, ESD_HARMONICS, ESD_POINTS
 
     track, wheel = rv.tracks.table1(), rv.vehicles.seed_wheel()
@@ -189,5 +291,3 @@ def test_esd_noise_objective_matches_public_band_level():
     assert float(problem.noise_level(track)) == pytest.approx(float(direct), abs=1e-9)
     grad = jax.grad(lambda u: problem.noise_level(problem.to_track(u)))(jnp.array([0.5]))
     assert np.all(np.isfinite(np.asarray(grad)))
-    with pytest.raises(ValueError, match="--noise 'loud'"):
-        make_problem(track, wheel, np.array([100.0]) / 3.6, noise="loud")

@@ -1,5 +1,6 @@
 """`railvib sweep`: chunked, resumable, xarray-readable, device-sharded."""
 
+import json
 import os
 import subprocess
 import sys
@@ -10,10 +11,16 @@ import xarray as xr
 
 import railvib_jax as rv
 from optimise.cli import main
-from optimise.sweep import parse_axis, run_sweep
+from optimise.cli_optimise import parse_axis
+from optimise.sweep import run_sweep
 
 AXES = ["--vary", "pad_stiffness=20e6:1e9:6:log", "--vary", "ballast_damping=15e3:200e3:4"]
 SPEEDS = ["--speeds", "60:200:35"]
+
+
+@pytest.fixture(autouse=True)
+def _no_persistent_cache(monkeypatch):
+    monkeypatch.setenv("RAILVIB_NO_CACHE", "1")  # main() must not write to the user's cache
 
 
 def _sweep(out, *extra):
@@ -28,8 +35,9 @@ def test_values_and_xarray(tmp_path, capsys):
     assert ds["level_db"].shape == (6, 4, 5) and not np.any(np.isnan(ds["level_db"].values))
     i, j, k = 2, 3, 1
     track = rv.Track(pad_stiffness=float(ds.pad_stiffness[i]), ballast_damping=float(ds.ballast_damping[j]))
-    amp = float(rv.parametric_response(track, rv.vehicles.seed_wheel(), float(ds.speed_km_per_h[k]) / 3.6, 3).rail_amplitude[0])
+    amp = float(rv.parametric_response(track, rv.vehicles.seed_wheel(), float(ds.speed_km_per_h[k]) / 3.6, n_harmonics=3).rail_amplitude[0])
     assert float(ds["level_db"][i, j, k]) == pytest.approx(20 * np.log10(amp / 1e-6), abs=1e-9)
+    assert float(ds["static_deflection_m"][i, j]) == pytest.approx(float(rv.static_deflection(track, 100e3)), rel=1e-12)
     assert (tmp_path / "s.png").stat().st_size > 0
     # A finished sweep is not recomputed.
     capsys.readouterr()
@@ -37,20 +45,35 @@ def test_values_and_xarray(tmp_path, capsys):
     assert "nothing to compute" in capsys.readouterr().err
 
 
-def test_killed_sweep_resumes(tmp_path):
+def test_killed_sweep_resumes_with_any_vehicle(tmp_path):
+    """Interrupted after two of six write units (by its progress callback, as a Ctrl-C between
+    batches would), the sweep resumes with the other four and ends equal to an uninterrupted
+    one.  The vehicle is a wheel on a bogie (not a rigid wheel: no ``mass`` field); the store
+    records it."""
     axes = [parse_axis("pad_stiffness=20e6:1e9:6:log"), parse_axis("ballast_damping=15e3:200e3:4")]
     speeds = np.array([60.0, 130.0, 200.0]) / 3.6
-    base, veh = rv.tracks.table1(), rv.vehicles.seed_wheel()
+    base = rv.tracks.table1()
+    veh = rv.vehicles.wheel_with_bogie(600.0, 1e6, 5e3, 2000.0, 100e3)
+    messages = []
+
+    def interrupt_after_two(message):
+        messages.append(message)
+        if len(messages) == 2:
+            raise KeyboardInterrupt
+
+    one_unit = 4 * speeds.size  # batches of one write unit: 4 designs x 3 speeds
     killed = tmp_path / "k.zarr"
     with pytest.raises(KeyboardInterrupt):
-        run_sweep(base, veh, axes, speeds, killed, stop_after=2, progress=lambda m: None)
-    partial = xr.open_zarr(killed)
+        run_sweep(base, veh, axes, speeds, killed, progress=interrupt_after_two, evaluations_per_batch=one_unit)
+    partial = xr.open_zarr(killed, consolidated=False)  # a killed sweep never consolidates
     assert int(partial["unit_done"].sum()) == 2 and np.isnan(partial["level_db"].values).any()
-    summary = run_sweep(base, veh, axes, speeds, killed, progress=lambda m: None)
+    summary = run_sweep(base, veh, axes, speeds, killed, progress=lambda m: None, evaluations_per_batch=one_unit)
     assert summary["computed"] == 4
     whole = tmp_path / "w.zarr"
-    run_sweep(base, veh, axes, speeds, whole, progress=lambda m: None)
-    np.testing.assert_array_equal(xr.open_zarr(killed)["level_db"].values, xr.open_zarr(whole)["level_db"].values)
+    run_sweep(base, veh, axes, speeds, whole, progress=lambda m: None, evaluations_per_batch=one_unit)
+    resumed = xr.open_zarr(killed)
+    np.testing.assert_array_equal(resumed["level_db"].values, xr.open_zarr(whole)["level_db"].values)
+    assert json.loads(resumed.attrs["railvib_sweep"])["vehicle"]["model"] == "WheelBogie"
 
 
 def _run(args, env=None):
