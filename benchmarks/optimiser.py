@@ -4,8 +4,11 @@
   the optimiser's best against the best of a 128 x 128 grid of the same objective
   (aim: within 0.2 dB, with at least 100x fewer model evaluations; a gradient is counted as
   one evaluation).
-* The default `railvib optimise` (41 speeds, 5 variables, 4 starts) in a fresh process:
-  wall time, and the compile share (first optimiser step, compile included).
+* The optimiser step's compile time on its own (the default problem: 41 speeds, 5 variables,
+  4 starts; `jax.jit(...).lower(...).compile()`).
+* The default `railvib optimise` in fresh processes: without the persistent compilation cache
+  (`--no-cache`), then with an empty cache (first run) and again with the cache it filled
+  (second run), each with its wall time and the compile share (first optimiser step).
 
     python benchmarks/optimiser.py         # writes benchmarks/results/optimiser.json
 """
@@ -13,6 +16,7 @@
 from __future__ import annotations
 
 import json
+import os
 import pathlib
 import subprocess
 import sys
@@ -27,10 +31,42 @@ import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
 import railvib_jax as rv  # noqa: E402
-from optimise.optimizer import optimise  # noqa: E402
-from optimise.problem import make_problem  # noqa: E402
+from optimise.cli_optimise import parse_speeds  # noqa: E402
+from optimise.optimizer import optimise, projected_adam_init, projected_adam_step  # noqa: E402
+from optimise.problem import DEFAULT_VARIABLES, make_problem  # noqa: E402
 
 HERE = pathlib.Path(__file__).resolve().parent
+
+
+def step_compile_s():
+    """Trace + lower, and XLA compile, of the default problem's optimiser step [s]."""
+    problem = make_problem(rv.tracks.table1(), rv.vehicles.seed_wheel(), parse_speeds("50:250:5"), variables=DEFAULT_VARIABLES)
+    u = jnp.full((4, len(DEFAULT_VARIABLES)), 0.5)
+    state = projected_adam_init(u, learning_rate=0.05)
+    t0 = time.perf_counter()
+    lowered = projected_adam_step.lower(problem, u, state, learning_rate=0.05)
+    t1 = time.perf_counter()
+    lowered.compile()
+    t2 = time.perf_counter()
+    return {"trace_and_lower_s": t1 - t0, "compile_s": t2 - t1}
+
+
+def cli_run(out, *extra, env=None):
+    """``railvib optimise`` (defaults) in a fresh process: wall time [s] and its report."""
+    t0 = time.perf_counter()
+    proc = subprocess.run([sys.executable, "-m", "optimise.cli", "optimise", "--out", out, "--json", *extra], capture_output=True, text=True, check=True, env=env)
+    wall = time.perf_counter() - t0
+    report = json.loads(proc.stdout)
+    opt = report["optimiser"]
+    return {
+        "wall_s_end_to_end": wall,
+        "optimiser_s": opt["wall_time_s"],
+        "first_step_s_compile_included": opt["first_step_s_compile_included"],
+        "mean_step_s": opt["mean_step_s"],
+        "compile_share_of_wall": (opt["first_step_s_compile_included"] - opt["mean_step_s"]) / wall,
+        "steps": opt["steps"],
+        "reduction_db": report["objective"]["reduction_db"],
+    }
 
 
 def main():
@@ -49,12 +85,13 @@ def main():
     best = float(np.min(np.where(feasible, values, np.inf)))
     grid_evals = grid.shape[0] * problem.speeds.size
 
+    compile_times = step_compile_s()
     with tempfile.TemporaryDirectory() as tmp:
-        t0 = time.perf_counter()
-        proc = subprocess.run([sys.executable, "-m", "optimise.cli", "optimise", "--out", tmp, "--json"], capture_output=True, text=True, check=True)
-        wall = time.perf_counter() - t0
-        report = json.loads(proc.stdout)
-    opt = report["optimiser"]
+        uncached = cli_run(tmp, "--no-cache")
+        env = {k: v for k, v in os.environ.items() if k != "RAILVIB_NO_CACHE"}
+        env["XDG_CACHE_HOME"] = os.path.join(tmp, "cache")  # an empty cache, then the one it filled
+        first = cli_run(tmp, env=env)
+        second = cli_run(tmp, env=env)
     result_json = {
         "jax_version": jax.__version__,
         "two_variable_check": {
@@ -68,15 +105,10 @@ def main():
             "grid_s": t_grid,
             "steps": result.steps,
         },
-        "default_cli_run": {
-            "wall_s_end_to_end": wall,
-            "optimiser_s": opt["wall_time_s"],
-            "first_step_s_compile_included": opt["first_step_s_compile_included"],
-            "mean_step_s": opt["mean_step_s"],
-            "compile_share_of_wall": (opt["first_step_s_compile_included"] - opt["mean_step_s"]) / wall,
-            "steps": opt["steps"],
-            "reduction_db": report["objective"]["reduction_db"],
-        },
+        "step_compile_default_problem": compile_times,
+        "default_cli_run_no_cache": uncached,
+        "default_cli_run_first_with_empty_cache": first,
+        "default_cli_run_second_with_filled_cache": second,
     }
     path = HERE / "results" / "optimiser.json"
     path.write_text(json.dumps(result_json, indent=2) + "\n")

@@ -1,6 +1,7 @@
 """Benchmark: `railvib sweep` throughput and memory as the grid grows.
 
-Each grid runs in a fresh process (`python -m optimise.cli sweep`); we record wall time,
+Each grid runs in a fresh process (`python -m optimise.cli sweep --no-cache`: compilation
+included every time, as on a first run); we record wall time,
 (track, speed) points per second and the peak resident memory of the child
 (``resource.getrusage(RUSAGE_CHILDREN)``, which is the maximum over children so far, so the
 grids run from small to large).
@@ -28,7 +29,7 @@ def main():
             args = [
                 sys.executable, "-m", "optimise.cli", "sweep",
                 "--vary", f"pad_stiffness=20e6:1e9:{n}:log", "--vary", f"ballast_stiffness=15e6:2e8:{n}",
-                "--speeds", "50:250:10", "--out", f"{tmp}/s.zarr",
+                "--speeds", "50:250:10", "--out", f"{tmp}/s.zarr", "--no-cache",
             ]
             t0 = time.perf_counter()
             subprocess.run(args, check=True, capture_output=True)
