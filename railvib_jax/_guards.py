@@ -55,17 +55,17 @@ def check_harmonics(function_name, track, omega0, speed, n_max: int) -> None:
     contact force are felt by the rail at ``w0 - W_n``).  Nothing for traced values."""
     if not (_concrete(track, omega0, speed) and all(np.ndim(v) == 0 for v in jax.tree_util.tree_leaves(track))):
         return
-    w = np.abs(np.asarray(omega0, dtype=np.float64))
-    v = np.asarray(speed, dtype=np.float64)
-    if w.size == 0 or v.size == 0:
+    w, v = np.broadcast_arrays(np.abs(np.asarray(omega0, dtype=np.float64)), np.asarray(speed, dtype=np.float64))
+    if w.size == 0:
         return
-    w_top = float(np.max(w))
-    shift = 2.0 * np.pi * n_max * float(np.max(v)) / float(track.sleeper_spacing)
+    w, v = w.ravel(), v.ravel()
+    shift = 2.0 * np.pi * n_max * v / float(track.sleeper_spacing)
+    i = int(np.argmax(w + shift))
     f_track = float(_checks.max_frequency(track))
-    if (w_top + shift) / (2 * np.pi) > f_track:
+    if (w[i] + shift[i]) / (2 * np.pi) > f_track:
         raise ValueError(
-            f"{function_name}: the excitation frequency {w_top / (2 * np.pi):.6g} Hz plus n_max={n_max} "
-            f"sleeper-passing harmonics ({shift / (2 * np.pi):.6g} Hz) exceeds the validated range of this track, "
+            f"{function_name}: the excitation frequency {w[i] / (2 * np.pi):.6g} Hz plus n_max={n_max} sleeper-passing "
+            f"harmonics ({shift[i] / (2 * np.pi):.6g} Hz at {v[i]:g} m/s) exceeds the validated range of this track, "
             f"{f_track:.6g} Hz (|k| l <= {K_X_MAX:g}): lower n_max, the speed or the frequency"
         )
 
@@ -82,15 +82,18 @@ def traced_finite(function_name, name, value, unit):
     return _checks.traced(value, jnp.all(jnp.isfinite(value)), f"{function_name}: {name} must be finite [{unit}]")
 
 
-def traced_frequency(function_name, track, omega, *, name="omega", shift=0.0, vehicle=None):
+def traced_frequency(function_name, track, omega, *, name="omega", shift=None, vehicle=None):
     """``omega`` [rad/s], checked at run time: ``|omega| + shift`` within the track's validated
-    range (``max_omega``) and, with ``vehicle``, ``|omega|`` within its tabulated range."""
+    range (``max_omega``; ``shift`` [rad/s] broadcasting with ``omega``, e.g.
+    :func:`~railvib_jax._spectra.harmonic_shift`) and, with ``vehicle``, ``|omega|`` within its
+    tabulated range."""
     omega = jnp.asarray(omega)
-    top = _checks.max_omega(track)
-    ok = jnp.all(jnp.abs(omega) + shift <= top)  # False for NaN
-    what = "the validated range of the track (|k| l <= 12)"
-    if shift is not None and not (isinstance(shift, float) and shift == 0.0):
-        what += " with its sleeper-passing harmonics"
+    what = f"the validated range of the track (|k| l <= {K_X_MAX:g})"
+    reach = jnp.abs(omega)
+    if shift is not None:
+        reach = reach + shift
+        what += " with its n_max sleeper-passing harmonics"
+    ok = jnp.all(reach <= _checks.max_omega(track))  # False for NaN
     if vehicle is not None:
         limit = vehicle.max_frequency_hz()
         if not (isinstance(limit, float) and limit == math.inf):

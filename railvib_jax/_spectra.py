@@ -101,8 +101,9 @@ def spectral_terms(track, vehicle, roughness, x0, omega0, speed, n_max, n_panels
 
 
 def harmonic_shift(track, speed, n_max):
-    """``n_max W_1 = 2 pi n_max v / l`` [rad/s]: the largest sleeper-passing shift of eq. 24."""
-    return 2.0 * np.pi * n_max * jnp.max(jnp.asarray(speed)) / track.sleeper_spacing
+    """``n_max W_1 = 2 pi n_max v / l`` [rad/s] for each ``speed`` [m/s]: the largest
+    sleeper-passing shift of the frequencies ``w0 - W_n`` of eq. 24."""
+    return 2.0 * np.pi * n_max * jnp.asarray(speed) / track.sleeper_spacing
 
 
 def _check_nodes(function_name, n_nodes):
@@ -212,7 +213,7 @@ def modulation_spectrum(track, vehicle, x0, omega, omega0, speed, amplitude=1.0,
 def _passage_energy(track, vehicle, x0, omega0, speed, amplitude, n_max, n_panels, n_nodes, cross_terms):
     name = "passage_energy"
     speed = traced_speed(name, speed)
-    shift = 0.0 if cross_terms else harmonic_shift(track, speed, n_max)
+    shift = None if cross_terms else harmonic_shift(track, speed, n_max)
     omega0 = traced_frequency(name, track, omega0, name="omega0", shift=shift, vehicle=vehicle)
     amplitude = traced_finite(name, "amplitude", amplitude, "m")
 
