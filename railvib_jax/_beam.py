@@ -17,7 +17,7 @@ and the (scaled) Krylov functions
 
 The power series are entire in ``lam``: no root ``k`` is chosen, ``lam = 0`` (the static
 case) is an ordinary point, and for real ``lam >= 0`` every term is positive, so the sums have
-no cancellation.  They are summed by Horner's rule with :data:`N_TERMS` terms, enough for
+no cancellation.  They are summed by Horner's rule (a rolled loop) with :data:`N_TERMS` terms, enough for
 ``|k x| <= K_X_MAX`` (one whole bay at the top of the validated range): the first omitted
 term is below ``12^64 / 64! = 1.6e-20`` of the leading one there (tests/test_green.py checks
 against the closed forms above).
@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import math
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 
@@ -46,6 +47,20 @@ assert K_X_MAX ** (4 * N_TERMS) / math.factorial(4 * N_TERMS) < 1e-19
 _DCOEFFS = np.array([[(j + 1.0) / math.factorial(4 * j + 4 + r) for j in range(N_TERMS)] for r in range(4)], dtype=np.float64)
 
 
+def _horner(coeffs, t):
+    """The four series ``sum_j coeffs[r, j] t^j`` (r = 0..3) by Horner's rule.
+
+    A rolled loop over the terms on a stacked (4, ...) accumulator: the same arithmetic as
+    unrolled code at run time, a much smaller program to compile and differentiate.  The four
+    results come out by ``split`` (whose transpose is one concatenate), not by indexing.
+    """
+    reversed_coeffs = jnp.asarray(coeffs[:, ::-1].T.copy())  # (N_TERMS, 4), highest power first
+    shape = (4,) + (1,) * t.ndim
+    acc = jnp.broadcast_to(reversed_coeffs[0].reshape(shape), (4,) + t.shape).astype(t.dtype)
+    acc = jax.lax.fori_loop(1, N_TERMS, lambda j, a: a * t[None] + reversed_coeffs[j].reshape(shape), acc)
+    return [part.reshape(t.shape) for part in jnp.split(acc, 4)]
+
+
 def krylov(lam, x):
     """Scaled Krylov functions ``(S, T, U, V)`` of ``w'''' = lam w`` at ``x``.
 
@@ -57,27 +72,20 @@ def krylov(lam, x):
         Tuple of four complex arrays: S [-], T [m], U [m^2], V [m^3].
     """
     x = jnp.asarray(x)
-    t = lam * x**4
-    # Unrolled Horner (16 terms): one fused loop on the CPU, cheap to differentiate.
-    acc = [jnp.full_like(t, _COEFFS[r, -1]) for r in range(4)]
-    for j in range(N_TERMS - 2, -1, -1):
-        acc = [a * t + _COEFFS[r, j] for r, a in enumerate(acc)]
-    return acc[0], x * acc[1], x**2 * acc[2], x**3 * acc[3]
+    s, t, u, v = _horner(_COEFFS, jnp.asarray(lam * x**4))
+    return s, x * t, x**2 * u, x**3 * v
 
 
 def krylov_derivative(lam, x):
     """``d(S, T, U, V)/dlam`` at ``x`` [m^4, m^5, m^6, m^7]: the series differentiated term by term."""
     x = jnp.asarray(x)
-    t = lam * x**4
-    acc = [jnp.full_like(t, _DCOEFFS[r, -1]) for r in range(4)]
-    for j in range(N_TERMS - 2, -1, -1):
-        acc = [a * t + _DCOEFFS[r, j] for r, a in enumerate(acc)]
+    s, t, u, v = _horner(_DCOEFFS, jnp.asarray(lam * x**4))
     x4 = x**4
-    return x4 * acc[0], x4 * x * acc[1], x4 * x**2 * acc[2], x4 * x**3 * acc[3]
+    return x4 * s, x4 * x * t, x4 * x**2 * u, x4 * x**3 * v
 
 
 def krylov_rows(lam, s, t, u, v):
-    """``Phi`` as a nested list of rows (see :mod:`._linalg`) from the Krylov functions at ``x``.
+    """``Phi`` as a nested list of rows from the Krylov functions at ``x``.
 
     ``Phi(-x)`` is ``krylov_rows(lam, s, -t, u, -v)`` (S, U even and T, V odd in x).
     """

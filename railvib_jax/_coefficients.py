@@ -46,8 +46,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from . import _checks, _green
-from . import _linalg as la
-from ._beam import krylov, krylov_derivative, krylov_rows
+from ._beam import krylov, krylov_derivative, matrix_from_krylov
 
 __all__ = ["receptance_coefficients", "default_nodes", "coefficients_scalar", "half_coefficients_scalar", "quadrature_coefficients_scalar", "METHODS"]
 
@@ -64,29 +63,41 @@ def default_nodes(n_max: int) -> int:
     return 12 + int(n_max)
 
 
-def _derivative_at_support(lam, e_d, m: int):
-    """``EI* alpha^(m)(0+)`` from the projector (the gather formula in the module docstring)."""
-    total = 0.0
+def _derivative_weights(m: int):
+    """Constant (4, 4) matrices ``(W0, W1)`` with ``EI* alpha^(m)(0+) = sum(E_d (W0 + lam W1))``
+    (the gather formula in the module docstring; lam appears at most once for m <= 7)."""
+    w = np.zeros((2, 4, 4))
     for j in range(m + 1):
         i = m - j
-        total = total + comb(m, j) * (-1) ** i * lam ** (j // 4 + i // 4) * e_d[j % 4][3 - i % 4]
-    return total
+        w[j // 4 + i // 4, j % 4, 3 - i % 4] += comb(m, j) * (-1) ** i
+    assert m <= 7
+    return w
+
+
+_WEIGHTS = {m: _derivative_weights(m) for m in (3, 5, 7)}
+
+
+def _derivative_at_support(lam, e_d, m: int):
+    """``EI* alpha^(m)(0+)`` from the projector ``E_d`` (4, 4)."""
+    w0, w1 = _WEIGHTS[m]
+    return jnp.sum(e_d * (w0 + lam * w1))
 
 
 def _bay_mean(lam, e_d, half):
-    """``EI* (1/half) int_0^half alpha dx`` by the Green identity (T10b); ``e_d`` nested lists."""
+    """``EI* (1/half) int_0^half alpha dx`` by the Green identity (T10b)."""
     s, t, u, v = krylov(lam, half)
     ds, dt, du, dv = krylov_derivative(lam, half)
+    z = jnp.zeros_like(s)
     # d/dlam of Phi(half): the Krylov derivatives, plus the explicit lam of the lower rows.
-    d_phi = la.add(krylov_rows(lam, ds, dt, du, dv), _lam_part(s, t, u, v))
-    phi_minus = krylov_rows(lam, s, -t, u, -v)  # Phi(-half) = Phi(half)^-1
-    return la.trace_product(e_d, phi_minus, d_phi) / half
+    d_phi = matrix_from_krylov(lam, ds, dt, du, dv) + _lam_part(s, t, u, v)
+    phi_minus = matrix_from_krylov(lam, s, -t, u, -v)  # Phi(-half) = Phi(half)^-1
+    return jnp.sum(e_d * _green.matmul(phi_minus, d_phi).T) / half  # tr(E_d Phi(-h) dPhi(h))
 
 
 def _lam_part(s, t, u, v):
     """``d Phi / d lam`` at fixed Krylov values: the entries that carry a factor lam."""
     z = jnp.zeros_like(s)
-    return [[z, z, z, z], [v, z, z, z], [u, v, z, z], [t, u, v, z]]
+    return jnp.stack([jnp.stack([z, z, z, z]), jnp.stack([v, z, z, z]), jnp.stack([u, v, z, z]), jnp.stack([t, u, v, z])])
 
 
 def half_coefficients_scalar(track, omega, n_max: int):

@@ -36,11 +36,10 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-from . import _linalg as la
-from ._beam import krylov, krylov_rows
+from ._beam import krylov, matrix_from_krylov
 from ._supports import hysteretic, support_receptance_scalar
 
-__all__ = ["FloquetWaves", "OneBay", "one_bay", "decaying_projector", "bay_operators", "green_scalar", "point_receptance_scalar", "LIMITING_LOSS"]
+__all__ = ["FloquetWaves", "OneBay", "one_bay", "decaying_projector", "matmul", "bay_operators", "green_scalar", "point_receptance_scalar", "LIMITING_LOSS"]
 
 #: Rail loss factor used in place of an exact zero, so that a track with every loss set to zero
 #: still has a unique outgoing (decaying) wave in its pass bands: the limiting-absorption
@@ -97,15 +96,21 @@ def rail_lambda(track, omega):
     return track.rail_mass_per_length * omega**2 / bending, bending
 
 
+def matmul(a, b):
+    """``a @ b`` for small matrices (last two axes) as a broadcast multiply-sum, which XLA fuses
+    with its neighbours (a batched ``dot`` of 4x4 blocks is a slow library call on the CPU)."""
+    return jnp.sum(a[..., :, :, None] * b[..., None, :, :], axis=-2)
+
+
 class OneBay(NamedTuple):
-    """The one-bay map at one frequency, as scalars and small matrices (:mod:`._linalg` lists)."""
+    """The one-bay map at one frequency (T7, T8)."""
 
     lam: jax.Array  # k^4 [1/m^4]
     bending: jax.Array  # EI* [N m^2]
-    c: tuple  # (c_1, c_2): cosh(gamma) of the two wave types, the roots of (T7)
-    mu: tuple  # (mu_1, mu_2): multipliers of the waves decaying towards +x, |mu| <= 1
-    decaying: tuple  # (E_1, E_2): projectors on the right-decaying waves (T8), nested lists
-    type_projector: list  # F_1 = E_1 + E_g1, the projector on both waves of type 1 (F_2 = I - F_1)
+    c: jax.Array  # (2,): cosh(gamma) of the two wave types, the roots of (T7)
+    mu: jax.Array  # (2,): multipliers of the waves decaying towards +x, |mu| <= 1
+    decaying: jax.Array  # (2, 4, 4): E_1, E_2, projectors on the right-decaying waves (T8)
+    type_projector: jax.Array  # (4, 4): F_1 = E_1 + E_g1, both waves of type 1 (F_2 = I - F_1)
 
 
 def one_bay(track, omega) -> OneBay:
@@ -113,7 +118,7 @@ def one_bay(track, omega) -> OneBay:
 
     One Krylov evaluation at ``x = l`` gives ``Phi(l)`` and ``Phi(-l)``; ``P = J Phi(l)`` and
     ``P^-1 = Phi(-l) J^-1`` are a row and a column update, and the projectors need a single
-    4x4 product ``P F_1`` (``F_2 = I - F_1``).  Element-wise throughout (:mod:`._linalg`).
+    4x4 product ``P F_1`` (``F_2 = I - F_1``).
     """
     lam, bending = rail_lambda(track, omega)
     alpha = support_receptance_scalar(track, omega)
@@ -126,37 +131,33 @@ def one_bay(track, omega) -> OneBay:
     mu1, mu2 = _decaying_multiplier(c1), _decaying_multiplier(c2)
 
     g = 2.0 * inv  # 1 / (alpha EI*): the jump of w''' per unit w at a support
-    p = krylov_rows(lam, s, t, u, v)
-    p[3] = [x - g * y for x, y in zip(p[3], p[0])]  # J Phi(l), J = I - g e3 e0^T
-    p_inv = krylov_rows(lam, s, -t, u, -v)
-    p_inv = [[row[0] + g * row[3]] + row[1:] for row in p_inv]  # Phi(-l) J^-1
-    eye = la.identity(4, s)
-    f1 = la.scale(la.add(la.add(p, p_inv, 0.5, 0.5), eye, 1.0, -c2), 1.0 / (c1 - c2))  # (C - c2 I)/(c1 - c2)
-    pf1 = la.matmul(p, f1)
+    phi, phi_inv = matrix_from_krylov(lam, s, t, u, v), matrix_from_krylov(lam, s, -t, u, -v)
+    row3 = jnp.asarray([0.0, 0.0, 0.0, 1.0])
+    p = phi - g * row3[:, None] * phi[0][None, :]  # J Phi(l), J = I - g e3 e0^T
+    p_inv = phi_inv + g * phi_inv[:, 3][:, None] * (1.0 - jnp.sign(jnp.arange(4.0)))[None, :]  # Phi(-l) J^-1
+    eye = jnp.eye(4, dtype=p.dtype)
+    f1 = (0.5 * (p + p_inv) - c2 * eye) / (c1 - c2)
+    pf1 = matmul(p, f1)
     beta1, beta2 = 1.0 / (mu1 - 1.0 / mu1), 1.0 / (mu2 - 1.0 / mu2)
-    e1 = la.add(pf1, f1, beta1, -beta1 / mu1)  # (P - I/mu1) F1 / (mu1 - 1/mu1)
-    f2 = la.add(eye, f1, 1.0, -1.0)
-    e2 = la.add(la.add(p, pf1, 1.0, -1.0), f2, beta2, -beta2 / mu2)  # (P - I/mu2) F2 / (mu2 - 1/mu2)
-    return OneBay(lam, bending, (c1, c2), (mu1, mu2), (e1, e2), f1)
+    e1 = beta1 * (pf1 - f1 / mu1)  # (P - I/mu1) F1 / (mu1 - 1/mu1)
+    e2 = beta2 * ((p - pf1) - (eye - f1) / mu2)  # (P - I/mu2) F2 / (mu2 - 1/mu2)
+    return OneBay(lam, bending, jnp.stack([c1, c2]), jnp.stack([mu1, mu2]), jnp.stack([e1, e2]), f1)
 
 
 def decaying_projector(bay: OneBay):
-    """``E_d = E_1 + E_2`` (nested lists): the state just right of a unit load is ``E_d e3 / EI*``."""
-    return la.add(*bay.decaying)
+    """``E_d = E_1 + E_2`` (4, 4): the state just right of a unit load is ``E_d e3 / EI*``."""
+    return bay.decaying[0] + bay.decaying[1]
 
 
 def bay_operators(track, omega) -> BayOperators:
-    """Floquet waves and spectral projectors of the one-bay map at one frequency, as arrays
-    ordered least-decaying wave first (T7, T8; :func:`one_bay`)."""
+    """Floquet waves and spectral projectors of the one-bay map at one frequency, ordered
+    least-decaying wave first (T7, T8; :func:`one_bay`)."""
     bay = one_bay(track, omega)
-    e = jnp.stack([la.to_array(m) for m in bay.decaying])
-    f1 = la.to_array(bay.type_projector)
-    f = jnp.stack([f1, jnp.eye(4, dtype=f1.dtype) - f1])
-    mu, c = jnp.stack(bay.mu), jnp.stack(bay.c)
-    swap = jnp.abs(mu[1]) > jnp.abs(mu[0])
+    f = jnp.stack([bay.type_projector, jnp.eye(4, dtype=bay.type_projector.dtype) - bay.type_projector])
+    swap = jnp.abs(bay.mu[1]) > jnp.abs(bay.mu[0])
     order = lambda a: jnp.where(swap, a[::-1], a)  # noqa: E731  (least decaying first)
-    waves = FloquetWaves(gamma=order(jnp.log(mu)), multiplier=order(mu), cosh_gamma=order(c))
-    return BayOperators(bay.lam, bay.bending, order(e), order(f - e), waves)
+    waves = FloquetWaves(gamma=order(jnp.log(bay.mu)), multiplier=order(bay.mu), cosh_gamma=order(bay.c))
+    return BayOperators(bay.lam, bay.bending, order(bay.decaying), order(f - bay.decaying), waves)
 
 
 def _row0(lam, y):

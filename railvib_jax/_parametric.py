@@ -52,9 +52,7 @@ DEFAULT_ACCURACY = 1e-5
 NEAR_SINGULAR_MARGIN = 1e-3
 
 SOLVERS = ("direct", "iteration", "three-term")
-#: Up to this N the direct solve is unrolled element-wise arithmetic (fast, but its program
-#: grows like N^3); above it, LAPACK's LU of the full complex system.
-UNROLLED_MAX_HARMONICS = 6
+
 
 
 class ParametricResponse(NamedTuple):
@@ -90,16 +88,17 @@ class ParametricResponse(NamedTuple):
     converged: jax.Array
 
 
-def coefficient_table(track, speed, n_harmonics: int, low_velocity: bool = True, n_kappa: int = 0):
+def coefficient_table(track, speed, n_harmonics: int, low_velocity: bool = True, n_kappa: int = 0, half: bool = False):  # noqa: D417
     """``(a_j(0), a_j(W_n))``: the static row (2 (2N) + 1,) and the rows n = 1..N [m/N].
 
     ``j = -2N..2N``; ``a_j(W_n)`` is the low-velocity coefficient (T10) or, with
-    ``low_velocity=False``, the moving-point one at ``speed`` (T12).
+    ``low_velocity=False``, the moving-point one at ``speed`` (T12).  ``half`` (low velocity
+    only): ``j = 0..2N`` (``a_-j = a_j``).
     """
     n = n_harmonics
     w1 = 2.0 * jnp.pi * speed / track.sleeper_spacing
-    if low_velocity:  # a_-j = a_j: only j >= 0 is computed, mirrored here
-        mirror = lambda half: jnp.concatenate([half[..., :0:-1], half], axis=-1)  # noqa: E731
+    if low_velocity:  # a_-j = a_j: only j >= 0 is computed
+        mirror = (lambda h: h) if half else (lambda h: jnp.concatenate([h[..., :0:-1], h], axis=-1))  # noqa: E731
         static = mirror(half_coefficients_scalar(track, 0.0, 2 * n))  # independent of speed: hoisted by vmap
         rows = mirror(jax.vmap(lambda m: half_coefficients_scalar(track, m * w1, 2 * n))(jnp.arange(1.0, n + 1.0)))
     else:
@@ -109,11 +108,10 @@ def coefficient_table(track, speed, n_harmonics: int, low_velocity: bool = True,
     return static, rows
 
 
-def system(track, vehicle, speed, n_harmonics: int, low_velocity: bool = True, n_kappa: int = 0, *, as_lists: bool = False):
+def system(track, vehicle, speed, n_harmonics: int, low_velocity: bool = True, n_kappa: int = 0):
     """``(A, b, D)`` of ``x = A x + b`` (seed eq. 15): A [-] (2N+1, 2N+1), b [m], ``D(W_m)`` [N/m].
 
-    ``A[m, n] = -a_{m-n}(W_n) D(W_n)`` for m, n = -N..N at index N + m; with ``as_lists`` A is
-    nested lists (:mod:`._linalg`) for the element-wise solve.
+    ``A[m, n] = -a_{m-n}(W_n) D(W_n)`` for m, n = -N..N at index N + m.
     """
     n = n_harmonics
     static, rows = coefficient_table(track, speed, n, low_velocity, n_kappa)
@@ -121,17 +119,6 @@ def system(track, vehicle, speed, n_harmonics: int, low_velocity: bool = True, n
     m = np.arange(-n, n + 1)
     d = jax.vmap(vehicle.dynamic_stiffness)(w1 * m)  # D(W_n)
     b = -vehicle.static_load * static[n : 3 * n + 1]
-    if as_lists:
-
-        def coefficient(j, k):  # a_j(W_k), j = -2N..2N; a_j(-W) = conj(a_-j(W)) (real time signals)
-            if k == 0:
-                return static[j + 2 * n]
-            if k > 0:
-                return rows[k - 1, j + 2 * n]
-            return jnp.conj(rows[-k - 1, -j + 2 * n])
-
-        amat = [[-coefficient(i - k, k) * d[k + n] for k in range(-n, n + 1)] for i in range(-n, n + 1)]
-        return amat, b, d
     table = jnp.concatenate([static[None], rows], axis=0)  # rows n = 0..N, columns j = -2N..2N
     full = jnp.concatenate([jnp.conj(table[:0:-1, ::-1]), table], axis=0)  # rows n = -N..N
     idx = (m[:, None] - m[None, :]) + 2 * n
@@ -178,19 +165,15 @@ def solve(track, vehicle, speed, n_harmonics, solver="direct", low_velocity=True
     """The kernel of :func:`parametric_response` for one speed (pure; no eager checks)."""
     n = n_harmonics
     speed = _traced_checks(track, vehicle, speed, n)
-    unrolled = solver == "direct" and n <= UNROLLED_MAX_HARMONICS and not diagnostics
-    amat, b, d = system(track, vehicle, speed, n, low_velocity, n_kappa, as_lists=unrolled)
+    w1 = 2.0 * jnp.pi * speed / track.sleeper_spacing
+    amat, b, _ = system(track, vehicle, speed, n, low_velocity, n_kappa)
     radius = margin = near = None
-    if unrolled:
+    if solver == "direct" and not diagnostics:
         # D(0) = 0 (a vehicle adds no static stiffness), so x_0 does not enter the other rows, and
-        # x_-m = conj(x_m): solve for x_1..x_N from rows m = 1..N (A[m][n] x_n + A[m][-n] conj(x_n)).
-        xs = la.solve_conjugate_linear(
-            [[amat[n + i][n + j] for j in range(1, n + 1)] for i in range(1, n + 1)],
-            [[amat[n + i][n - j] for j in range(1, n + 1)] for i in range(1, n + 1)],
-            [b[n + i] for i in range(1, n + 1)],
-        )
-        x0 = b[n] + sum(amat[n][n + j] * xs[j - 1] + amat[n][n - j] * jnp.conj(xs[j - 1]) for j in range(1, n + 1))
-        x = jnp.stack([jnp.conj(v) for v in xs[::-1]] + [x0] + xs)
+        # x_-m = conj(x_m): solve for x_1..x_N from rows m = 1..N (A[m,n] x_n + A[m,-n] conj(x_n)).
+        xs = la.solve_conjugate_linear(amat[n + 1 :, n + 1 :], amat[n + 1 :, n - 1 :: -1][:, :n], b[n + 1 :])
+        x0 = b[n] + jnp.sum(amat[n, n + 1 :] * xs + amat[n, n - 1 :: -1][:n] * jnp.conj(xs))
+        x = jnp.concatenate([jnp.conj(xs[::-1]), x0[None], xs])
     elif solver == "direct":
         x = jnp.linalg.solve(jnp.eye(2 * n + 1, dtype=amat.dtype) - amat, b)
     if diagnostics or solver == "iteration":
@@ -204,9 +187,8 @@ def solve(track, vehicle, speed, n_harmonics, solver="direct", low_velocity=True
         x1 = b[n + 1] / (1.0 - amat[n + 1, n + 1])
         x = jnp.zeros(2 * n + 1, dtype=amat.dtype).at[n].set(b[n]).at[n + 1].set(x1).at[n - 1].set(jnp.conj(x1))
     pos = x[n + 1 :]
-    force = -d[n + 1 :] * pos
+    force = -jax.vmap(vehicle.dynamic_stiffness)(w1 * np.arange(1, n + 1)) * pos  # F_m = -D(W_m) x_m
     wheel = pos + force * vehicle.contact_compliance
-    w1 = 2.0 * jnp.pi * speed / track.sleeper_spacing
     return ParametricResponse(
         x=x,
         rail_amplitude=2.0 * jnp.abs(pos),

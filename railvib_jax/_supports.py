@@ -48,10 +48,12 @@ def _beam_sleeper(track, omega):
     kappa = jnp.stack([jnp.where(q.imag >= 0, q, -q), 1j * q])  # the two roots with Im >= 0
     amp = 1j / (4.0 * bend * kappa**3)  # g(z) = sum_j amp_j exp(i kappa_j |z|)
     ik = 1j * kappa
-    decay = jnp.exp(1j * kappa * length)
     z0 = track.rail_seat
     at_seat_left = jnp.exp(1j * kappa * (z0 + half))  # e^{i k (z0 + L/2)}: left-end waves at z0
     at_seat_right = jnp.exp(1j * kappa * (half - z0))  # right-end waves at z0; also source -z0 seen from z = -L/2
+    decay = at_seat_left * at_seat_right  # e^{i k L}
+    # e^{i k |2 z0|} as the ratio of the two (the smaller over the larger: no overflow).
+    between = jnp.where(z0 <= 0.0, at_seat_right / at_seat_left, at_seat_left / at_seat_right)
 
     def pair(sign):
         # Loads 1/2 at z0 and sign/2 at -z0; free waves A_j e^{i k (z + L/2)} + sign A_j e^{i k (L/2 - z)}.
@@ -60,7 +62,7 @@ def _beam_sleeper(track, omega):
         r = [-0.5 * jnp.sum(amp * (-ik) ** p * (at_seat_left + sign * at_seat_right)) for p in (2, 3)]
         det = m[0][0] * m[1][1] - m[0][1] * m[1][0]
         coeffs = jnp.stack([r[0] * m[1][1] - m[0][1] * r[1], m[0][0] * r[1] - r[0] * m[1][0]]) / det
-        direct = 0.5 * jnp.sum(amp * (1.0 + sign * jnp.exp(1j * kappa * jnp.abs(2.0 * z0))))
+        direct = 0.5 * jnp.sum(amp * (1.0 + sign * between))
         return direct + jnp.sum(coeffs * (at_seat_left + sign * at_seat_right))
 
     if track.sleeper_loading == "both-rails":

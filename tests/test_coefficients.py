@@ -55,7 +55,7 @@ def test_closed_form_against_quadrature(name):
 
 def test_closed_form_lossless_rail_near_pinned_pinned():
     """With every loss zero the rail gets the limiting loss 1e-10, and (T10a) loses
-    eps / (|P^2 - 16 lam| / |16 lam|) near k l = pi: measured at most 7e-6 of |a_0| within
+    eps / (|P^2 - 16 lam| / |16 lam|) near k l = pi: measured at most 9e-6 of |a_0| within
     1e-4 Hz of f_pp (bound 2e-5), back to rounding 1 Hz away."""
     track = rv.Track(rail_loss_factor=0.0, pad_loss_factor=0.0, ballast_damping=0.0, sleeper_loss_factor=0.0)
     f_pp = float(rv.pinned_pinned_frequency(track))
