@@ -103,7 +103,8 @@ def moving_coefficients_scalar(track, omega, speed, n_max: int, n_kappa: int):
     """Velocity-dependent ``a_{-n_max..n_max}(w0; v)`` [m/N] (T12) at one ``omega`` [rad/s]."""
     l = track.sleeper_spacing
     u_t, w_t = gauss_legendre(n_kappa)
-    u_t, w_t = 2.0 * u_t - 1.0, 2.0 * w_t  # on [-1, 1]
+    # On [-1, 1], made exactly symmetric: a_m(-w0) = conj(a_-m(w0)) then holds to rounding.
+    u_t, w_t = (u_t - u_t[::-1]), (w_t + w_t[::-1])
     c = 2.0 * np.pi / l  # mapping scale [1/m]: the first bay harmonic
     omega_max = (K_X_MAX / l) ** 2 * jnp.sqrt(track.rail_bending_stiffness / track.rail_mass_per_length)
     k_top = jnp.minimum(1000.0, 0.9 * (omega_max - jnp.abs(omega)) / speed)

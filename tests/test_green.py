@@ -34,7 +34,10 @@ def test_finite_support_direct_solve(table1, f_hz):
     """
     omega = 2 * np.pi * f_hz
     alpha = complex(rv.support_receptance(table1, omega))
-    n_small = {0.0: 100}.get(f_hz, 1200 if f_hz >= 1600 else 400)
+    # Static: the cubic Green's function |x|^3 / 12 EI over the supported stretch cancels to the
+    # 1e-8 m/N answer, losing digits like (span^3 / 12 EI) / G; 40 supports (26 m, ten decay
+    # lengths of the static bowl) keep that below 1e-11, where 100 lost 2e-9.
+    n_small = {0.0: 40}.get(f_hz, 1200 if f_hz >= 1600 else 400)
     x, x0 = np.array(PAIRS).T
     ours = _ours(table1, omega, PAIRS)
     scale = abs(ours[0])
@@ -249,7 +252,7 @@ def test_precision_errors(table1):
 def test_bad_inputs(table1):
     with pytest.raises(ValueError, match="omega.*validated range"):
         rv.receptance(table1, 0.0, 0.0, 2 * np.pi * 2e4)
-    with pytest.raises(ValueError, match="x must be finite"):
+    with pytest.raises(ValueError, match="x=nan m must be finite"):
         rv.receptance(table1, np.nan, 0.0, 1.0)
     with pytest.raises(TypeError, match="railvib_jax.Track"):
         rv.receptance({"pad_stiffness": 1e8}, 0.0, 0.0, 1.0)

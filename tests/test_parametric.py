@@ -244,7 +244,7 @@ def test_bad_inputs(table1):
     with pytest.raises(ValueError, match="solver"):
         rv.parametric_response(table1, SEED, 10.0, solver="magic")
     with pytest.raises(ValueError, match="above the valid range"):
-        rv.parametric_response(table1, SEED, 2000.0)
+        rv.parametric_response(table1, SEED, 3000.0)  # 4 f_s = 18 kHz > 13.5 kHz
     with pytest.raises(TypeError, match="vehicle"):
         rv.parametric_response(table1, "wheel", 10.0)
     with pytest.raises(ValueError, match="mass=-1 kg"):

@@ -92,7 +92,7 @@ def test_roughness_contact_spring_lowers_force(table1):
     f_r = abs(complex(rv.roughness_response(table1, veh_rigid, 1e-5, 0.05, 40.0).contact_force))
     f_s = abs(complex(rv.roughness_response(table1, veh_spring, 1e-5, 0.05, 40.0).contact_force))
     assert f_s < f_r
-    with pytest.raises(ValueError, match="wavelength=-1 m must be > 0"):
+    with pytest.raises(ValueError, match="wavelength=-1 m is outside the allowed range"):
         rv.roughness_response(table1, veh_rigid, 1e-5, -1.0, 40.0)
 
 
