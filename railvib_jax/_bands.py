@@ -20,7 +20,7 @@ from . import _checks
 from ._batching import batched
 from ._contact import check_contact_inputs
 from ._energy import DEFAULT_ENERGY_NODES
-from ._guards import check_roughness_range, traced_finite, traced_frequency, traced_roughness_range, traced_speed
+from ._checks import check_roughness_range, traced_finite, traced_frequency, traced_roughness_range, traced_speed
 from ._quadrature import MAX_NODES, MAX_PANELS, composite_rule
 from ._spectra import harmonic_shift, spectral_terms
 from .roughness import base10_third_octaves

@@ -183,6 +183,3 @@ def receptance_coefficients(track, omega, n_max: int, *, method: str = "closed",
     _checks.check_frequency(name, track, omega)
     return _coefficients(track, omega, n_max, method, n_nodes if method == "quadrature" else 0)
 
-
-def _coefficients_scalar(track, omega, n_max, n_nodes=None):  # transitional alias (modulation split in progress)
-    return coefficients_scalar(track, omega, n_max)

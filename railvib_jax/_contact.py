@@ -30,7 +30,7 @@ import numpy as np
 
 from . import _checks, _coefficients, _green
 from ._batching import batched
-from ._guards import check_amplitude, check_harmonics, traced_finite, traced_frequency, traced_speed, vehicle_limit_hz
+from ._checks import check_amplitude, check_harmonics, traced_finite, traced_frequency, traced_speed, vehicle_limit_hz
 from ._quadrature import composite_rule
 
 __all__ = [

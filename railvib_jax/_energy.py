@@ -22,7 +22,7 @@ import jax.numpy as jnp
 
 from . import _checks, _green
 from ._batching import batched
-from ._guards import traced_frequency
+from ._checks import traced_frequency
 from ._quadrature import MAX_NODES, gauss_legendre
 
 __all__ = ["DEFAULT_ENERGY_NODES", "energy_on_rule", "weighted_energy_scalar", "green_energy_scalar", "green_energy"]

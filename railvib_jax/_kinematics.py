@@ -18,7 +18,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from . import _checks, _green
-from ._guards import traced_frequency
+from ._checks import traced_frequency
 
 __all__ = ["bending_wavenumber", "bending_wave_speed", "CriticalSpeed", "critical_speed", "PROPAGATION_RATIO"]
 

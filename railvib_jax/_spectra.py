@@ -27,7 +27,7 @@ from . import _checks, _green
 from ._batching import batched
 from ._contact import MAX_HARMONICS, check_contact_inputs, contact_scalar, contact_values
 from ._energy import DEFAULT_ENERGY_NODES, energy_on_rule, green_energy_scalar
-from ._guards import (
+from ._checks import (
     check_roughness_range,
     traced_finite,
     traced_frequency,
