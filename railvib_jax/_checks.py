@@ -154,7 +154,7 @@ def check_track(function_name: str, track, *, unbatched: bool = True) -> None:
         if shapes != {()}:
             raise ValueError(
                 f"{function_name}: track has array fields (shape {max(shapes, key=len)}), e.g. from tracks.stack: "
-                "call the function under jax.vmap over the tracks"
+                "use jax.vmap over the tracks"
             )
 
 
