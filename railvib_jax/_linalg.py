@@ -16,6 +16,8 @@ __all__ = ["solve_conjugate_linear"]
 
 def _mm2(a, b):
     """Batched 2x2 real block products ``a @ b`` over leading axes (broadcast multiply-sum)."""
+    rank = max(a.ndim, b.ndim)
+    a, b = a.reshape((1,) * (rank - a.ndim) + a.shape), b.reshape((1,) * (rank - b.ndim) + b.shape)
     return jnp.sum(a[..., :, :, None] * b[..., None, :, :], axis=-2)
 
 
