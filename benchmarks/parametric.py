@@ -99,15 +99,16 @@ def numpy_parametric(track, mass, load, speeds, n=5):
 
 def truncation_accuracy():
     """Worst relative change of 2|x_1| between the default N and N = 12 (Figs. 6-13 tracks)."""
-    worst = 0.0
-    for fig in range(6, 14):
-        for label, track in rv.tracks.figure_variants(fig).items():
-            veh = rv.vehicles.rigid_wheel(600.0, 25e3 if "25 kN" in label else 100e3)
-            speeds = np.linspace(5.0, 150.0, 30) * float(track.sleeper_spacing)
-            default = jax.vmap(lambda v: rv.sleeper_passing_amplitude(track, veh, v))(speeds)
-            converged = jax.vmap(lambda v: rv.parametric_response(track, veh, v, n_harmonics=12).rail_amplitude[0])(speeds)
-            worst = max(worst, float(np.max(np.abs(np.asarray(default) / np.asarray(converged) - 1))))
-    return worst
+    tracks = [t for fig in range(6, 14) for t in rv.tracks.figure_variants(fig).values()]
+    batch = rv.tracks.stack(tracks)
+    speeds = np.array([float(t.sleeper_spacing) for t in tracks])[:, None] * np.linspace(5.0, 150.0, 30)[None, :]
+    veh = rv.vehicles.seed_wheel()  # the relative truncation error does not depend on the load
+
+    def amplitudes(n):
+        f = lambda t, sp: jax.vmap(lambda v: rv.parametric_response(t, veh, v, n_harmonics=n).rail_amplitude[0])(sp)  # noqa: E731
+        return np.asarray(jax.jit(jax.vmap(f))(batch, speeds))
+
+    return float(np.max(np.abs(amplitudes(rv.DEFAULT_HARMONICS) / amplitudes(12) - 1)))
 
 
 def main():
