@@ -314,7 +314,7 @@ def traced(value, ok, message: str):
     Use on values that may be traced: the check survives ``jit``, ``vmap`` and ``grad`` and
     raises (at run time) with ``message``.  Thread the returned value into the computation.
     """
-    return eqx.error_if(value, ~jnp.asarray(ok), message)
+    return eqx.error_if(jnp.asarray(value), ~jnp.asarray(ok), message)
 
 
 def traced_speed(function_name, speed):
