@@ -46,6 +46,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from . import _checks, _green
+from ._quadrature import gauss_legendre
 from ._beam import krylov, krylov_derivative, matrix_from_krylov
 
 __all__ = ["receptance_coefficients", "default_nodes", "coefficients_scalar", "half_coefficients_scalar", "quadrature_coefficients_scalar", "METHODS"]
@@ -120,17 +121,10 @@ def coefficients_scalar(track, omega, n_max: int):
     return jnp.concatenate([half[:0:-1], half])
 
 
-@functools.lru_cache(maxsize=None)
-def _gauss_legendre(n_nodes: int):
-    nodes, weights = np.polynomial.legendre.leggauss(n_nodes)
-    assert np.isclose(weights.sum(), 2.0, rtol=1e-14, atol=0)
-    return 0.5 * (nodes + 1.0), 0.5 * weights  # on [0, 1]
-
-
 def quadrature_coefficients_scalar(track, omega, n_max: int, n_nodes: int):
     """(T10) by Gauss-Legendre quadrature of ``G(x|x)`` on the half bay (``n_nodes`` nodes)."""
     half = 0.5 * track.sleeper_spacing
-    u, wts = _gauss_legendre(n_nodes)
+    u, wts = gauss_legendre(n_nodes)
     ops = _green.bay_operators(track, omega)
     alpha = jax.vmap(lambda xi: _green.point_receptance_scalar(ops, xi))(half * u)
     n = np.arange(-n_max, n_max + 1)

@@ -304,3 +304,19 @@ def test_tabulated_vehicle_interpolation_and_csv(tmp_path, table1):
     bad.write_text("f,re\n1,2\n")
     with pytest.raises(ValueError, match="header"):
         vehicles.from_csv(bad, 1e5)
+
+
+def test_gradient_with_respect_to_a_tabulated_vehicle(table1):
+    """Bug fix: max_frequency_hz converted the table with NumPy, so jax.grad with respect to a
+    TabulatedVehicle failed.  The gradient against central differences of one table value
+    (relative step 1e-6; error model: truncation O(h^2) plus rounding eps/h, well below 1e-6)."""
+    f = np.array([1.0, 50.0, 120.0, 400.0, 2000.0])
+    rec = 1 / np.asarray(jax.vmap(SEED.dynamic_stiffness)(2 * np.pi * f))
+    table = vehicles.tabulated(f, rec, 1e5)
+    amp = jax.jit(lambda veh: rv.sleeper_passing_amplitude(table1, veh, 30.0))
+    g = jax.grad(lambda veh: rv.sleeper_passing_amplitude(table1, veh, 30.0))(table)
+    h = 1e-6 * abs(rec[1].real)
+    shifted = lambda d: dataclasses.replace(table, receptance_real=table.receptance_real + d * np.eye(5)[1])  # noqa: E731
+    fd = (float(amp(shifted(h))) - float(amp(shifted(-h)))) / (2 * h)
+    assert float(g.receptance_real[1]) == pytest.approx(fd, rel=1e-6)
+    assert np.isfinite(float(jax.jit(rv.max_frequency)(table1)))  # a JAX scalar now, jit-able
