@@ -1,4 +1,4 @@
-"""Independent reference methods (NumPy only; physics.md section 9).
+"""Independent reference methods (NumPy only; docs/theory.md lists the checks).
 
 None of these use the Krylov/Floquet construction of ``railvib_jax._green``:
 
@@ -7,7 +7,7 @@ None of these use the Krylov/Floquet construction of ``railvib_jax._green``:
   discrete supports, solved directly for the support forces.  Static case: the
   cubic static Green's function plus rigid-body terms and the two equilibrium
   conditions.
-* ``theta_quadrature_green``: the lattice (Floquet-Bloch) integral of physics.md
+* ``theta_quadrature_green``: the lattice (Floquet-Bloch) integral of docs/theory.md section 2
   section 2, evaluated with a dense trapezoidal rule in theta.
 * ``fe_sleeper_receptance``: a free-free Hermite-cubic finite-element beam on a
   Winkler bed (consistent mass and bed matrices).

@@ -52,7 +52,7 @@ def test_finite_support_direct_solve(table1, f_hz):
 
 @pytest.mark.parametrize("name", list(all_test_tracks()))
 def test_theta_quadrature_all_tracks(name):
-    """G against the dense theta-quadrature of the lattice integral (physics.md section 2).
+    """G against the dense theta-quadrature of the lattice integral (docs/theory.md section 2).
 
     The trapezoidal rule on the periodic integrand converges like exp(-n d), d the
     distance of the nearest pole from the real axis; the error at n is estimated from
@@ -164,7 +164,7 @@ def test_energy_balance(f_hz):
 
 @pytest.mark.parametrize("f_hz", [1.0, 60.0, 300.0, 927.0, 2000.0])
 def test_floquet_roots_solve_k_form_dispersion(table1, f_hz):
-    """cosh(gamma) solves physics.md's quadratic written with sin/sinh of k l (numpy k).
+    """cosh(gamma) solves the classical quadratic (docs/theory.md T7) written with sin/sinh of k l (numpy k).
     (The k-form is 0/0 at w = 0 itself; the static case is covered by the static tests.)"""
     omega = 2 * np.pi * f_hz
     waves = rv.floquet_waves(table1, omega)
