@@ -22,7 +22,8 @@ import os
 import pathlib
 import sys
 
-import jax
+# JAX and the library are imported after the arguments are parsed (``main``): ``--help`` and
+# bad arguments answer at once, and JAX is configured before the library is imported.
 
 #: make_problem / run_sweep parameter -> the flag that sets it.
 FLAGS = {
@@ -51,8 +52,12 @@ def cache_dir() -> pathlib.Path:
 
 def enable_compilation_cache(path=None):
     """Persist compiled XLA programs in ``path`` (default :func:`cache_dir`), every program
-    however small or quick to compile (CPU programs included); a second run with the same
-    shapes then skips XLA compilation.  Returns the folder, or None if it cannot be created."""
+    however small or quick to compile (CPU programs included), and the optimiser step's
+    compiled program beside it in ``PATH-programs`` (:mod:`optimise.aot`); a second run with the same
+    shapes then skips XLA compilation and the step's tracing.  Returns the folder, or None if it
+    cannot be created."""
+    import jax
+
     path = pathlib.Path(path) if path is not None else cache_dir()
     try:
         path.mkdir(parents=True, exist_ok=True)
@@ -61,6 +66,9 @@ def enable_compilation_cache(path=None):
     jax.config.update("jax_compilation_cache_dir", str(path))
     jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
     jax.config.update("jax_persistent_cache_min_entry_size_bytes", -1)
+    from . import aot
+
+    aot.enable(path.parent / f"{path.name}-programs")  # the optimiser step skips its tracing on later runs
     return path
 
 
@@ -231,6 +239,8 @@ def _optimise(args) -> int:
 
 
 def _sweep(args) -> int:
+    import jax
+
     from .cli_optimise import build_vehicle, parse_axis, parse_speeds
     from .sweep import plot_sweep, run_sweep
     from .tracks_io import load_track
@@ -265,8 +275,19 @@ def _sweep(args) -> int:
 def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    cache = not (getattr(args, "no_cache", False) or os.environ.get("RAILVIB_NO_CACHE", "") not in ("", "0"))
+    if cache:
+        # XLA never writes a program holding a host callback to the persistent cache, and
+        # equinox.error_if (the library's checks of traced values) raises through one.  Every
+        # value this command passes to the library is validated before any work (make_problem,
+        # run_sweep), so inside its compiled programs those checks return NaN instead
+        # (equinox's EQX_ON_ERROR=nan, read when equinox is first imported), and the programs
+        # are cached.  An EQX_ON_ERROR of the user's own wins.
+        os.environ.setdefault("EQX_ON_ERROR", "nan")
+    import jax
+
     jax.config.update("jax_enable_x64", True)
-    if not (getattr(args, "no_cache", False) or os.environ.get("RAILVIB_NO_CACHE", "") not in ("", "0")):
+    if cache:
         enable_compilation_cache()
     from .problem import ProblemError
     from .tracks_io import load_track

@@ -9,8 +9,10 @@ import pathlib
 
 import numpy as np
 
-from .problem import AGGREGATIONS, DEFAULT_VARIABLES, FLOAT_FIELDS, NOISE_MODELS, OBJECTIVES
-from .sweep import Axis
+from .choices import AGGREGATIONS, DEFAULT_VARIABLES, NOISE_MODELS, OBJECTIVES
+
+# No JAX or railvib_jax at import: the parser is built before the library is imported (the
+# command line configures JAX first); parse_axis and build_vehicle import it when called.
 
 __all__ = ["add_optimise_parser", "add_sweep_parser", "parse_speeds", "parse_bounds", "parse_axis", "read_traffic", "build_vehicle"]
 
@@ -59,8 +61,12 @@ def parse_bounds(items) -> dict:
     return out
 
 
-def parse_axis(text: str) -> Axis:
-    """``FIELD=START:STOP:COUNT[:log]`` (SI values)."""
+def parse_axis(text: str):
+    """``FIELD=START:STOP:COUNT[:log]`` (SI values) -> :class:`optimise.sweep.Axis`."""
+    from railvib_jax.tracks import FLOAT_FIELDS
+
+    from .sweep import Axis
+
     try:
         name, spec = text.split("=")
         parts = spec.split(":")

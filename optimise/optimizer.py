@@ -20,6 +20,7 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 
+from . import aot
 from .problem import DesignProblem
 
 __all__ = ["OptimiserResult", "optimise", "make_step", "make_optimizer", "projected_update", "projected_adam_init", "projected_adam_step"]
@@ -80,12 +81,15 @@ def projected_adam_step(problem: DesignProblem, u, state, *, learning_rate: floa
 
 def make_step(problem: DesignProblem, learning_rate: float):
     """``(init(u), step(u, state))``: :func:`projected_adam_init` and
-    :func:`projected_adam_step` bound to ``problem`` and ``learning_rate``."""
+    :func:`projected_adam_step` bound to ``problem`` and ``learning_rate`` (the step through
+    :mod:`optimise.aot` when the command line enabled it: a warm run skips its tracing)."""
     learning_rate = float(learning_rate)
     init = functools.partial(projected_adam_init, learning_rate=learning_rate)
+    step_fn = functools.partial(projected_adam_step, learning_rate=learning_rate)
 
     def step(u, state):
-        return projected_adam_step(problem, u, state, learning_rate=learning_rate)
+        out_tree = jax.tree_util.tree_structure((0, state, 0, 0, (0, 0)))  # (u, state, values, grads, (ratios, levels))
+        return aot.call(step_fn, "optimiser_step", (problem, u, state), out_tree, key=f"learning_rate={learning_rate!r}")
 
     return init, step
 
@@ -114,8 +118,11 @@ def optimise(
     if n_starts < 1 or max_steps < 1:
         raise ValueError("n_starts and max_steps must be >= 1")
     init, step = make_step(problem, learning_rate)
-    u = jnp.asarray(_starts(problem, n_starts, seed))
-    state = init(u)
+    # Committed to one device from the start, like the step's outputs: every call then has the
+    # same signature (an uncommitted first argument would compile the step a second time).
+    device = jax.local_devices()[0]
+    u = jax.device_put(_starts(problem, n_starts, seed), device)
+    state = jax.device_put(init(u), device)  # (optax's init ignores u's values: uncommitted)
     best_u, best_val = None, math.inf
     history = []
     converged = False
@@ -129,7 +136,7 @@ def optimise(
         values, feasible = np.asarray(values), np.asarray(ratios) <= 1.0
         timings.append(time.perf_counter() - t0)
         if start is None:
-            start = float(ratios[0]), np.asarray(levels[0])
+            start = float(np.asarray(ratios)[0]), np.asarray(levels)[0]
         # values/feasible belong to u_prev (evaluated before the update).
         for i in np.flatnonzero(feasible):
             if values[i] < best_val:
@@ -148,9 +155,9 @@ def optimise(
     evaluations = n * n_starts * problem.speeds.size
     # Sensitivities at the recommendation from the same compiled step (its gradient is the
     # objective's where the design is feasible: the penalty and its slope vanish there).
-    rep = jnp.asarray(np.repeat(np.asarray(best_u)[None, :], n_starts, axis=0))
-    _, _, _, grads, (ratios, levels) = step(rep, init(rep))
-    grads = np.asarray(grads[0])
+    rep = jax.device_put(np.repeat(np.asarray(best_u)[None, :], n_starts, axis=0), device)
+    _, _, _, grads, (ratios, levels) = step(rep, jax.device_put(init(rep), device))
+    grads, ratios, levels = np.asarray(grads)[0], np.asarray(ratios), np.asarray(levels)
     span = np.log(problem.upper) - np.log(problem.lower)
     sens = {name: float(np.log(2.0) * g / w) for name, g, w in zip(problem.variables, grads, span)}
     return OptimiserResult(
@@ -164,7 +171,7 @@ def optimise(
         starts=n_starts,
         first_step_s=timings[0],
         mean_step_s=float(np.mean(timings[1:])) if len(timings) > 1 else 0.0,
-        levels_db=np.asarray(levels[0]),
+        levels_db=levels[0],
         deflection_ratio=float(ratios[0]),
         start_levels_db=start[1],
         start_deflection_ratio=start[0],

@@ -76,7 +76,7 @@ def pareto_front(problem: DesignProblem, n_points: int = 7, max_steps: int = 120
     if n_points < 2:
         raise ValueError(f"pareto_front: n_points={n_points} must be >= 2")
     base_track = problem.base
-    base_u = jnp.asarray(np.clip(problem.to_u(base_track), 0.0, 1.0))
+    base_u = np.clip(problem.to_u(base_track), 0.0, 1.0)
 
     def evaluate(u):
         (vib, g_vib), (ratio, g_ratio) = _vibration_step(problem, u)
@@ -84,15 +84,16 @@ def pareto_front(problem: DesignProblem, n_points: int = 7, max_steps: int = 120
         return vib, g_vib, nse, g_noise, ratio, g_ratio
 
     weights = np.linspace(0.0, 1.0, n_points)
-    u = jnp.asarray(np.repeat(np.asarray(base_u)[None, :], n_points, axis=0))
-    state = projected_adam_init(u, learning_rate=float(learning_rate))
+    device = jax.local_devices()[0]  # everything committed: one signature, one compile per program
+    u = jax.device_put(np.repeat(np.asarray(base_u)[None, :], n_points, axis=0), device)
+    state = jax.device_put(projected_adam_init(u, learning_rate=float(learning_rate)), device)
     evaluation = evaluate(u)  # every start is the baseline: its levels are the reference
     vib0, noise0 = float(evaluation[0][0]), float(evaluation[2][0])
-    ref = jnp.asarray([vib0, noise0])
+    ref, w = jax.device_put((np.array([vib0, noise0]), weights), device)
     best = [None] * n_points
     for n in range(max_steps):
         u_prev = np.asarray(u)
-        u, state, scores = _update(u, state, jnp.asarray(weights), ref, *evaluation, learning_rate=float(learning_rate))
+        u, state, scores = _update(u, state, w, ref, *evaluation, learning_rate=float(learning_rate))
         vib, noise, ratio = (np.asarray(evaluation[i]) for i in (0, 2, 4))
         scores = np.asarray(scores)
         for k in range(n_points):

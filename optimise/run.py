@@ -10,12 +10,16 @@ import csv
 import dataclasses
 import json
 import pathlib
+import threading
 import time
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
+import railvib_jax as rv
+
+from . import aot
 from .optimizer import optimise
 from .problem import BOUND_REASONS, NOISE_MODELS, OBJECTIVES, DesignProblem
 from .tracks_io import vehicle_to_dict
@@ -23,14 +27,18 @@ from .tracks_io import vehicle_to_dict
 __all__ = ["run_optimisation", "vehicle_to_dict"]
 
 
+def _import_matplotlib():
+    # Matplotlib's object-oriented API (no pyplot, no GUI backend): PNGs through Agg.
+    from matplotlib.figure import Figure
+
+    return Figure
+
+
 def _plots(out, problem, base_levels, rec_levels, history, unit):
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    Figure = _import_matplotlib()
     kmh = problem.speeds * 3.6
-    fig, ax = plt.subplots(figsize=(7, 4))
+    fig = Figure(figsize=(7, 4))
+    ax = fig.subplots()
     ax.plot(kmh, base_levels, label="baseline")
     ax.plot(kmh, rec_levels, label="recommended")
     ax.set(xlabel="train speed [km/h]", ylabel=f"{problem.objective} level [{unit}]", title=f"{OBJECTIVES[problem.objective][0]} at f_s")
@@ -38,22 +46,16 @@ def _plots(out, problem, base_levels, rec_levels, history, unit):
     ax.legend()
     fig.tight_layout()
     fig.savefig(out / "levels.png", dpi=120)
-    plt.close(fig)
-    fig, ax = plt.subplots(figsize=(6, 3.5))
+    fig = Figure(figsize=(6, 3.5))
+    ax = fig.subplots()
     ax.plot(np.arange(1, history.size + 1), history)
     ax.set(xlabel="optimiser step", ylabel=f"best penalised objective [{unit}]", title="convergence")
     ax.grid(True, alpha=0.3)
     fig.tight_layout()
     fig.savefig(out / "convergence.png", dpi=120)
-    plt.close(fig)
 
 
 def _pareto(problem, n_points, out, unit):
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     from .pareto import pareto_front
 
     front, base = pareto_front(problem, n_points)
@@ -66,7 +68,8 @@ def _pareto(problem, n_points, out, unit):
         w.writerow(["weight_noise", f"vibration_{unit.replace(' ', '_')}", f"noise_{problem.noise}_{noise_unit.replace(' ', '_')}"] + list(problem.variables))
         for r in rows:
             w.writerow([f"{r['weight_noise']:.4g}", f"{r['vibration_db']:.6f}", f"{r['noise_db']:.6f}"] + [f"{r['design'][n]:.6g}" for n in problem.variables])
-    fig, ax = plt.subplots(figsize=(6, 4))
+    fig = _import_matplotlib()(figsize=(6, 4))
+    ax = fig.subplots()
     ax.plot([r["vibration_db"] for r in rows], [r["noise_db"] for r in rows], "o-", label="Pareto front")
     ax.plot([base["vibration_db"]], [base["noise_db"]], "s", label="baseline")
     ax.set(xlabel=f"vibration: {problem.aggregation} level at f_s [{unit}]", ylabel=f"noise ({problem.noise}) [{NOISE_MODELS[problem.noise][1]}]", title="vibration vs noise")
@@ -74,12 +77,19 @@ def _pareto(problem, n_points, out, unit):
     ax.legend()
     fig.tight_layout()
     fig.savefig(out / "pareto.png", dpi=120)
-    plt.close(fig)
     return {"noise_model": problem.noise, "baseline": {"vibration_db": base["vibration_db"], "noise_db": base["noise_db"]}, "points": rows}
+
+
+@jax.jit
+def _noise_levels(problem, tracks):
+    """The noise level [dB] of each of a stack of tracks (one compiled program)."""
+    return jax.vmap(problem.noise_level)(tracks)
 
 
 def run_optimisation(problem: DesignProblem, out, *, n_starts=4, max_steps=150, progress=None, pareto_points=0) -> dict:
     t0 = time.perf_counter()
+    # Matplotlib is imported while the optimiser runs (XLA releases the interpreter lock).
+    threading.Thread(target=_import_matplotlib, daemon=True).start()
     result = optimise(problem, n_starts=n_starts, max_steps=max_steps, progress=progress)
     recommended = dataclasses.replace(problem.base, **problem.design(result.u))
     # The levels and deflections come from the optimiser's own compiled step (no second
@@ -95,7 +105,8 @@ def run_optimisation(problem: DesignProblem, out, *, n_starts=4, max_steps=150, 
         base_defl = float(base_ratio) * problem.max_deflection
     aggregate = jax.jit(problem.aggregate)
     base_agg, rec_agg = (float(aggregate(jnp.asarray(v))) for v in (base_levels, rec_levels))
-    noise = [float(problem.noise_level(t)) for t in (problem.base, recommended)]
+    tracks = rv.tracks.stack([problem.base, recommended])
+    noise = [float(v) for v in aot.call(_noise_levels, "noise_levels", (problem, tracks), jax.tree_util.tree_structure(0))]
     sens = result.sensitivities_db_per_doubling
     unit = OBJECTIVES[problem.objective][1]
     constraints = [

@@ -190,18 +190,16 @@ def run_sweep(base, vehicle, axes, speeds, out, *, objective="displacement", n_h
 
 def plot_sweep(out, png):
     """Heat map (two fields) or line (one field) of the maximum level over speeds."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     import zarr
+    from matplotlib.figure import Figure
 
     group = zarr.open_group(str(out), mode="r")
     meta = json.loads(group.attrs["railvib_sweep"])
     level = np.asarray(group["level_db"][:])
     peak = np.nanmax(level, axis=-1)
     fields = meta["fields"]
-    fig, ax = plt.subplots(figsize=(6.5, 4.5))
+    fig = Figure(figsize=(6.5, 4.5))
+    ax = fig.subplots()
     if len(fields) == 1:
         ax.plot(meta["values"][0], peak)
         ax.set(xlabel=f"{fields[0]} [SI]", ylabel=f"max over speeds [{meta['unit']}]")
@@ -215,10 +213,8 @@ def plot_sweep(out, png):
             if vals.min() > 0 and vals.max() / vals.min() > 20:
                 setter("log")
     else:
-        plt.close(fig)
         return False
     ax.set_title(meta["objective_description"])
     fig.tight_layout()
     fig.savefig(png, dpi=120)
-    plt.close(fig)
     return True

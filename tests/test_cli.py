@@ -76,6 +76,7 @@ def test_cache_switches(monkeypatch, capsys):
     calls = []
     monkeypatch.setattr(cli, "enable_compilation_cache", lambda *args: calls.append(args))
     monkeypatch.delenv("RAILVIB_NO_CACHE")
+    monkeypatch.setenv("EQX_ON_ERROR", "raise")  # main() would set it for the cache (restored after)
     for argv, enabled in ((["targets"], 1), (["targets", "--no-cache"], 0), (["--no-cache", "targets"], 0)):
         calls.clear()
         assert main([*argv, "--json"]) == 0

@@ -1,5 +1,6 @@
 """The track-design optimiser and `railvib optimise`."""
 
+import contextlib
 import dataclasses
 import json
 
@@ -41,15 +42,35 @@ def _counting(monkeypatch, name, calls, fail=False):
     monkeypatch.setattr(rv, name, wrapper)
 
 
+@contextlib.contextmanager
+def _backend_compiles():
+    """Names of the programs XLA compiles inside the block (jax.monitoring events)."""
+    names = []
+
+    def listener(event, duration, **kwargs):
+        if event == "/jax/core/compile/backend_compile_duration":
+            names.append(kwargs.get("fun_name", "?"))
+
+    jax.monitoring.register_event_duration_secs_listener(listener)
+    try:
+        yield names
+    finally:
+        jax.monitoring.unregister_event_duration_listener(listener)
+
+
 def test_step_compiles_once(monkeypatch):
-    """The model is traced once for all steps and the final sensitivities, and not again for a
-    problem that differs only in its numbers (bounds, limit, speeds, base track)."""
+    """The model is traced once, and the step compiled once, for all steps and the final
+    sensitivities (the first call's arguments are committed to the device like the later
+    ones); not again for a problem that differs only in its numbers (bounds, limit, speeds,
+    base track)."""
     calls = []
     _counting(monkeypatch, "parametric_response", calls)
     optimizer.projected_adam_step.clear_cache()
-    result = optimizer.optimise(_problem(), n_starts=2, max_steps=12, patience=100)
+    with _backend_compiles() as compiled:
+        result = optimizer.optimise(_problem(), n_starts=2, max_steps=12, patience=100)
     assert result.steps == 12
     assert calls == ["parametric_response"]
+    assert sum("projected_adam_step" in name for name in compiled) == 1, compiled
     other = make_problem(
         rv.tracks.table1(pad_stiffness=300e6), rv.vehicles.light_traffic_wheel(), SPEEDS * 1.1,
         variables=("pad_stiffness", "ballast_stiffness"), bounds={"ballast_stiffness": (20e6, 150e6)}, max_deflection=3e-3,
@@ -291,3 +312,48 @@ def test_esd_noise_objective_matches_public_band_level():
     assert float(problem.noise_level(track)) == pytest.approx(float(direct), abs=1e-9)
     grad = jax.grad(lambda u: problem.noise_level(problem.to_track(u)))(jnp.array([0.5]))
     assert np.all(np.isfinite(np.asarray(grad)))
+
+
+def test_stored_programs_skip_tracing_on_later_runs(tmp_path):
+    """optimise.aot: the first call compiles and stores the jitted function, the same numbers
+    come back, and a later run (its in-process memo cleared) loads and calls the stored program
+    without tracing the function; other shapes or keys get programs of their own; off, it is the
+    plain function."""
+    from optimise import aot
+
+    traces = []
+
+    @jax.jit
+    def fn(problem, u):
+        traces.append(1)
+        return {"a": problem.aggregate(u), "b": (u * problem.max_deflection, problem.speeds.sum())}
+
+    problem = _problem()
+    levels = jnp.linspace(20.0, 30.0, SPEEDS.size)
+    out_tree = jax.tree_util.tree_structure({"a": 0, "b": (0, 0)})
+    plain = fn(problem, levels)
+    assert len(traces) == 1
+    try:
+        aot.enable(tmp_path)
+        first = aot.call(fn, "test", (problem, levels), out_tree, key="k")
+        assert len(list(tmp_path.iterdir())) == 1
+        aot._LOADED.clear()  # as in a new process
+        fn.clear_cache()
+        traces.clear()
+        again = aot.call(fn, "test", (_problem(max_deflection=3e-3), levels + 1.0), out_tree, key="k")
+        assert traces == []  # loaded, not traced
+        aot.call(fn, "test", (problem, levels[:4]), out_tree, key="k")
+        aot.call(fn, "test", (problem, levels), out_tree, key="other")
+        assert len(list(tmp_path.iterdir())) == 3
+        # A damaged file is never a failure: the plain function answers, the file goes.
+        stored = sorted(tmp_path.iterdir(), key=lambda p: p.stat().st_mtime)[0]
+        stored.write_bytes(b"damaged")
+        aot._LOADED.clear()
+        assert aot.call(fn, "test", (problem, levels), out_tree, key="k")["a"] == plain["a"]
+        assert not stored.exists()
+    finally:
+        aot.disable()
+    for got, want in zip(jax.tree_util.tree_leaves(first), jax.tree_util.tree_leaves(plain)):
+        assert_close(got, want, rtol=1e-15)
+    assert_close(again["b"][0], (levels + 1.0) * 3e-3, rtol=1e-15)
+    assert aot.call(fn, "test", (problem, levels), out_tree)["a"] == plain["a"]

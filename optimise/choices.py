@@ -1,0 +1,72 @@
+"""The design problem's choices and constants: objectives, aggregations, noise models, default
+variables and bounds (with their reasoning).  Plain Python, no JAX: the command line builds its
+parser from them before the library is imported."""
+
+__all__ = [
+    "DEFAULT_VARIABLES",
+    "DEFAULT_BOUNDS",
+    "BOUND_REASONS",
+    "OBJECTIVES",
+    "AGGREGATIONS",
+    "NOISE_MODELS",
+    "ESD_BAND_HZ",
+    "ESD_HARMONICS",
+    "ESD_POINTS",
+    "NOISE_TOP_HZ",
+    "N_HARMONICS",
+]
+
+DEFAULT_VARIABLES = ("pad_stiffness", "pad_loss_factor", "ballast_stiffness", "ballast_damping", "sleeper_spacing")
+
+#: Default bounds [SI] and the reasoning for each (also printed in report.json).
+DEFAULT_BOUNDS = {
+    "pad_stiffness": (20e6, 1000e6),
+    "pad_loss_factor": (0.05, 0.5),
+    "ballast_stiffness": (15e6, 200e6),
+    "ballast_damping": (15e3, 200e3),
+    "sleeper_spacing": (0.5, 0.75),
+    "rail_mass_per_length": (40.0, 70.0),
+    "rail_second_moment": (10e-6, 30e-6),
+    "sleeper_mass_per_length": (60.0, 160.0),
+    "pad_damping": (1e3, 1e6),
+}
+BOUND_REASONS = {
+    "pad_stiffness": "N/m: very soft resilient pads (~20 MN/m, the seed's softest) to stiff studded/HDPE pads (~1000 MN/m)",
+    "pad_loss_factor": "-: typical of rubber, EVA and TPE rail pads (0.05-0.5)",
+    "ballast_stiffness": "N/m^2 per metre of sleeper: the seed's light-traffic ballast (15 MN/m^2) to very stiff ballast on a stiff subgrade (200 MN/m^2)",
+    "ballast_damping": "N s/m^2 per metre of sleeper: the seed's 15-120 kN s/m^2 with margin",
+    "sleeper_spacing": "m: 0.5 m (dense, the seed's Fig. 11) to 0.75 m (wide, light lines)",
+    "rail_mass_per_length": "kg/m: light rails to UIC 60 and heavier",
+    "rail_second_moment": "m^4: effective (shear-reduced) bending inertia from light rails to UIC 60 (22.5e-6)",
+    "sleeper_mass_per_length": "kg/m: timber to heavy concrete sleepers",
+    "pad_damping": "N s/m: viscous pad damping, when modelled",
+}
+
+OBJECTIVES = {
+    "displacement": ("contact-point (rail under the wheel) displacement 2|x_1|", "dB re 1 um", 1e-6),
+    "wheel": ("wheel displacement at f_s", "dB re 1 um", 1e-6),
+    "force": ("dynamic contact force 2|F_1|", "dB re 1 N", 1.0),
+    "ballast_force": ("dynamic force into the ballast 2|B_1| (all sleepers)", "dB re 1 N", 1.0),
+}
+AGGREGATIONS = ("smoothmax", "energy", "traffic")
+#: Excitation band [Hz] of the ``esd`` noise level: the octave around the pinned-pinned frequency.
+ESD_BAND_HZ = (700.0, 1400.0)
+#: Harmonics and band quadrature of the ``esd`` noise level during optimisation: n = -8..8 keeps
+#: all but 1e-2 of the bay-mean |F0|^2 in the worst case (60 MN/m pads at 937 Hz; 500 MN/m: 1e-2
+#: at 988 Hz; railvib_jax DEFAULT_MODULATION_HARMONICS), 2 Hz per point.
+ESD_HARMONICS = 8
+ESD_POINTS = 352
+#: Noise models: (description, unit).  ``decay`` is :func:`railvib_jax.rolling_noise_proxy`.
+NOISE_MODELS = {
+    "decay": ("rolling-noise proxy: 10 log10 mean over 250-2000 Hz third-octave bands of 1/decay rate", "dB re 1 m/dB"),
+    "esd": (
+        "rail vibration energy at mid-span for one wheel passage at the top speed, excitation 700-1400 Hz "
+        "(the modulated contact force near f_pp, seed eq. 24), seed roughness spectrum k0^-1.83 "
+        "(10 um sinusoid's mean square in the 66 mm band)",
+        "dB re 1 nm^2 s",
+    ),
+}
+#: Top frequency [Hz] the ``decay`` noise model needs (its highest third-octave band).
+NOISE_TOP_HZ = 2000.0
+#: Harmonics of the parametric solver kept while optimising (2|x_1| within 3.4e-5 of N = 10).
+N_HARMONICS = 3
