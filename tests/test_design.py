@@ -1,9 +1,10 @@
 """Track-design quantities (railvib_jax._design) against independent methods.
 
-* ``static_deflection``: the finite-support static solve of tests/reference.py (cubic static
-  Green's function, 401 supports, equilibrium conditions), with the support stiffness from the
-  finite-element sleeper, scanned over the whole bay: this checks both the value and the
-  claim that the maximum lies above a support or at mid-span.
+* ``static_deflection`` (a lattice sum over exact beam elements): the finite-support static
+  solve of tests/reference.py (cubic static Green's function, 401 supports, equilibrium
+  conditions), with the support stiffness from the finite-element sleeper, scanned over the
+  whole bay: this checks both the value and the claim that the maximum lies above a support or
+  at mid-span; and the Floquet-wave static receptance of the library.
 * ``rolling_noise_proxy``: its definition with the decay rate measured from the finite-support
   dynamic solve (the transfer ratio ``|G(x0 + n2 l|x0) / G(x0 + n1 l|x0)|`` far from the load,
   where only the least-decaying wave is left), not from the Floquet multipliers.
@@ -48,6 +49,9 @@ def test_static_deflection_against_finite_support_scan(name):
     # Recipe: 401 supports at j l, load and response in the central bay; 41 points per bay.
     assert_close(rv.static_deflection(track, load), load * g.max(), rtol=2e-6)
     assert np.argmax(g) in (0, 20, 40)  # the maximum is above a support or at mid-span
+    # A second method: the Floquet-wave static point receptance (railvib_jax._green).
+    floquet = rv.point_receptance(track, np.array([0.0, 0.5 * l]), 0.0).real
+    assert_close(rv.static_deflection(track, load), load * floquet.max(), rtol=1e-13)
 
 
 def test_static_deflection_is_linear_in_the_load_and_broadcasts():
