@@ -227,7 +227,7 @@ def _modulation_figures(out, plt, progress) -> dict:
         "peaks_db_re_1e-30": [[round(p[0], 2), round(p[1], 2)] for p in peaks[:8]],
         "energy_2pi_int_Y2_m2_s": float(2 * np.pi * np.sum(esd) * 2 * np.pi * df),
         "low_velocity_energy_eq24_m2_s": float(rv.passage_energy(stiff, wheel, x0, 2 * np.pi * f0, v, r0)),
-        "critical_speed_m_per_s": rv.critical_speed(stiff)[0],
+        "critical_speed_m_per_s": float(rv.critical_speed(stiff).speed),
     }
 
     # Fig. 15: low-velocity ESD, eq. 24, pads 500 vs 60 MN/m --------------------------------
