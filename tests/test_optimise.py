@@ -148,19 +148,27 @@ def test_deflection_limit_never_violated_and_binds():
 
 
 def test_sensitivities_against_finite_differences():
+    """The reported dB per doubling against central differences (one-sided at a bound) of the
+    penalised objective, evaluated by the same compiled step (two designs per call: no other
+    program to compile)."""
     problem = _problem()
     result = optimizer.optimise(problem, n_starts=2, max_steps=1)
     u = result.u
+    assert result.deflection_ratio < 0.99  # feasible, away from the limit: the penalty is 0 near u
     span = np.log(problem.upper) - np.log(problem.lower)
-    f = jax.jit(lambda u: problem.aggregate(problem.levels(problem.to_track(u))))
+    init, step = optimizer.make_step(problem, 0.05)
+    device = jax.local_devices()[0]
+
+    def values(a, b):
+        rows = jax.device_put(np.stack([a, b]), device)
+        return np.asarray(step(rows, jax.device_put(init(rows), device))[2])
+
     for i, name in enumerate(problem.variables):
         h = 1e-4
-        du = np.zeros_like(u)
-        du[i] = h
-        lo = max(u[i] - h, 0.0)
-        hi = min(u[i] + h, 1.0)
-        d = (float(f(jnp.asarray(u - (u[i] - lo) * (du / h)))) - float(f(jnp.asarray(u + (hi - u[i]) * (du / h))))) / (lo - hi)
-        fd = np.log(2.0) * d / span[i]
+        lo, hi = u.copy(), u.copy()
+        lo[i], hi[i] = max(u[i] - h, 0.0), min(u[i] + h, 1.0)
+        f_lo, f_hi = values(lo, hi)
+        fd = np.log(2.0) * (f_hi - f_lo) / (hi[i] - lo[i]) / span[i]
         assert result.sensitivities_db_per_doubling[name] == pytest.approx(fd, rel=1e-3, abs=1e-4)
 
 

@@ -121,9 +121,11 @@ def test_bad_input(tmp_path, capsys, args, message):
 
 def test_different_sweep_in_same_store_is_refused(tmp_path, capsys):
     out = tmp_path / "s.zarr"
-    assert main(["sweep", "--vary", "pad_stiffness=1e7:1e9:3:log", "--speeds", "100", "--out", str(out)]) == 0
+    assert _sweep(out) == 0  # the shapes of test_values_and_xarray: its compiled program
+    capsys.readouterr()
     assert main(["sweep", "--vary", "pad_stiffness=1e7:1e9:4:log", "--speeds", "100", "--out", str(out)]) == 2
-    assert "different sweep" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert err.splitlines()[-1].startswith("railvib: error: --out: ") and "holds a different sweep" in err
 
 
 @pytest.mark.slow
