@@ -1,7 +1,8 @@
 """A straightforward NumPy implementation of the same closed-form formulas (benchmark baseline).
 
 Vectorised over frequencies with batched 4x4 NumPy algebra; it mirrors
-``railvib_jax._beam``, ``_supports`` and ``_green`` line by line, without JAX.
+the library's beam, supports and Green's-function modules (the quadrature method of
+``method="quadrature"``) line by line, without JAX.
 """
 
 from __future__ import annotations
@@ -82,7 +83,7 @@ def coefficients(tr, w, n_max, n_nodes):
     return (np.cos(np.pi * n[:, None] * u[None, :]) * wts[None, :]) @ alpha  # (2n+1, F)
 
 
-# --- modulation (issue 4): the same formulas as railvib_jax._energy, _contact, _spectra, _velocity
+# --- modulation (issue 4): the same formulas as the library's energy, contact, spectra and transform modules
 
 
 def bay_waves(tr, w):
