@@ -88,17 +88,16 @@ class ParametricResponse(NamedTuple):
     converged: jax.Array
 
 
-def coefficient_table(track, speed, n_harmonics: int, low_velocity: bool = True, n_kappa: int = 0, half: bool = False):  # noqa: D417
+def coefficient_table(track, speed, n_harmonics: int, low_velocity: bool = True, n_kappa: int = 0):
     """``(a_j(0), a_j(W_n))``: the static row (2 (2N) + 1,) and the rows n = 1..N [m/N].
 
     ``j = -2N..2N``; ``a_j(W_n)`` is the low-velocity coefficient (T10) or, with
-    ``low_velocity=False``, the moving-point one at ``speed`` (T12).  ``half`` (low velocity
-    only): ``j = 0..2N`` (``a_-j = a_j``).
+    ``low_velocity=False``, the moving-point one at ``speed`` (T12).
     """
     n = n_harmonics
     w1 = 2.0 * jnp.pi * speed / track.sleeper_spacing
-    if low_velocity:  # a_-j = a_j: only j >= 0 is computed
-        mirror = (lambda h: h) if half else (lambda h: jnp.concatenate([h[..., :0:-1], h], axis=-1))  # noqa: E731
+    if low_velocity:  # a_-j = a_j: only j >= 0 is computed, then mirrored
+        mirror = lambda h: jnp.concatenate([h[..., :0:-1], h], axis=-1)  # noqa: E731
         static = mirror(half_coefficients_scalar(track, 0.0, 2 * n))  # independent of speed: hoisted by vmap
         rows = mirror(jax.vmap(lambda m: half_coefficients_scalar(track, m * w1, 2 * n))(jnp.arange(1.0, n + 1.0)))
     else:
