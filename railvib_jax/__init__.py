@@ -19,6 +19,7 @@ from ._kinematics import CriticalSpeed, bending_wave_speed, bending_wavenumber, 
 from ._spectra import ContactPSD, contact_psd, modulation_spectrum, moving_force_spectrum, passage_energy, rail_esd
 from ._precision import PrecisionError
 from ._velocity import moving_receptance_coefficients, receptance_transform
+from ._transfer import transfer_coefficients
 from ._receptance import (
     decay_rate,
     floquet_waves,
@@ -68,6 +69,7 @@ __all__ = [
     "receptance",
     "point_receptance",
     "receptance_coefficients",
+    "transfer_coefficients",
     "default_nodes",
     "floquet_waves",
     "decay_rate",

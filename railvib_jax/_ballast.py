@@ -31,14 +31,21 @@ from . import _green
 from ._parametric import DEFAULT_HARMONICS, check_parametric, solve
 from ._supports import support_receptance_scalar
 from ._velocity import transform_scalar
+from .vehicles import Train
 
 __all__ = ["ballast_force", "ballast_force_harmonics"]
 
 
 def ballast_force_harmonics(track, vehicle, speed, n_harmonics: int = DEFAULT_HARMONICS, p_max: int = 1):
-    """``B_p`` for p = 0..p_max [N] (complex; pure, jit/vmap/grad-able, no eager checks)."""
+    """``B_p`` for p = 0..p_max [N] (complex; pure, jit/vmap/grad-able, no eager checks).
+
+    For a :class:`railvib_jax.vehicles.Train` the sum runs over every wheel (T16)."""
     n = n_harmonics
     r = solve(track, vehicle, speed, n)
+    if isinstance(vehicle, Train):
+        from ._train import train_ballast_harmonics
+
+        return train_ballast_harmonics(track, vehicle, speed, r.x, n, p_max)
     l = track.sleeper_spacing
     w1 = 2.0 * jnp.pi * speed / l
     m = np.arange(-n, n + 1)
@@ -66,6 +73,8 @@ def _ballast_force(track, vehicle, speed, n_harmonics):
 def ballast_force(track, vehicle, speed, *, n_harmonics: int = DEFAULT_HARMONICS):
     """Dynamic force into the ballast at ``f_s = v/l``, summed over all sleepers [N, complex
     amplitude ``B_1``; peak ``2|B_1|``] (docs/theory.md T13).  ``speed`` [m/s], a scalar;
-    jit/vmap/grad-safe like :func:`parametric_response`."""
+    jit/vmap/grad-safe like :func:`parametric_response`.  With a
+    :class:`railvib_jax.vehicles.Train` it is the coherent sum over all wheels and sleepers
+    (T16): the axles' contributions add or cancel with the phase ``k_1 p_j`` of each wheel."""
     check_parametric("ballast_force", track, vehicle, speed, n_harmonics)
     return _ballast_force(track, vehicle, speed, int(n_harmonics))

@@ -159,10 +159,10 @@ def check_track(function_name: str, track, *, unbatched: bool = True) -> None:
 
 
 def check_vehicle(function_name: str, vehicle) -> None:
-    from .vehicles import Vehicle
+    from .vehicles import Train, Vehicle
 
-    if not isinstance(vehicle, Vehicle):
-        raise TypeError(f"{function_name}: vehicle must be a railvib_jax.vehicles model, got {type(vehicle).__name__}")
+    if not isinstance(vehicle, (Vehicle, Train)):
+        raise TypeError(f"{function_name}: vehicle must be a railvib_jax.vehicles model or Train, got {type(vehicle).__name__}")
     reject_low_precision(function_name, vehicle=vehicle)
 
 

@@ -28,6 +28,7 @@ from . import _checks
 from . import _linalg as la
 from ._coefficients import half_coefficients_scalar
 from ._velocity import default_kappa_nodes, moving_coefficients_scalar
+from .vehicles import Train
 
 __all__ = [
     "ParametricResponse",
@@ -159,11 +160,47 @@ def _traced_checks(track, vehicle, speed, n_harmonics):
     )
 
 
+def _solve_train(track, train, speed, n, solver, low_velocity, diagnostics, max_iterations, tolerance, n_kappa):
+    """:func:`solve` for a :class:`railvib_jax.vehicles.Train` (T15): leading wheel axis."""
+    from ._train import train_system
+
+    w1 = 2.0 * jnp.pi * speed / track.sleeper_spacing
+    amat, b, d = train_system(track, train, speed, n, low_velocity, n_kappa)
+    radius = margin = near = None
+    if diagnostics or solver == "iteration":
+        radius, margin = _eigen_diagnostics(amat)
+        near = margin < NEAR_SINGULAR_MARGIN
+    iterations, converged = jnp.array(0), jnp.array(True)
+    if solver == "iteration":
+        x, converged, iterations = _iterate(amat, b, max_iterations, tolerance)
+        converged = converged & (radius < 1.0)
+    else:
+        x = jnp.linalg.solve(jnp.eye(amat.shape[0], dtype=amat.dtype) - amat, b)
+    x = x.reshape(train.n_wheels, 2 * n + 1)
+    pos = x[:, n + 1 :]
+    force = -d[:, n + 1 :] * pos
+    wheel = pos + force * train.contact_compliance[:, None]
+    return ParametricResponse(
+        x=x,
+        rail_amplitude=2.0 * jnp.abs(pos),
+        wheel_amplitude=2.0 * jnp.abs(wheel),
+        contact_force=force,
+        frequencies_hz=w1 * np.arange(1, n + 1) / (2.0 * jnp.pi),
+        spectral_radius=radius,
+        singularity_margin=margin,
+        near_singular=near,
+        iterations=iterations,
+        converged=converged,
+    )
+
+
 def solve(track, vehicle, speed, n_harmonics, solver="direct", low_velocity=True, diagnostics=False,
           max_iterations=200, tolerance=1e-12, n_kappa=0) -> ParametricResponse:
     """The kernel of :func:`parametric_response` for one speed (pure; no eager checks)."""
     n = n_harmonics
     speed = _traced_checks(track, vehicle, speed, n)
+    if isinstance(vehicle, Train):
+        return _solve_train(track, vehicle, speed, n, solver, low_velocity, diagnostics, max_iterations, tolerance, n_kappa)
     w1 = 2.0 * jnp.pi * speed / track.sleeper_spacing
     amat, b, _ = system(track, vehicle, speed, n, low_velocity, n_kappa)
     radius = margin = near = None
@@ -220,6 +257,8 @@ def check_parametric(function_name, track, vehicle, speed, n_harmonics, solver="
     n_kappa = default_kappa_nodes() if n_kappa is None else _checks.integer(function_name, "n_kappa", n_kappa, 16, 1 << 16)
     _checks.check_track(function_name, track)
     _checks.check_vehicle(function_name, vehicle)
+    if isinstance(vehicle, Train) and solver == "three-term":
+        raise ValueError(f"{function_name}: solver='three-term' (seed eq. 17) is for one wheel; a Train with {vehicle.n_wheels} wheels needs solver='direct' or 'iteration'")
     _checks.check_positions(function_name, speed=(speed, "m/s"))
     _checks.positive(function_name, "speed", speed, "m/s")
     concrete = all(_checks.is_concrete(v) for v in jax.tree_util.tree_leaves((track, vehicle, speed)))
@@ -259,7 +298,10 @@ def parametric_response(
     Args:
         track: the track.
         vehicle: a :class:`railvib_jax.vehicles.Vehicle` (static load and contact-point
-            dynamic stiffness).
+            dynamic stiffness), or a :class:`railvib_jax.vehicles.Train` of several wheels
+            coupled through the rail (docs/theory.md section 7, T15): then ``x``,
+            ``rail_amplitude``, ``wheel_amplitude`` and ``contact_force`` get a leading
+            wheel axis (leading wheel first) and the system has size W (2N + 1).
         speed: train speed v [m/s], a scalar (``jax.vmap`` over speeds and tracks).
         n_harmonics: N, the highest harmonic of ``f_s = v / l`` kept (keyword, static);
             the default 4 keeps 2|x_1| within 1e-5 (relative) of the converged value.
@@ -283,6 +325,9 @@ def parametric_response(
         >>> r = parametric_response(tracks.table1(), vehicles.seed_wheel(), speed=1.0)
         >>> round(float(r.rail_amplitude[0]) * 1e6, 2)  # [um]; 2 P |a_1(0)| = 16.48 as v -> 0
         16.49
+        >>> r = parametric_response(tracks.table1(), vehicles.bogie(vehicles.seed_wheel()), speed=1.0)
+        >>> r.rail_amplitude.shape  # (wheels, harmonics)
+        (2, 4)
     """
     n_kappa = check_parametric(
         "parametric_response", track, vehicle, speed, n_harmonics, solver, low_velocity, diagnostics, max_iterations, tolerance, n_kappa
@@ -307,4 +352,4 @@ def sleeper_passing_amplitude(track, vehicle, speed, *, n_harmonics: int = DEFAU
     [m/s].  Transformation-safe like it: ``jax.jit(jax.vmap(jax.vmap(...)))`` over tracks and
     speeds is the intended use for sweeps.
     """
-    return parametric_response(track, vehicle, speed, n_harmonics=n_harmonics).rail_amplitude[0]
+    return parametric_response(track, vehicle, speed, n_harmonics=n_harmonics).rail_amplitude[..., 0]

@@ -17,7 +17,7 @@ import numpy as np
 __all__ = ["gauss_legendre", "composite_rule", "MAX_NODES", "MAX_PANELS"]
 
 #: Largest Gauss-Legendre rule accepted.
-MAX_NODES = 1024
+MAX_NODES = 4096
 #: Largest number of panels of a composite rule.
 MAX_PANELS = 1 << 16
 

@@ -99,8 +99,8 @@ def transform_any_scalar(track, kappa, x0, omega):
     return jnp.exp(-1j * kappa * n0 * track.sleeper_spacing) * transform_scalar(track, ops, kappa, y)
 
 
-def moving_coefficients_scalar(track, omega, speed, n_max: int, n_kappa: int):
-    """Velocity-dependent ``a_{-n_max..n_max}(w0; v)`` [m/N] (T12) at one ``omega`` [rad/s]."""
+def _kappa_rule(track, omega, speed, n_kappa: int):
+    """Nodes ``kappa`` [1/m] and weights (the ``dkappa / 2 pi`` included) of the (T12) integral."""
     l = track.sleeper_spacing
     u_t, w_t = gauss_legendre(n_kappa)
     # On [-1, 1], made exactly symmetric: a_m(-w0) = conj(a_-m(w0)) then holds to rounding.
@@ -110,24 +110,82 @@ def moving_coefficients_scalar(track, omega, speed, n_max: int, n_kappa: int):
     k_top = jnp.minimum(1000.0, 0.9 * (omega_max - jnp.abs(omega)) / speed)
     theta_top = jnp.arctan(k_top / c)
     theta = theta_top * u_t
-    w_theta = theta_top * w_t
     kappa = c * jnp.tan(theta)
-    jac = c / jnp.cos(theta) ** 2
+    return kappa, theta_top * w_t * (c / jnp.cos(theta) ** 2) / (2.0 * np.pi)
+
+
+#: The velocity correction of the transfer coefficients is integrated over ``|kappa| <= K_c``
+#: [1/m]: beyond it the correction decays like ``kappa^-7`` (viscous loss) or, where the sign of
+#: the frequency flips (hysteretic loss), like ``eta / (EI kappa^4)``, below ``2 eta / (3 EI K_c^3)``
+#: in all.
+CORRECTION_KAPPA = 80.0
+#: Nodes of the correction rule (both half lines): converged to about 1e-8 of ``|a_0|`` for
+#: offsets up to 17.5 m on Table 1 at 60-72 m/s (measured against 2048; the truncation at
+#: ``K_c = 40`` instead of 80 changes the result by 3e-6 of ``|a_0|``).
+CORRECTION_NODES = 1024
+
+
+def _correction_rule(track, omega, speed, n_kappa: int):
+    """Nodes and weights (``1/2pi`` included) on ``|kappa| <= K_c``, ``kappa = K_c sinh(3 t)/sinh 3``:
+    dense enough near 0 for the wave peaks and near-uniform outside, so that ``exp(i kappa d)``
+    is resolved for wheel offsets ``d`` of a few metres."""
+    t, w = gauss_legendre(n_kappa // 2)  # on each half line: the integrand jumps at kappa = 0
+    t, w = np.concatenate([-t[::-1], t]), np.concatenate([w[::-1], w])  # (hysteretic loss)
+    k_top = jnp.minimum(CORRECTION_KAPPA, 0.9 * (_checks.max_omega(track) - jnp.abs(omega)) / speed)
+    beta = 3.0
+    kappa = k_top * np.sinh(beta * t) / np.sinh(beta)
+    return kappa, w * k_top * beta * np.cosh(beta * t) / np.sinh(beta) / (2.0 * np.pi)
+
+
+def _bay_transforms(track, omega, speed, kappa, n_max: int, frozen: bool = False):
+    """``g_n(w0 + v kappa, kappa)`` (T12) for every node ``kappa``: shape (n_kappa, 2 n_max + 1).
+
+    With ``frozen`` the frequency is ``w0`` at every node: the low-velocity integrand, whose
+    ``kappa``-integral against ``exp(i kappa d)`` is known in closed form (T13, T14).
+    """
+    l = track.sleeper_spacing
     u_x, w_x = _gl(24)
     u_x = np.concatenate([0.5 * u_x, 0.5 + 0.5 * u_x])  # two panels on the bay
     w_x = np.concatenate([0.5 * w_x, 0.5 * w_x])
     xi = l * u_x
-    n = np.arange(-n_max, n_max + 1)
-    k_n = 2.0 * np.pi * n / l
+    k_n = 2.0 * np.pi * np.arange(-n_max, n_max + 1) / l
+    fixed = _green.bay_operators(track, omega) if frozen else None
 
     def per_kappa(kap):
-        ops = _green.bay_operators(track, omega + speed * kap)
+        ops = fixed if frozen else _green.bay_operators(track, omega + speed * kap)
         g_hat = jax.vmap(lambda x: transform_scalar(track, ops, -kap, x))(xi)  # (n_xi,)
         phase = jnp.exp(-1j * (kap - k_n[:, None]) * xi[None, :])  # (2n+1, n_xi)
         return (phase * (w_x * g_hat)[None, :]).sum(axis=1)  # (1/l) int dxi -> mean over u
 
-    values = jax.lax.map(per_kappa, kappa, batch_size=64)  # (n_kappa, 2n+1)
-    return (w_theta * jac) @ values / (2.0 * np.pi)
+    return jax.lax.map(per_kappa, kappa, batch_size=64)
+
+
+def moving_coefficients_scalar(track, omega, speed, n_max: int, n_kappa: int):
+    """Velocity-dependent ``a_{-n_max..n_max}(w0; v)`` [m/N] (T12) at one ``omega`` [rad/s]."""
+    kappa, weights = _kappa_rule(track, omega, speed, n_kappa)
+    return weights @ _bay_transforms(track, omega, speed, kappa, n_max)
+
+
+def moving_offset_coefficients_scalar(track, omega, speed, offsets, n_max: int, n_kappa: int, n_nodes: int):
+    """Velocity-dependent transfer coefficients ``c_{-n_max..n_max}(w0; v; d)`` [m/N] (T14) for
+    each offset ``d`` in ``offsets`` (receiver minus source position [m]): shape (len, 2 n_max + 1).
+
+    ``c_n(w0; v; d) = c_n(w0; d) + exp(-i k_n d) int dkappa/2pi exp(i kappa d) [g_n(w0 + v kappa,
+    kappa) - g_n(w0, kappa)]``: the low-velocity ``c_n`` (T13) in closed form plus the velocity
+    correction, whose integrand decays like ``kappa^-7`` instead of ``kappa^-4`` (so the
+    oscillating factor ``exp(i kappa d)`` need only be resolved where the correction lives).
+    """
+    from ._transfer import offset_coefficients_scalar
+
+    l = track.sleeper_spacing
+    kappa, weights = _correction_rule(track, omega, speed, n_kappa)
+    moving = _bay_transforms(track, omega, speed, kappa, n_max)
+    frozen = _bay_transforms(track, omega, speed, kappa, n_max, frozen=True)
+    k_n = 2.0 * np.pi * np.arange(-n_max, n_max + 1) / l
+    offsets = jnp.asarray(offsets)
+    correction = (weights[None, :] * jnp.exp(1j * offsets[:, None] * kappa[None, :])) @ (moving - frozen)
+    low = jax.vmap(lambda d: offset_coefficients_scalar(track, omega, d, n_max, n_nodes))(offsets)
+    return low + jnp.exp(-1j * offsets[:, None] * k_n[None, :]) * correction
 
 
 @jax.jit

@@ -17,6 +17,7 @@ Conventions: exp(-i w t), y upwards, receptance = displacement / force on the bo
 from __future__ import annotations
 
 import abc
+import functools
 import csv
 import dataclasses
 import math
@@ -44,6 +45,14 @@ __all__ = [
     "seed_wheel",
     "light_traffic_wheel",
     "GRAVITY",
+    "Train",
+    "single",
+    "bogie",
+    "coach",
+    "train",
+    "AXLE_SPACING",
+    "BOGIE_SPACING",
+    "COACH_LENGTH",
 ]
 
 #: Standard gravity [m/s^2] (CGPM 1901), for converting masses to static loads.
@@ -335,3 +344,118 @@ def seed_wheel(contact_stiffness=None) -> RigidWheel:
 def light_traffic_wheel(contact_stiffness=None) -> RigidWheel:
     """The seed's light (local) traffic case: a rigid 600 kg wheel under P = 25 kN (Fig. 13)."""
     return rigid_wheel(600.0, 25e3, contact_stiffness)
+
+
+# --- Trains: several wheels rolling together (docs/theory.md section 7) -----------------------
+
+#: Default axle spacing of a bogie [m] and distance between the bogie centres of a coach [m]
+#: (a typical passenger coach: 2.5 m wheelbase, 17.5 m bogie centres, 24.5 m over couplers).
+AXLE_SPACING = 2.5
+BOGIE_SPACING = 17.5
+COACH_LENGTH = 24.5
+
+
+@dataclasses.dataclass(frozen=True)
+class Train:
+    """Several wheels rolling together at one speed, coupled through the rail.
+
+    Wheel ``i`` is at ``x = v t - positions[i]``: ``positions`` [m] are distances behind the
+    leading wheel (``positions[0] = 0``, increasing), a pytree leaf, so ``jax.grad`` with
+    respect to an axle spacing works.  Each wheel is any :class:`Vehicle` with its own static
+    load and dynamic stiffness.  A one-wheel train gives the one-wheel answers (with a
+    leading wheel axis of length 1 on the results).
+
+    Attributes:
+        wheels: tuple of :class:`Vehicle`, leading wheel first.
+        positions: (W,) distances behind the leading wheel [m].
+    """
+
+    wheels: tuple
+    positions: Any
+
+    def __post_init__(self):
+        wheels = tuple(self.wheels)
+        object.__setattr__(self, "wheels", wheels)
+        if not wheels or not all(isinstance(w, Vehicle) for w in wheels):
+            raise ValueError("vehicles.Train: wheels must be a non-empty sequence of railvib_jax.vehicles wheel models")
+        if is_concrete(self.positions):
+            p = np.asarray(self.positions, dtype=np.float64)
+            if p.shape != (len(wheels),):
+                raise ValueError(f"vehicles.Train: positions must be a 1-d array of {len(wheels)} distances [m] (one per wheel), got shape {p.shape}")
+            if not np.all(np.isfinite(p)):
+                raise ValueError(f"vehicles.Train: positions={p.tolist()} must be finite [m]")
+            if p[0] != 0.0 or np.any(np.diff(p) <= 0.0):
+                raise ValueError(f"vehicles.Train: positions={p.tolist()} must start at 0 m (the leading wheel) and increase strictly [m]")
+            object.__setattr__(self, "positions", p)
+
+    @property
+    def n_wheels(self) -> int:
+        return len(self.wheels)
+
+    @property
+    def static_load(self):
+        """(W,) static loads [N]."""
+        return jnp.stack([jnp.asarray(w.static_load, dtype=jnp.float64) for w in self.wheels])
+
+    @property
+    def total_static_load(self):
+        """Sum of the static loads [N]."""
+        return jnp.sum(self.static_load)
+
+    def dynamic_stiffness(self, omega):
+        """(W,) contact-point dynamic stiffnesses ``1/alpha_veh`` [N/m] at ``omega`` [rad/s] (scalar)."""
+        return jnp.stack([w.dynamic_stiffness(omega) + 0j for w in self.wheels])
+
+    @property
+    def contact_compliance(self):
+        """(W,) ``1/k_H`` [m/N] (0 for a rigid contact)."""
+        return jnp.stack([jnp.asarray(w.contact_compliance, dtype=jnp.float64) for w in self.wheels])
+
+    def max_frequency_hz(self):
+        """The lowest of the wheels' :meth:`Vehicle.max_frequency_hz` [Hz]."""
+        values = [w.max_frequency_hz() for w in self.wheels]
+        if all(isinstance(v, float) for v in values):
+            return min(values)
+        return functools.reduce(jnp.minimum, [jnp.asarray(v) for v in values])
+
+
+_register(Train, ["wheels", "positions"], [])
+
+
+def single(wheel: Vehicle) -> Train:
+    """The one-wheel train."""
+    return Train((wheel,), np.zeros(1))
+
+
+def bogie(wheel: Vehicle, axle_spacing=AXLE_SPACING) -> Train:
+    """Two identical wheels ``axle_spacing`` [m] apart (one rail of one bogie)."""
+    _checks.positive("vehicles.bogie", "axle_spacing", axle_spacing, "m")
+    if is_concrete(axle_spacing):
+        return Train((wheel, wheel), np.array([0.0, float(axle_spacing)]))
+    return Train((wheel, wheel), jnp.stack([jnp.zeros(()), jnp.asarray(axle_spacing, dtype=jnp.float64)]))
+
+
+def coach(wheel: Vehicle, axle_spacing=AXLE_SPACING, bogie_spacing=BOGIE_SPACING) -> Train:
+    """Four identical wheels: two bogies of wheelbase ``axle_spacing`` [m] whose centres are
+    ``bogie_spacing`` [m] apart (positions 0, a, s, s + a)."""
+    return train(wheel, 1, axle_spacing=axle_spacing, bogie_spacing=bogie_spacing, coach_length=COACH_LENGTH)
+
+
+def train(wheel: Vehicle, n_coaches: int = 2, *, axle_spacing=AXLE_SPACING, bogie_spacing=BOGIE_SPACING, coach_length=COACH_LENGTH) -> Train:
+    """``n_coaches`` identical coaches coupled ``coach_length`` [m] apart (4 n_coaches wheels)."""
+    if not isinstance(n_coaches, int) or isinstance(n_coaches, bool) or not 1 <= n_coaches <= 64:
+        raise ValueError(f"vehicles.train: n_coaches={n_coaches!r} must be an integer in [1, 64]")
+    for name, value in (("axle_spacing", axle_spacing), ("bogie_spacing", bogie_spacing), ("coach_length", coach_length)):
+        _checks.positive("vehicles.train", name, value, "m")
+    if all(is_concrete(v) for v in (axle_spacing, bogie_spacing, coach_length)):
+        a, s, c = float(axle_spacing), float(bogie_spacing), float(coach_length)
+        if not a < s:
+            raise ValueError(f"vehicles.train: axle_spacing={a:g} m must be less than bogie_spacing={s:g} m")
+        if n_coaches > 1 and not s + a < c:
+            raise ValueError(f"vehicles.train: bogie_spacing + axle_spacing = {s + a:g} m must be less than coach_length={c:g} m")
+        one = np.array([0.0, a, s, s + a])
+        positions = (np.arange(n_coaches)[:, None] * c + one[None, :]).ravel()
+    else:
+        one = jnp.stack([jnp.zeros(()), axle_spacing, bogie_spacing, bogie_spacing + axle_spacing])
+        positions = (jnp.arange(n_coaches)[:, None] * coach_length + one[None, :]).ravel()
+    return Train((wheel,) * (4 * n_coaches), positions)
