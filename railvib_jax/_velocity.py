@@ -123,6 +123,12 @@ CORRECTION_KAPPA = 80.0
 #: offsets up to 17.5 m on Table 1 at 60-72 m/s (measured against 2048; the truncation at
 #: ``K_c = 40`` instead of 80 changes the result by 3e-6 of ``|a_0|``).
 CORRECTION_NODES = 1024
+#: Offsets [m] up to which the velocity correction of a transfer coefficient is computed.  The
+#: rule resolves ``exp(i kappa d)`` to about 1e-6 of ``|a_0|`` at 17.5 m (Table 1, 60-72 m/s,
+#: against 2048 nodes) and not at 100 m; beyond this range the low-velocity transfer (T13) is
+#: used: the coupling there is the far tail of the deflection bowl and its velocity correction
+#: is a fraction ``v / c`` (wave speed) of that.
+VELOCITY_TRANSFER_RANGE = 25.0
 
 
 def _correction_rule(track, omega, speed, n_kappa: int):
@@ -174,6 +180,7 @@ def moving_offset_coefficients_scalar(track, omega, speed, offsets, n_max: int, 
     kappa) - g_n(w0, kappa)]``: the low-velocity ``c_n`` (T13) in closed form plus the velocity
     correction, whose integrand decays like ``kappa^-7`` instead of ``kappa^-4`` (so the
     oscillating factor ``exp(i kappa d)`` need only be resolved where the correction lives).
+    Beyond ``|d| > VELOCITY_TRANSFER_RANGE`` only the low-velocity part is kept.
     """
     from ._transfer import offset_coefficients_scalar
 
@@ -184,6 +191,7 @@ def moving_offset_coefficients_scalar(track, omega, speed, offsets, n_max: int, 
     k_n = 2.0 * np.pi * np.arange(-n_max, n_max + 1) / l
     offsets = jnp.asarray(offsets)
     correction = (weights[None, :] * jnp.exp(1j * offsets[:, None] * kappa[None, :])) @ (moving - frozen)
+    correction = jnp.where(jnp.abs(offsets)[:, None] <= VELOCITY_TRANSFER_RANGE, correction, 0.0)
     low = jax.vmap(lambda d: offset_coefficients_scalar(track, omega, d, n_max, n_nodes))(offsets)
     return low + jnp.exp(-1j * offsets[:, None] * k_n[None, :]) * correction
 

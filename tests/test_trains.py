@@ -1,0 +1,177 @@
+"""Several wheels: transfer coefficients (T13, T14), the coupled system (T15), the ballast sum (T16).
+
+Independent checks: dense quadrature of the Green's function, the mirror symmetry of the
+track, far-apart wheels against one wheel, whole-bay spacings, finite differences for the
+gradient with respect to an axle spacing.  The time-domain comparison is in
+tests/test_train_timedomain.py.
+"""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from railvib_jax import (
+    ballast_force,
+    parametric_response,
+    receptance_coefficients,
+    sleeper_passing_amplitude,
+    tracks,
+    transfer_coefficients,
+    vehicles,
+)
+from railvib_jax import _green
+
+TABLE1 = tracks.table1()
+SOFT = tracks.table1(pad_stiffness=60e6, ballast_stiffness=40e6)
+WHEEL = vehicles.seed_wheel()
+L = float(TABLE1.sleeper_spacing)
+
+
+def _dense_offset_coefficients(track, omega, offset, n_max, points=4000):
+    """Midpoint rule of (T13) on ``points`` nodes.  ``G(u + d | u)`` is periodic in u and C^2
+    with jumps of the third derivative where either point crosses a support, so the rule's error
+    is O(points^-4) of the jump terms: below 1e-13 of |c_0(0)| at 4000 points."""
+    l = float(track.sleeper_spacing)
+    u = (np.arange(points) + 0.5) / points * l
+    g = np.asarray(jax.vmap(lambda x: _green.green_scalar(track, x + offset, x, omega))(u))
+    n = np.arange(-n_max, n_max + 1)
+    return (np.exp(2j * np.pi / l * n[:, None] * u[None]) * g[None]).mean(axis=1)
+
+
+@pytest.mark.parametrize("track", [TABLE1, SOFT], ids=["table1", "soft"])
+def test_transfer_coefficients_against_dense_quadrature(track):
+    offsets = np.array([0.0, 0.3, 1.2, 2.5, -2.5, 4 * L, 17.5])
+    for f_hz in (0.0, 80.0, 900.0):
+        omega = 2 * np.pi * f_hz
+        scale = abs(receptance_coefficients(track, omega, 0)[0])
+        c = np.asarray(transfer_coefficients(track, omega, offsets, 8))
+        for k, d in enumerate(offsets):
+            ref = _dense_offset_coefficients(track, omega, d, 8)
+            assert np.max(np.abs(c[k] - ref)) < 1e-12 * scale, (f_hz, d)
+
+
+def test_transfer_at_zero_offset_is_the_point_coefficient():
+    omega = 2 * np.pi * np.array([0.0, 75.0, 928.7, 2000.0])
+    a = receptance_coefficients(TABLE1, omega, 6)
+    c = transfer_coefficients(TABLE1, omega, 0.0, 6)
+    assert np.max(np.abs(c - a)) < 1e-12 * np.max(np.abs(a))
+
+
+def test_transfer_nodes_converged():
+    """The default node count against four times as many."""
+    omega = 2 * np.pi * np.array([0.0, 150.0, 2000.0])
+    for track in (TABLE1, SOFT):
+        scale = float(np.max(np.abs(receptance_coefficients(track, omega, 0))))
+        for d in (0.4, 2.5, 20.0):
+            c = transfer_coefficients(track, omega, d, 8)
+            c4 = transfer_coefficients(track, omega, d, 8, n_nodes=4 * (16 + 16))
+            assert np.max(np.abs(c - c4)) < 1e-13 * scale
+
+
+def test_mirror_symmetry_of_the_train_coefficients():
+    """The track is symmetric about a support, so ``g_ij(s) = g_ij(p_i + p_j - s)`` and
+    ``a^(ij)_n = exp(i k_n (p_i + p_j)) a^(ij)_-n`` (with reciprocity, an identity the code does
+    not use)."""
+    from railvib_jax._train import coefficient_tensor
+
+    train = vehicles.Train((WHEEL,) * 3, np.array([0.0, 2.5, 7.1]))
+    t = np.asarray(coefficient_tensor(TABLE1, train, 40.0, 3))  # (W, W, 2N+1, 4N+1)
+    k = 2 * np.pi * np.arange(-6, 7) / L
+    p = train.positions
+    for i in range(3):
+        for j in range(3):
+            phase = np.exp(1j * k * (p[i] + p[j]))
+            assert np.allclose(t[i, j], phase[None, :] * t[i, j, :, ::-1], rtol=0, atol=1e-12 * np.abs(t).max())
+            assert np.allclose(t[i, j], t[j, i], rtol=0, atol=1e-15 * np.abs(t).max())
+
+
+@pytest.mark.parametrize("low_velocity", [True, False], ids=["low-velocity", "velocity-dependent"])
+def test_far_apart_wheels_are_single_wheels(low_velocity):
+    """100 m apart the rail couples nothing (|mu|^154 underflows): each wheel is the lone wheel,
+    the trailing one delayed by ``p / v`` (``x^(2)_m = exp(i k_m p) x^(1)_m``)."""
+    train = vehicles.Train((WHEEL, WHEEL), np.array([0.0, 100.0]))
+    for v in ((30.0, 70.0) if low_velocity else (70.0,)):
+        one = parametric_response(TABLE1, WHEEL, v, low_velocity=low_velocity)
+        both = parametric_response(TABLE1, train, v, low_velocity=low_velocity)
+        n = one.x.shape[0] // 2
+        phase = np.exp(2j * np.pi * np.arange(-n, n + 1) * 100.0 / L)
+        # The velocity-dependent off-diagonal blocks carry the kappa-rule's error (1e-8 of |a_0|).
+        tol = 1e-12 if low_velocity else 1e-7
+        assert np.max(np.abs(both.x[0] - one.x)) < tol * np.max(np.abs(one.x))
+        assert np.max(np.abs(both.x[1] - phase * one.x)) < tol * np.max(np.abs(one.x))
+
+
+def test_one_wheel_train_is_the_wheel():
+    for v in (20.0, 60.0):
+        one = parametric_response(TABLE1, WHEEL, v)
+        train = parametric_response(TABLE1, vehicles.single(WHEEL), v)
+        assert train.x.shape == (1,) + one.x.shape
+        assert np.max(np.abs(train.x[0] - one.x)) < 1e-13 * np.max(np.abs(one.x))
+        assert abs(ballast_force(TABLE1, vehicles.single(WHEEL), v) - ballast_force(TABLE1, WHEEL, v)) < 1e-9
+
+
+def test_whole_number_of_bays_moves_the_wheels_in_step():
+    """Axles a whole number of bays apart stand at the same place in their bays at all times:
+    identical wheels respond identically (the system is symmetric under exchanging them)."""
+    for bays in (3, 4):
+        train = vehicles.bogie(WHEEL, axle_spacing=bays * L)
+        for v in (25.0, 55.0):
+            r = parametric_response(SOFT, train, v)
+            assert np.max(np.abs(r.x[0] - r.x[1])) < 1e-12 * np.max(np.abs(r.x))
+            one = parametric_response(SOFT, WHEEL, v)
+            assert abs(r.rail_amplitude[0, 0] / one.rail_amplitude[0] - 1) > 1e-4  # the coupling is felt
+
+
+def test_ballast_force_of_far_apart_axles_adds_with_the_bay_phase():
+    """Uncoupled axles: ``B = B_1 (1 + exp(i k_1 a))`` exactly (the issue's rule of thumb)."""
+    for a in (100.0, 100.3):
+        train = vehicles.Train((WHEEL, WHEEL), np.array([0.0, a]))
+        b1 = ballast_force(TABLE1, WHEEL, 30.0)
+        b2 = ballast_force(TABLE1, train, 30.0)
+        assert abs(b2 - b1 * (1 + np.exp(2j * np.pi * a / L))) < 1e-10 * abs(b1)
+
+
+def test_static_ballast_force_of_a_train_is_its_weight():
+    from railvib_jax._ballast import ballast_force_harmonics
+
+    train = vehicles.Train((WHEEL, vehicles.light_traffic_wheel(), WHEEL), np.array([0.0, 2.5, 5.3]))
+    b = ballast_force_harmonics(TABLE1, train, 35.0)
+    assert abs(b[0] + float(train.total_static_load)) < 1e-9 * float(train.total_static_load)
+
+
+def test_gradient_with_respect_to_axle_spacing_matches_finite_differences():
+    def objective(a):
+        return jnp.sum(sleeper_passing_amplitude(SOFT, vehicles.bogie(WHEEL, a), 50.0))
+
+    a0, h = 2.5, 1e-4
+    grad = jax.grad(objective)(a0)
+    fd = (objective(a0 + h) - objective(a0 - h)) / (2 * h)
+    # Central differences: error h^2 f'''/6; f''' ~ f' (2 pi / l)^2 bounds it by 1e-6 of f'.
+    assert abs(grad - fd) < 1e-5 * abs(fd) + 1e-18
+    assert abs(fd) > 1e-9  # the spacing matters
+
+
+def test_train_validation():
+    with pytest.raises(ValueError, match="positions"):
+        vehicles.Train((WHEEL, WHEEL), np.array([0.0, 0.0]))
+    with pytest.raises(ValueError, match="positions"):
+        vehicles.Train((WHEEL, WHEEL), np.array([1.0, 2.0]))
+    with pytest.raises(ValueError, match="positions"):
+        vehicles.Train((WHEEL, WHEEL), np.array([0.0]))
+    with pytest.raises(ValueError, match="axle_spacing"):
+        vehicles.bogie(WHEEL, axle_spacing=-1.0)
+    with pytest.raises(ValueError, match="three-term"):
+        parametric_response(TABLE1, vehicles.bogie(WHEEL), 30.0, solver="three-term")
+    coach = vehicles.coach(WHEEL)
+    assert np.allclose(coach.positions, [0.0, 2.5, 17.5, 20.0])
+    assert vehicles.train(WHEEL, 2).positions.shape == (8,)
+
+
+def test_train_under_vmap_and_jit():
+    speeds = jnp.array([30.0, 45.0, 60.0])
+    train = vehicles.bogie(WHEEL)
+    batched = jax.jit(jax.vmap(lambda v: sleeper_passing_amplitude(TABLE1, train, v)))(speeds)
+    eager = np.stack([sleeper_passing_amplitude(TABLE1, train, float(v)) for v in speeds])
+    assert batched.shape == (3, 2)
+    assert np.max(np.abs(batched - eager)) < 1e-15 * np.max(eager)
