@@ -175,7 +175,7 @@ def _table(report) -> str:
 
 def _optimise(args) -> int:
     from .cli_optimise import build_vehicle, parse_bounds, parse_speeds, read_traffic
-    from .problem import make_problem
+    from .problem import design_load, make_problem
     from .run import run_optimisation
     from .tracks_io import load_track
 
@@ -187,7 +187,7 @@ def _optimise(args) -> int:
         if args.traffic is None:
             raise ValueError("--aggregate traffic needs --traffic FILE.csv")
         speeds, weights, loads = read_traffic(args.traffic)
-        load_scale = None if loads is None else loads / float(vehicle.static_load)
+        load_scale = None if loads is None else loads / design_load(vehicle)
     elif args.traffic is not None:
         raise ValueError("--traffic is only used with --aggregate traffic")
     if not 1 <= args.starts <= 64:

@@ -14,7 +14,7 @@ from .choices import AGGREGATIONS, DEFAULT_VARIABLES, NOISE_MODELS, OBJECTIVES
 # No JAX or railvib_jax at import: the parser is built before the library is imported (the
 # command line configures JAX first); parse_axis and build_vehicle import it when called.
 
-__all__ = ["add_optimise_parser", "add_sweep_parser", "parse_speeds", "parse_bounds", "parse_axis", "read_traffic", "build_vehicle"]
+__all__ = ["add_optimise_parser", "add_sweep_parser", "parse_speeds", "parse_bounds", "parse_axis", "read_traffic", "build_vehicle", "build_wheel", "WHEEL_PRESETS", "VEHICLE_CONFIGURATIONS"]
 
 
 def parse_speeds(text: str) -> np.ndarray:
@@ -118,11 +118,16 @@ def read_traffic(path: str):
     return kmh / 3.6, share, loads
 
 
-def build_vehicle(args):
+#: ``--wheel`` presets: (unsprung mass [kg], static load [N]).
+WHEEL_PRESETS = {"seed": (600.0, 100e3), "light-traffic": (600.0, 25e3)}
+#: ``--vehicle`` configurations (or a TOML file of wheels, :func:`optimise.tracks_io.load_train`).
+VEHICLE_CONFIGURATIONS = ("wheel", "bogie", "coach")
+
+
+def build_wheel(args):
     from railvib_jax import vehicles
 
-    presets = {"seed": (600.0, 100e3), "light-traffic": (600.0, 25e3)}
-    mass, load = presets[args.vehicle]
+    mass, load = WHEEL_PRESETS[args.wheel]
     mass = args.wheel_mass if args.wheel_mass is not None else mass
     load = args.load if args.load is not None else load
     contact = None
@@ -142,11 +147,54 @@ def build_vehicle(args):
     return vehicles.rigid_wheel(mass, load, contact)
 
 
+def build_vehicle(args):
+    """The vehicle of ``--vehicle``: one wheel, a bogie, a coach (wheels of ``--wheel``) or a
+    TOML file of wheels."""
+    from railvib_jax import vehicles
+
+    from .tracks_io import load_train
+
+    spec = args.vehicle
+    if spec in ("seed", "light-traffic"):  # 0.1 spelling: one wheel of that preset
+        args.wheel, spec = spec, "wheel"
+    if spec not in VEHICLE_CONFIGURATIONS:
+        if not spec.endswith(".toml"):
+            raise ValueError(f"--vehicle {spec!r}: one of {', '.join(VEHICLE_CONFIGURATIONS)} or a FILE.toml of wheels")
+        for flag in ("wheel_mass", "load", "contact_stiffness"):
+            if getattr(args, flag) is not None:
+                raise ValueError(f"--{flag.replace('_', '-')} does not apply to --vehicle {spec!r}: the TOML file sets every wheel")
+        return load_train(spec)
+    for name, value in (("--axle-spacing", args.axle_spacing), ("--bogie-spacing", args.bogie_spacing)):
+        if not (math.isfinite(value) and value > 0):
+            raise ValueError(f"{name} {value:g} m must be > 0")
+    if not args.axle_spacing < args.bogie_spacing:
+        raise ValueError(f"--axle-spacing {args.axle_spacing:g} m must be less than --bogie-spacing {args.bogie_spacing:g} m")
+    wheel = build_wheel(args)
+    if spec == "wheel":
+        return wheel
+    if spec == "bogie":
+        return vehicles.bogie(wheel, args.axle_spacing)
+    return vehicles.coach(wheel, args.axle_spacing, args.bogie_spacing)
+
+
 def add_common_arguments(p, speeds_default):
     p.add_argument("--speeds", default=speeds_default, help=f"train speeds START:STOP:STEP [km/h] (default {speeds_default})")
-    p.add_argument("--track", default="table1", help="baseline track: preset or TOML of Track fields [SI] (default table1)")
-    p.add_argument("--vehicle", choices=["seed", "light-traffic"], default="seed", help="rigid 600 kg wheel under 100 kN (seed) or 25 kN")
-    p.add_argument("--wheel-mass", type=float, default=None, help="unsprung wheel mass [kg] (overrides --vehicle)")
+    p.add_argument(
+        "--track",
+        default="design",
+        help="baseline track: preset (design = Table 1 loaded on both rails by a wheelset, default; table1 = the seed's one-rail "
+        "loading; uic60, short-spacing, light-traffic) or TOML of Track fields [SI]",
+    )
+    p.add_argument(
+        "--vehicle",
+        default="bogie",
+        help="wheel, bogie (2 wheels --axle-spacing apart, default), coach (two bogies --bogie-spacing apart) or "
+        "FILE.toml ([[wheel]] tables: position [m], mass [kg], static_load [N], contact_stiffness [N/m] optional)",
+    )
+    p.add_argument("--wheel", choices=list(WHEEL_PRESETS), default="seed", help="wheel preset: rigid 600 kg under 100 kN (seed, default) or 25 kN (light-traffic)")
+    p.add_argument("--axle-spacing", type=float, default=2.5, help="bogie wheelbase [m] (default 2.5)")
+    p.add_argument("--bogie-spacing", type=float, default=17.5, help="distance between bogie centres of a coach [m] (default 17.5)")
+    p.add_argument("--wheel-mass", type=float, default=None, help="unsprung wheel mass [kg] (overrides --wheel)")
     p.add_argument("--load", type=float, default=None, help="static wheel load, also the design load of the deflection limit [N]")
     p.add_argument("--contact-stiffness", default=None, help="linearised contact stiffness [N/m] or 'hertz' (default: rigid contact)")
     p.add_argument("--objective", choices=list(OBJECTIVES), default="displacement", help="quantity at f_s: displacement (contact point, dB re 1 um, default), wheel (dB re 1 um), force (contact force, dB re 1 N), ballast_force (total force into the ballast, dB re 1 N)")

@@ -81,12 +81,27 @@ def level_db(track, vehicle, speed, objective: str, *, n_harmonics: int = N_HARM
     else:
         r = rv.parametric_response(track, vehicle, speed, n_harmonics=n_harmonics)
         if objective == "displacement":
-            amplitude = r.rail_amplitude[0]
+            amplitude = r.rail_amplitude[..., 0]
         elif objective == "wheel":
-            amplitude = r.wheel_amplitude[0]
+            amplitude = r.wheel_amplitude[..., 0]
         else:
-            amplitude = 2.0 * jnp.abs(r.contact_force[0])
-    return 20.0 * jnp.log10(load_scale * amplitude / reference)
+            amplitude = 2.0 * jnp.abs(r.contact_force[..., 0])
+    level = 20.0 * jnp.log10(load_scale * amplitude / reference)
+    if jnp.ndim(level):  # a train: the smooth maximum over its wheels (1 dB temperature)
+        level = WHEEL_SMOOTHNESS_DB * jax.scipy.special.logsumexp(level / WHEEL_SMOOTHNESS_DB, b=1.0 / level.shape[0])
+    return level
+
+
+#: Temperature [dB] of the smooth maximum over the wheels of a train (log-mean-exp: within
+#: ``tau ln W`` below the largest wheel's level).
+WHEEL_SMOOTHNESS_DB = 1.0
+
+
+def design_load(vehicle):
+    """The design static load of one wheel [N] (a train's heaviest wheel)."""
+    if isinstance(vehicle, rv.vehicles.Train):
+        return max(float(w.static_load) for w in vehicle.wheels)
+    return float(vehicle.static_load)
 
 
 def deflection_penalty(ratio):
@@ -189,7 +204,8 @@ class DesignProblem:
 
     def deflection_ratio(self, track):
         """Static deflection / limit [-] (<= 1 is feasible)."""
-        return rv.static_deflection(track, self.vehicle.static_load) / self.max_deflection
+        load = self.vehicle if isinstance(self.vehicle, rv.vehicles.Train) else self.vehicle.static_load
+        return rv.static_deflection(track, load) / self.max_deflection
 
     def noise_level(self, track):
         """The noise level [dB] of ``track``, by ``self.noise`` (NOISE_MODELS):
@@ -338,8 +354,8 @@ def make_problem(
     """
     if not isinstance(base, rv.Track):
         raise ProblemError("base", f"must be a railvib_jax.Track, got {type(base).__name__}")
-    if not isinstance(vehicle, rv.vehicles.Vehicle):
-        raise ProblemError("vehicle", f"must be a railvib_jax.vehicles model, got {type(vehicle).__name__}")
+    if not isinstance(vehicle, (rv.vehicles.Vehicle, rv.vehicles.Train)):
+        raise ProblemError("vehicle", f"must be a railvib_jax.vehicles model or Train, got {type(vehicle).__name__}")
     bounds = dict(bounds or {})
     variables = tuple(variables)
     if not variables:
@@ -389,10 +405,13 @@ def make_problem(
     noise_vehicle = None
     if noise == "esd":
         # The modulation needs a contact spring: the vehicle's own, or Hertz at its static load.
+        # A train's noise is that of its heaviest wheel (the contact filter is per wheel).
         noise_vehicle = vehicle
-        if vehicle.rigid_contact:
-            k_h = float(rv.vehicles.hertz_contact_stiffness(float(vehicle.static_load)))
-            noise_vehicle = dataclasses.replace(vehicle, contact_stiffness=k_h, rigid_contact=False)
+        if isinstance(vehicle, rv.vehicles.Train):
+            noise_vehicle = max(vehicle.wheels, key=lambda w: float(w.static_load))
+        if noise_vehicle.rigid_contact:
+            k_h = float(rv.vehicles.hertz_contact_stiffness(float(noise_vehicle.static_load)))
+            noise_vehicle = dataclasses.replace(noise_vehicle, contact_stiffness=k_h, rigid_contact=False)
         v_top = float(np.max(speeds))
         k_lo, k_hi = (2 * np.pi * f / v_top for f in ESD_BAND_HZ)
         r_lo, r_hi = rv.roughness.seed_spectrum().wavenumber_range()

@@ -58,7 +58,7 @@ def _evaluate(base, vehicle, speeds, designs, *, names, objective, n_harmonics):
     def one_design(values):
         track = dataclasses.replace(base, **{name: values[i] for i, name in enumerate(names)})
         levels = jax.vmap(lambda v: level_db(track, vehicle, v, objective, n_harmonics=n_harmonics))(speeds)
-        return levels, rv.static_deflection(track, vehicle.static_load)
+        return levels, rv.static_deflection(track, vehicle if isinstance(vehicle, rv.vehicles.Train) else vehicle.static_load)
 
     return jax.vmap(one_design)(designs)
 

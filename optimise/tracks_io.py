@@ -9,13 +9,14 @@ import tomllib
 
 import numpy as np
 
-from railvib_jax import Track, tracks
+from railvib_jax import Track, tracks, vehicles
 
 FLOAT_FIELDS = tracks.FLOAT_FIELDS
 
-__all__ = ["PRESETS", "load_track", "track_to_dict", "vehicle_to_dict"]
+__all__ = ["PRESETS", "load_track", "track_to_dict", "vehicle_to_dict", "load_train"]
 
 PRESETS = {
+    "design": tracks.design,
     "table1": tracks.table1,
     "uic60": tracks.uic60,
     "short-spacing": tracks.short_spacing,
@@ -24,7 +25,7 @@ PRESETS = {
 
 
 def load_track(spec: str) -> Track:
-    """A preset name (``table1``, ``uic60``, ``short-spacing``, ``light-traffic``) or the path of
+    """A preset name (``design``, ``table1``, ``uic60``, ``short-spacing``, ``light-traffic``) or the path of
     a TOML file whose keys are Track field names (SI units); an optional ``preset`` key
     names the preset the file modifies (default ``table1``).  Raises ValueError."""
     if spec in PRESETS:
@@ -60,7 +61,72 @@ def track_to_dict(track: Track) -> dict:
 def vehicle_to_dict(vehicle) -> dict:
     """``{"model": class name, field: value}`` of any railvib_jax vehicle (arrays as lists)."""
     out = {"model": type(vehicle).__name__}
+    if isinstance(vehicle, vehicles.Train):
+        out["positions_m"] = np.asarray(vehicle.positions).tolist()
+        out["wheels"] = [vehicle_to_dict(w) for w in vehicle.wheels]
+        return out
     for f in dataclasses.fields(vehicle):
         v = getattr(vehicle, f.name)
         out[f.name] = v if isinstance(v, (bool, str)) else np.asarray(v).tolist()
     return out
+
+
+def load_train(path) -> "vehicles.Train":
+    """A train from a TOML file: one ``[[wheel]]`` table per wheel, leading wheel first, with
+
+    * ``position`` [m]: distance behind the leading wheel (0 for the first, increasing);
+    * ``mass`` [kg]: the unsprung (rigid) wheel mass;
+    * ``static_load`` [N];
+    * ``contact_stiffness`` [N/m] (optional; ``"hertz"`` for the Hertz value at the static
+      load; absent: a rigid contact).
+
+    Example::
+
+        [[wheel]]
+        position = 0.0
+        mass = 600.0
+        static_load = 100e3
+        [[wheel]]
+        position = 2.5
+        mass = 600.0
+        static_load = 100e3
+    """
+    import tomllib
+
+    name = f"--vehicle {str(path)!r}"
+    try:
+        with open(path, "rb") as fh:
+            data = tomllib.load(fh)
+    except OSError as exc:
+        raise ValueError(f"{name}: cannot read the file ({exc.strerror or exc})") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ValueError(f"{name}: not valid TOML ({exc})") from None
+    rows = data.get("wheel")
+    unknown = set(data) - {"wheel"}
+    if unknown:
+        raise ValueError(f"{name}: unknown top-level key(s) {sorted(unknown)}; list wheels as [[wheel]] tables")
+    if not isinstance(rows, list) or not rows:
+        raise ValueError(f"{name}: needs one [[wheel]] table per wheel (position [m], mass [kg], static_load [N], contact_stiffness [N/m] optional)")
+    wheels, positions = [], []
+    for k, row in enumerate(rows):
+        extra = set(row) - {"position", "mass", "static_load", "contact_stiffness"}
+        if extra:
+            raise ValueError(f"{name}: wheel {k + 1}: unknown key(s) {sorted(extra)} (position, mass, static_load, contact_stiffness)")
+        for key, unit in (("position", "m"), ("mass", "kg"), ("static_load", "N")):
+            value = row.get(key)
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ValueError(f"{name}: wheel {k + 1}: {key} must be a number [{unit}], got {value!r}")
+        contact = row.get("contact_stiffness")
+        if contact == "hertz":
+            contact = float(vehicles.hertz_contact_stiffness(float(row["static_load"])))
+        elif contact is not None and (isinstance(contact, bool) or not isinstance(contact, (int, float))):
+            raise ValueError(f"{name}: wheel {k + 1}: contact_stiffness must be a number [N/m] or 'hertz', got {contact!r}")
+        try:
+            wheels.append(vehicles.rigid_wheel(float(row["mass"]), float(row["static_load"]), None if contact is None else float(contact)))
+        except ValueError as exc:
+            raise ValueError(f"{name}: wheel {k + 1}: {exc}") from None
+        positions.append(float(row["position"]))
+    try:
+        return vehicles.Train(tuple(wheels), np.array(positions))
+    except ValueError as exc:
+        raise ValueError(f"{name}: {exc}") from None

@@ -39,7 +39,7 @@ __all__ = ["ballast_force", "ballast_force_harmonics"]
 def ballast_force_harmonics(track, vehicle, speed, n_harmonics: int = DEFAULT_HARMONICS, p_max: int = 1):
     """``B_p`` for p = 0..p_max [N] (complex; pure, jit/vmap/grad-able, no eager checks).
 
-    For a :class:`railvib_jax.vehicles.Train` the sum runs over every wheel (T16)."""
+    For a :class:`railvib_jax.vehicles.Train` the sum runs over every wheel (T18)."""
     n = n_harmonics
     r = solve(track, vehicle, speed, n)
     if isinstance(vehicle, Train):
@@ -75,6 +75,6 @@ def ballast_force(track, vehicle, speed, *, n_harmonics: int = DEFAULT_HARMONICS
     amplitude ``B_1``; peak ``2|B_1|``] (docs/theory.md T13).  ``speed`` [m/s], a scalar;
     jit/vmap/grad-safe like :func:`parametric_response`.  With a
     :class:`railvib_jax.vehicles.Train` it is the coherent sum over all wheels and sleepers
-    (T16): the axles' contributions add or cancel with the phase ``k_1 p_j`` of each wheel."""
+    (T18): the axles' contributions add or cancel with the phase ``k_1 p_j`` of each wheel."""
     check_parametric("ballast_force", track, vehicle, speed, n_harmonics)
     return _ballast_force(track, vehicle, speed, int(n_harmonics))

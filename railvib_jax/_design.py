@@ -21,6 +21,7 @@ import numpy as np
 
 from . import _checks
 from ._receptance import decay_rate, support_receptance
+from .vehicles import Train
 
 __all__ = ["static_deflection", "rolling_noise_proxy", "NOISE_BANDS_HZ"]
 
@@ -61,6 +62,32 @@ def _static_deflection(track, load):
     return load * jnp.maximum(over_support, mid_span)
 
 
+#: Positions of each wheel in its bay at which the train's static deflection is evaluated
+#: (fractions of the bay from the support): the wheel's own bowl is largest at mid-span.
+TRAIN_DEFLECTION_POINTS = np.arange(8) / 8.0
+
+
+@jax.jit
+def _train_static_deflection(track, train):
+    """Largest static rail deflection under any wheel of a train, all loads together [m]
+    (superposition: ``w_i = sum_j P_j G_0(x_i | x_j)``), over the positions of each wheel in
+    its bay in :data:`TRAIN_DEFLECTION_POINTS`."""
+    from ._green import bay_operators, green_from_operators
+
+    l = track.sleeper_spacing
+    ops = bay_operators(track, 0.0)
+    p = jnp.asarray(train.positions, dtype=jnp.float64)
+    loads = train.static_load
+
+    def under(i, t):  # wheel i at fraction t of its bay: s - p_i = t l
+        s = p[i] + t * l
+        g = jax.vmap(lambda pj: green_from_operators(ops, l, s - p[i], s - pj))(p)
+        return jnp.sum(loads * g.real)
+
+    values = jax.vmap(lambda i: jax.vmap(lambda t: under(i, t))(jnp.asarray(TRAIN_DEFLECTION_POINTS)))(jnp.arange(train.n_wheels))
+    return jnp.max(values)
+
+
 def static_deflection(track, load):
     """Largest static rail deflection in the bay under a wheel load [m].
 
@@ -83,7 +110,10 @@ def static_deflection(track, load):
         track: the track (an unbatched :class:`~railvib_jax.Track`; ``jax.vmap`` over
             stacked tracks).
         load: static wheel load ``P`` [N], > 0, any shape (broadcast against the scalar
-            receptance).
+            receptance); or a :class:`~railvib_jax.vehicles.Train`: then the largest
+            deflection under any of its wheels with all static loads acting together
+            (superposition of the static Green's function, each wheel at 8 positions in its
+            bay), a scalar.
 
     Returns:
         float64 array of ``load``'s shape [m].
@@ -96,6 +126,9 @@ def static_deflection(track, load):
     """
     name = "static_deflection"
     _checks.check_track(name, track)
+    if isinstance(load, Train):
+        _checks.check_vehicle(name, load)
+        return _train_static_deflection(track, load)
     _checks.reject_low_precision(name, load=load)
     _checks.positive(name, "load", load, "N")
     return _static_deflection(track, load)

@@ -39,7 +39,7 @@ import jax.numpy as jnp
 from ._beam import krylov, matrix_from_krylov
 from ._supports import hysteretic, support_receptance_scalar
 
-__all__ = ["FloquetWaves", "OneBay", "one_bay", "decaying_projector", "matmul", "bay_operators", "green_scalar", "point_receptance_scalar", "LIMITING_LOSS"]
+__all__ = ["FloquetWaves", "OneBay", "one_bay", "decaying_projector", "matmul", "bay_operators", "green_scalar", "green_from_operators", "point_receptance_scalar", "LIMITING_LOSS"]
 
 #: Rail loss factor used in place of an exact zero, so that a track with every loss set to zero
 #: still has a unique outgoing (decaying) wave in its pass bands: the limiting-absorption
@@ -181,8 +181,11 @@ def reduce_to_bay(x, l):
 
 def green_scalar(track, x, x0, omega):
     """``G_w(x|x0)`` [m/N] for scalar ``x``, ``x0`` [m] and ``omega`` [rad/s]."""
-    ops = bay_operators(track, omega)
-    l = track.sleeper_spacing
+    return green_from_operators(bay_operators(track, omega), track.sleeper_spacing, x, x0)
+
+
+def green_from_operators(ops: BayOperators, l, x, x0):
+    """``G_w(x|x0)`` [m/N] from precomputed bay operators (scalar ``x``, ``x0`` [m])."""
     n0, x0r = reduce_to_bay(x0, l)
     xs = x - n0 * l  # source moved into bay 0 (the track is periodic)
     nx, y = reduce_to_bay(xs, l)

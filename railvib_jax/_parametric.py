@@ -161,7 +161,7 @@ def _traced_checks(track, vehicle, speed, n_harmonics):
 
 
 def _solve_train(track, train, speed, n, solver, low_velocity, diagnostics, max_iterations, tolerance, n_kappa):
-    """:func:`solve` for a :class:`railvib_jax.vehicles.Train` (T15): leading wheel axis."""
+    """:func:`solve` for a :class:`railvib_jax.vehicles.Train` (T17): leading wheel axis."""
     from ._train import train_system
 
     w1 = 2.0 * jnp.pi * speed / track.sleeper_spacing
@@ -299,7 +299,7 @@ def parametric_response(
         track: the track.
         vehicle: a :class:`railvib_jax.vehicles.Vehicle` (static load and contact-point
             dynamic stiffness), or a :class:`railvib_jax.vehicles.Train` of several wheels
-            coupled through the rail (docs/theory.md section 7, T15): then ``x``,
+            coupled through the rail (docs/theory.md section 10, T17): then ``x``,
             ``rail_amplitude``, ``wheel_amplitude`` and ``contact_force`` get a leading
             wheel axis (leading wheel first) and the system has size W (2N + 1).
         speed: train speed v [m/s], a scalar (``jax.vmap`` over speeds and tracks).

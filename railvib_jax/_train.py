@@ -1,11 +1,11 @@
-"""Several wheels at once: the coupled parametric system (docs/theory.md section 7).
+"""Several wheels at once: the coupled parametric system (docs/theory.md section 10).
 
 Wheel ``i`` rolls at ``x_i = v t - p_i`` with rail displacement ``sum_m x^(i)_m e^{-i W_m t}``
 and force on the rail ``F^(j)_n = -D_j(W_n) x^(j)_n - P_j delta_n0``.  The transfer receptance
-``G(x_i | x_j)`` is periodic in ``vt`` with coefficients ``a^(ij)_n`` (T13; ``a^(ii)_n = a_n``),
+``G(x_i | x_j)`` is periodic in ``vt`` with coefficients ``a^(ij)_n`` (T15; ``a^(ii)_n = a_n``),
 so eq. 15 of the seed becomes
 
-    x^(i)_m = - sum_j sum_n a^(ij)_{m-n}(W_n) D_j(W_n) x^(j)_n  -  sum_j P_j a^(ij)_m(0),   (T15)
+    x^(i)_m = - sum_j sum_n a^(ij)_{m-n}(W_n) D_j(W_n) x^(j)_n  -  sum_j P_j a^(ij)_m(0),   (T17)
 
 a system of size W (2N + 1), solved directly (LAPACK's pivoted LU: the wheel-to-wheel blocks
 are not small on soft track, so the unpivoted conjugate-linear elimination of the one-wheel
@@ -67,7 +67,7 @@ def coefficient_tensor(track, train, speed, n_harmonics: int, low_velocity: bool
 
 
 def train_system(track, train, speed, n_harmonics: int, low_velocity: bool = True, n_kappa: int = 0, n_nodes: int = 0):
-    """``(A, b, D)`` of (T15) with unknowns ordered (wheel, harmonic): A (W(2N+1), W(2N+1)) [-],
+    """``(A, b, D)`` of (T17) with unknowns ordered (wheel, harmonic): A (W(2N+1), W(2N+1)) [-],
     b [m], ``D[j, N + n] = D_j(W_n)`` [N/m]."""
     n = n_harmonics
     n_w = train.n_wheels
@@ -86,7 +86,7 @@ def train_system(track, train, speed, n_harmonics: int, low_velocity: bool = Tru
 
 
 def solve_train(track, train, speed, n_harmonics: int, low_velocity: bool = True, n_kappa: int = 0, n_nodes: int = 0):
-    """``x[i, N + m]`` [m]: the rail displacement harmonics at every wheel (T15)."""
+    """``x[i, N + m]`` [m]: the rail displacement harmonics at every wheel (T17)."""
     n = n_harmonics
     amat, b, d = train_system(track, train, speed, n, low_velocity, n_kappa, n_nodes)
     x = jnp.linalg.solve(jnp.eye(amat.shape[0], dtype=amat.dtype) - amat, b)
@@ -95,7 +95,7 @@ def solve_train(track, train, speed, n_harmonics: int, low_velocity: bool = True
 
 def train_ballast_harmonics(track, train, speed, x, n_harmonics: int, p_max: int = 1):
     """``B_p`` [N] for p = 0..p_max: the force of all sleepers on the ballast under every wheel,
-    summed coherently (T16: wheel j at ``vt - p_j`` is wheel 0 delayed by ``p_j / v``)."""
+    summed coherently (T18: wheel j at ``vt - p_j`` is wheel 0 delayed by ``p_j / v``)."""
     n = n_harmonics
     l = track.sleeper_spacing
     w1 = 2.0 * jnp.pi * speed / l

@@ -3,10 +3,10 @@
 Two wheels at ``x_i = v t - p_i`` and ``x_j = v t - p_j`` (``p`` measured backwards from the
 leading wheel) see the transfer receptance ``g_ij(s) = G_w(s - p_i | s - p_j)``, ``s = v t``,
 which is periodic in ``s`` with period ``l``.  Its coefficients through the bay
-(docs/theory.md, T13)
+(docs/theory.md, T15)
 
     a^(ij)_n(w) = (1/l) int_0^l g_ij(s) exp(+i k_n s) ds = exp(i k_n p_j) c_n(w; p_j - p_i),
-    c_n(w; d)   = (1/l) int_0^l G_w(u + d | u) exp(+i k_n u) du,                      (T13)
+    c_n(w; d)   = (1/l) int_0^l G_w(u + d | u) exp(+i k_n u) du,                      (T15)
 
 reduce to the bay integral ``c_n`` of the receptance at offset ``d`` (receiver ``d`` ahead of
 the source).  Reciprocity gives ``c_n(d) = exp(-i k_n d) c_n(-d)`` (only ``d >= 0`` is
@@ -48,7 +48,7 @@ def default_transfer_nodes(n_max: int) -> int:
 
 
 def offset_coefficients_scalar(track, omega, offset, n_max: int, n_nodes: int):
-    """``c_{-n_max..n_max}(omega; offset)`` [m/N] (T13) at scalar ``omega`` [rad/s], ``offset`` [m]."""
+    """``c_{-n_max..n_max}(omega; offset)`` [m/N] (T15) at scalar ``omega`` [rad/s], ``offset`` [m]."""
     l = track.sleeper_spacing
     bay = _green.one_bay(track, omega)
     d = jnp.abs(offset)
@@ -90,7 +90,7 @@ def _transfer(track, omega, offset, n_max, n_nodes):
 def transfer_coefficients(track, omega, offset, n_max: int, *, n_nodes: int | None = None):
     """Bay Fourier coefficients ``c_{-n_max..n_max}(omega; offset)`` of the transfer receptance [m/N].
 
-    ``c_n = (1/l) int_0^l G_w(u + offset | u) exp(+i k_n u) du`` (docs/theory.md T13): the
+    ``c_n = (1/l) int_0^l G_w(u + offset | u) exp(+i k_n u) du`` (docs/theory.md T15): the
     receptance at ``offset`` [m] from a unit force, both points moving together through the bay.
     For wheels ``i, j`` at distances ``p_i, p_j`` behind the leading wheel the coefficients of
     ``G(vt - p_i | vt - p_j)`` are ``exp(i k_n p_j) c_n(omega; p_j - p_i)``.  ``offset = 0``

@@ -125,7 +125,7 @@ CORRECTION_KAPPA = 80.0
 CORRECTION_NODES = 1024
 #: Offsets [m] up to which the velocity correction of a transfer coefficient is computed.  The
 #: rule resolves ``exp(i kappa d)`` to about 1e-6 of ``|a_0|`` at 17.5 m (Table 1, 60-72 m/s,
-#: against 2048 nodes) and not at 100 m; beyond this range the low-velocity transfer (T13) is
+#: against 2048 nodes) and not at 100 m; beyond this range the low-velocity transfer (T15) is
 #: used: the coupling there is the far tail of the deflection bowl and its velocity correction
 #: is a fraction ``v / c`` (wave speed) of that.
 VELOCITY_TRANSFER_RANGE = 25.0
@@ -147,7 +147,7 @@ def _bay_transforms(track, omega, speed, kappa, n_max: int, frozen: bool = False
     """``g_n(w0 + v kappa, kappa)`` (T12) for every node ``kappa``: shape (n_kappa, 2 n_max + 1).
 
     With ``frozen`` the frequency is ``w0`` at every node: the low-velocity integrand, whose
-    ``kappa``-integral against ``exp(i kappa d)`` is known in closed form (T13, T14).
+    ``kappa``-integral against ``exp(i kappa d)`` is known in closed form (T15, T16).
     """
     l = track.sleeper_spacing
     u_x, w_x = _gl(24)
@@ -173,11 +173,11 @@ def moving_coefficients_scalar(track, omega, speed, n_max: int, n_kappa: int):
 
 
 def moving_offset_coefficients_scalar(track, omega, speed, offsets, n_max: int, n_kappa: int, n_nodes: int):
-    """Velocity-dependent transfer coefficients ``c_{-n_max..n_max}(w0; v; d)`` [m/N] (T14) for
+    """Velocity-dependent transfer coefficients ``c_{-n_max..n_max}(w0; v; d)`` [m/N] (T16) for
     each offset ``d`` in ``offsets`` (receiver minus source position [m]): shape (len, 2 n_max + 1).
 
     ``c_n(w0; v; d) = c_n(w0; d) + exp(-i k_n d) int dkappa/2pi exp(i kappa d) [g_n(w0 + v kappa,
-    kappa) - g_n(w0, kappa)]``: the low-velocity ``c_n`` (T13) in closed form plus the velocity
+    kappa) - g_n(w0, kappa)]``: the low-velocity ``c_n`` (T15) in closed form plus the velocity
     correction, whose integrand decays like ``kappa^-7`` instead of ``kappa^-4`` (so the
     oscillating factor ``exp(i kappa d)`` need only be resolved where the correction lives).
     Beyond ``|d| > VELOCITY_TRANSFER_RANGE`` only the low-velocity part is kept.

@@ -195,6 +195,19 @@ def table1(**overrides) -> Track:
     return Track(**overrides)
 
 
+def design(**overrides) -> Track:
+    """Table 1 loaded as a wheelset loads it: ``sleeper_loading="both-rails"``.
+
+    A wheelset puts its two wheels on the two rails in phase, so at the sleeper-passing
+    frequency both rail seats of a sleeper are loaded together; the sleeper's receptance at a
+    rail seat is then ``alpha(z0|z0) + alpha(z0|-z0)`` instead of the one-rail
+    ``alpha(z0|z0)`` of the seed (which loads one rail of a sleeper whose other rail is free).
+    The default for design work and of the optimiser; the reproduction of the seed's figures
+    keeps one-rail loading (:func:`table1`, :func:`figure_variants`).
+    """
+    return Track(**{"sleeper_loading": "both-rails", **overrides})
+
+
 def uic60(**overrides) -> Track:
     """Table 1 with a UIC 60 rail: m = 60 kg/m, I = 22.5e-6 m^4 (30e-6 reduced by 25 %; Fig. 12)."""
     return Track(**{"rail_mass_per_length": 60.0, "rail_second_moment": 22.5e-6, **overrides})

@@ -346,7 +346,7 @@ def light_traffic_wheel(contact_stiffness=None) -> RigidWheel:
     return rigid_wheel(600.0, 25e3, contact_stiffness)
 
 
-# --- Trains: several wheels rolling together (docs/theory.md section 7) -----------------------
+# --- Trains: several wheels rolling together (docs/theory.md section 10) -----------------------
 
 #: Default axle spacing of a bogie [m] and distance between the bogie centres of a coach [m]
 #: (a typical passenger coach: 2.5 m wheelbase, 17.5 m bogie centres, 24.5 m over couplers).

@@ -1,4 +1,4 @@
-"""Several wheels: transfer coefficients (T13, T14), the coupled system (T15), the ballast sum (T16).
+"""Several wheels: transfer coefficients (T15, T16), the coupled system (T17), the ballast sum (T18).
 
 Independent checks: dense quadrature of the Green's function, the mirror symmetry of the
 track, far-apart wheels against one wheel, whole-bay spacings, finite differences for the
@@ -29,7 +29,7 @@ L = float(TABLE1.sleeper_spacing)
 
 
 def _dense_offset_coefficients(track, omega, offset, n_max, points=4000):
-    """Midpoint rule of (T13) on ``points`` nodes.  ``G(u + d | u)`` is periodic in u and C^2
+    """Midpoint rule of (T15) on ``points`` nodes.  ``G(u + d | u)`` is periodic in u and C^2
     with jumps of the third derivative where either point crosses a support, so the rule's error
     is O(points^-4) of the jump terms: below 1e-13 of |c_0(0)| at 4000 points."""
     l = float(track.sleeper_spacing)
