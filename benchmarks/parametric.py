@@ -111,6 +111,24 @@ def truncation_accuracy():
     return float(np.max(np.abs(amplitudes(rv.DEFAULT_HARMONICS) / amplitudes(12) - 1)))
 
 
+def trains_benchmark(speeds, n_tracks=100):
+    """(track, speed) evaluations per second of the public function for one wheel, a bogie and a
+    coach (every wheel's 2|x_1|), the same batch, the same process."""
+    wheel = rv.vehicles.seed_wheel()
+    batch = batch_of_tracks(rv, n_tracks)
+    out = {}
+    for name, vehicle in (("wheel", wheel), ("bogie", rv.vehicles.bogie(wheel)), ("coach", rv.vehicles.coach(wheel))):
+        fn = jax.jit(jax.vmap(lambda t: jax.vmap(lambda v: rv.sleeper_passing_amplitude(t, vehicle, v))(speeds)))
+        t0 = time.perf_counter()
+        compiled = fn.lower(batch).compile()
+        compile_s = time.perf_counter() - t0
+        run_s = best_of(lambda: compiled(batch).block_until_ready(), 3)
+        out[name] = {"compile_s": compile_s, "run_s": run_s, "evaluations_per_s": n_tracks * speeds.size / run_s}
+    for name in ("bogie", "coach"):
+        out[name]["slowdown_vs_wheel"] = out["wheel"]["evaluations_per_s"] / out[name]["evaluations_per_s"]
+    return out
+
+
 def main():
     n_tracks, speeds = 1000, np.linspace(5.0, 100.0, 64)
     out, compile_s, run_s = time_batch(rv, n_tracks, speeds)
@@ -169,6 +187,7 @@ def main():
         "reverse_grad_s": t_grad,
         "ratio_grad_to_forward": t_grad / t_fwd,
     }
+    result["trains_100_tracks_x_64_speeds"] = trains_benchmark(speeds)
     result["default_accuracy"] = {
         "quantity": "max relative change of 2|x_1|, default N vs N = 12, Figs. 6-13 tracks, f_s = 5-150 Hz",
         "value": truncation_accuracy(),

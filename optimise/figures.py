@@ -275,6 +275,7 @@ def add_arguments(parser):
     """The ``railvib figures`` options."""
     parser.add_argument("--out", default="railvib-figures", help="output folder (created) [default: railvib-figures]")
     parser.add_argument("--no-velocity", action="store_true", help="skip the slower velocity-dependent comparison")
+    parser.add_argument("--trains", action="store_true", help="only the train figures: 1, 2 and 4 wheels, and the axle spacing (trains.png, axle_spacing.png)")
     return parser
 
 
@@ -283,7 +284,16 @@ def run(args) -> int:
     out = pathlib.Path(args.out)
     if out.exists() and not out.is_dir():
         raise ValueError(f"--out {str(out)!r} exists and is not a folder")
-    make_figures(out, include_velocity=not args.no_velocity, progress=lambda m: print(m, file=sys.stderr, flush=True))
+    progress = lambda m: print(m, file=sys.stderr, flush=True)  # noqa: E731
+    if args.trains:
+        from .figures_trains import make_train_figures
+
+        out.mkdir(parents=True, exist_ok=True)
+        summary = make_train_figures(out, progress=progress)
+        (out / "trains_summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+        print(f"wrote trains.png, axle_spacing.png (and CSV) and trains_summary.json to {out}/")
+        return 0
+    make_figures(out, include_velocity=not args.no_velocity, progress=progress)
     print(f"wrote figures 4-15 (PNG, CSV) and summary.json to {out}/")
     return 0
 

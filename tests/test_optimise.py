@@ -184,7 +184,10 @@ def test_cli_end_to_end(tmp_path, capsys):
         assert key in report
     # The noise level names its model (with --noise esd it is no proxy).
     assert "noise_proxy_db" not in report and report["noise_db"]["model"] == "decay"
-    assert report["noise_db"]["baseline"] == pytest.approx(float(rv.rolling_noise_proxy(rv.tracks.table1())), abs=1e-9)
+    assert report["noise_db"]["baseline"] == pytest.approx(float(rv.rolling_noise_proxy(rv.tracks.design())), abs=1e-9)
+    # The default vehicle is a bogie of seed wheels on the both-rails design track.
+    assert report["vehicle"]["model"] == "Train" and report["vehicle"]["positions_m"] == [0.0, 2.5]
+    assert report["baseline_track"]["sleeper_loading"] == "both-rails"
     assert set(report["recommended_track"]) >= set(rv.tracks.FLOAT_FIELDS)
     assert len(report["recommended_levels_db"]) == len(report["speeds_m_per_s"]) == 9
     assert report["objective"]["reduction_db"] >= 0

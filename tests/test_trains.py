@@ -86,7 +86,7 @@ def test_mirror_symmetry_of_the_train_coefficients():
             assert np.allclose(t[i, j], t[j, i], rtol=0, atol=1e-15 * np.abs(t).max())
 
 
-@pytest.mark.parametrize("low_velocity", [True, False], ids=["low-velocity", "velocity-dependent"])
+@pytest.mark.parametrize("low_velocity", [True, pytest.param(False, marks=pytest.mark.slow)], ids=["low-velocity", "velocity-dependent"])
 def test_far_apart_wheels_are_single_wheels(low_velocity):
     """100 m apart the rail couples nothing (|mu|^154 underflows): each wheel is the lone wheel,
     the trailing one delayed by ``p / v`` (``x^(2)_m = exp(i k_m p) x^(1)_m``)."""
@@ -175,3 +175,25 @@ def test_train_under_vmap_and_jit():
     eager = np.stack([sleeper_passing_amplitude(TABLE1, train, float(v)) for v in speeds])
     assert batched.shape == (3, 2)
     assert np.max(np.abs(batched - eager)) < 1e-15 * np.max(eager)
+
+
+def test_train_from_toml(tmp_path):
+    from optimise.tracks_io import load_train
+
+    good = tmp_path / "bogie.toml"
+    good.write_text("[[wheel]]\nposition = 0.0\nmass = 600.0\nstatic_load = 100e3\n"
+                    "[[wheel]]\nposition = 2.5\nmass = 650.0\nstatic_load = 90e3\ncontact_stiffness = 'hertz'\n")
+    train = load_train(good)
+    assert train.n_wheels == 2 and np.allclose(train.positions, [0.0, 2.5])
+    assert float(train.wheels[1].mass) == 650.0 and not train.wheels[1].rigid_contact
+    for text, match in (
+        ("[[wheel]]\nposition = 0.0\nmass = 600.0\n", "static_load"),
+        ("[[wheel]]\nposition = 1.0\nmass = 600.0\nstatic_load = 1e5\n", "start at 0"),
+        ("[[wheel]]\nposition = 0.0\nmass = -1.0\nstatic_load = 1e5\n", "mass"),
+        ("[[wheel]]\nposition = 0.0\nmass = 600.0\nstatic_load = 1e5\nspeed = 3\n", "unknown"),
+        ("wheels = 3\n", "unknown"),
+    ):
+        bad = tmp_path / "bad.toml"
+        bad.write_text(text)
+        with pytest.raises(ValueError, match=match):
+            load_train(bad)
