@@ -18,7 +18,7 @@ from ._energy import green_energy
 from ._kinematics import CriticalSpeed, bending_wave_speed, bending_wavenumber, critical_speed
 from ._spectra import ContactPSD, contact_psd, modulation_spectrum, moving_force_spectrum, passage_energy, rail_esd
 from ._precision import PrecisionError
-from ._velocity import moving_receptance_coefficients, receptance_transform
+from ._velocity import moving_receptance_coefficients, moving_transfer_coefficients, receptance_transform
 from ._transfer import transfer_coefficients
 from ._receptance import (
     decay_rate,
@@ -43,6 +43,7 @@ __all__ = [
     "RoughnessResponse",
     "receptance_transform",
     "moving_receptance_coefficients",
+    "moving_transfer_coefficients",
     "moving_force_spectrum",
     "critical_speed",
     "bending_wave_speed",

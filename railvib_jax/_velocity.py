@@ -42,6 +42,7 @@ __all__ = [
     "default_kappa_nodes",
     "receptance_transform",
     "moving_receptance_coefficients",
+    "moving_transfer_coefficients",
 ]
 
 _SMALL = 1e-3  # |lam - kappa^4| l^4 below this: quadrature instead of (T11)
@@ -235,3 +236,43 @@ def moving_receptance_coefficients(track, omega, speed, n_max: int, *, n_kappa: 
     _checks.check_inputs(name, track, omega, speed=speed)
     _checks.positive(name, "speed", speed, "m/s")  # eager on concrete speeds; traced ones are checked in _moving
     return _moving(track, omega, speed, n_max, n_kappa)
+
+
+@functools.partial(jax.jit, static_argnames=("n_max", "n_nodes"))
+def _moving_transfer(track, omega, speed, offsets, n_max, n_nodes):
+    ok = (jnp.abs(omega) <= _checks.max_omega(track)) & jnp.isfinite(speed) & (speed > 0) & jnp.all(jnp.isfinite(offsets))
+    speed = _checks.traced(jnp.asarray(speed), ok, "moving_transfer_coefficients: speed must be finite and > 0 m/s, omega within the validated range of the track and every offset finite")
+    return moving_offset_coefficients_scalar(track, omega, speed, offsets, n_max, CORRECTION_NODES, n_nodes)
+
+
+def moving_transfer_coefficients(track, omega, speed, offsets, n_max: int):
+    """Velocity-dependent transfer coefficients ``c_{-n_max..n_max}(omega; v; d)`` [m/N] (T16).
+
+    The moving-source counterpart of :func:`railvib_jax.transfer_coefficients`: a unit force
+    ``exp(-i omega t)`` at ``vt - p_j`` moving at ``speed`` v [m/s] and a receiver moving with it
+    at offset ``d = p_j - p_i`` [m] ahead; the receiver's displacement is
+    ``sum_n exp(i k_n p_j) c_n(omega; v; d) exp(-i (omega + W_n) t)``.  Tends to the low-velocity
+    ``c_n(omega; d)`` as v -> 0.  For ``|d| > 25 m`` only the low-velocity part is kept
+    (docs/theory.md section 10).
+
+    Args:
+        track: the track (unbatched).
+        omega: angular frequency [rad/s], a scalar.
+        speed: v [m/s], a scalar > 0.
+        offsets: 1-d array of offsets ``d`` [m].
+        n_max: highest harmonic (static int >= 0).
+
+    Returns:
+        complex128 array (len(offsets), 2 n_max + 1) [m/N].
+    """
+    from ._transfer import default_transfer_nodes
+
+    name = "moving_transfer_coefficients"
+    n_max = _checks.integer(name, "n_max", n_max, 0, 1000)
+    _checks.check_inputs(name, track, omega, speed=speed, offsets=offsets)
+    _checks.scalar(name, "omega", omega)
+    _checks.scalar(name, "speed", speed)
+    _checks.positive(name, "speed", speed, "m/s")
+    if np.ndim(offsets) != 1:
+        raise ValueError(f"{name}: offsets must be a 1-d array of offsets [m], got shape {np.shape(offsets)}")
+    return _moving_transfer(track, omega, speed, jnp.asarray(offsets, dtype=jnp.float64), n_max, default_transfer_nodes(n_max))

@@ -197,3 +197,23 @@ def test_train_from_toml(tmp_path):
         bad.write_text(text)
         with pytest.raises(ValueError, match=match):
             load_train(bad)
+
+
+@pytest.mark.slow
+def test_moving_transfer_coefficients_limits():
+    """At offset 0 the velocity-dependent transfer is the moving point coefficient (T12, an
+    independent rule: tan-mapped, no subtraction; both converged to about 1e-6 of |a_0|, and the
+    correction's truncation at 80 /m is worth 3e-6); as v -> 0 it is the low-velocity transfer
+    (the correction is O(v))."""
+    from railvib_jax import moving_receptance_coefficients, moving_transfer_coefficients
+
+    omega = 2 * np.pi * 60.0
+    a0 = abs(receptance_coefficients(TABLE1, omega, 0)[0])
+    c = moving_transfer_coefficients(TABLE1, omega, 40.0, np.array([0.0, 2.5]), 3)
+    point = moving_receptance_coefficients(TABLE1, omega, 40.0, 3)
+    assert np.max(np.abs(c[0] - point)) < 2e-5 * a0
+    low = transfer_coefficients(TABLE1, omega, 2.5, 3)
+    slow = moving_transfer_coefficients(TABLE1, omega, 0.05, np.array([2.5]), 3)[0]
+    fast = c[1]
+    assert np.max(np.abs(slow - low)) < 1e-3 * np.max(np.abs(fast - low))  # O(v): 0.05 / 40 of the effect
+    assert np.max(np.abs(fast - low)) > 1e-3 * np.max(np.abs(low))  # the speed matters at 40 m/s
