@@ -198,12 +198,17 @@ def test_cli_end_to_end(tmp_path, capsys):
         assert (out / name).stat().st_size > 0
     # The recommendation really is better when re-evaluated with the full default solver.
     rec = rv.Track(**{k: v for k, v in report["recommended_track"].items()})
-    base = rv.tracks.table1()
-    amp = lambda t: np.array([float(rv.sleeper_passing_amplitude(t, rv.vehicles.seed_wheel(), v)) for v in report["speeds_m_per_s"]])  # noqa: E731
-    assert np.max(amp(rec)) < np.max(amp(base))
+    base = rv.tracks.design()
+    bogie = rv.vehicles.bogie(rv.vehicles.seed_wheel())
+
+    def levels(t):  # the smooth maximum (1 dB) over the bogie's two wheels of 2|x_1| [dB re 1 um]
+        amp = np.array([np.asarray(rv.sleeper_passing_amplitude(t, bogie, v)) for v in report["speeds_m_per_s"]])
+        return 1.0 * np.log(np.mean(np.exp(20 * np.log10(amp / 1e-6) / 1.0), axis=1))
+
+    assert np.max(levels(rec)) < np.max(levels(base))
     # The report's levels (from the optimiser's compiled step) are those of the tracks it names.
-    assert_close(report["recommended_levels_db"], 20 * np.log10(amp(rec) / 1e-6), rtol=0, atol=2e-3)  # N = 3 against the default N
-    assert_close(report["baseline_levels_db"], 20 * np.log10(amp(base) / 1e-6), rtol=0, atol=2e-3)
+    assert_close(report["recommended_levels_db"], levels(rec), rtol=0, atol=2e-3)  # N = 3 against the default N
+    assert_close(report["baseline_levels_db"], levels(base), rtol=0, atol=2e-3)
 
 
 @pytest.mark.parametrize(

@@ -15,7 +15,8 @@ from optimise.cli_optimise import parse_axis
 from optimise.sweep import run_sweep
 
 AXES = ["--vary", "pad_stiffness=20e6:1e9:6:log", "--vary", "ballast_damping=15e3:200e3:4"]
-SPEEDS = ["--speeds", "60:200:35"]
+# One seed wheel on the seed's Table 1 (the CLI defaults are a bogie on the both-rails design track).
+SPEEDS = ["--speeds", "60:200:35", "--vehicle", "wheel", "--track", "table1"]
 
 
 @pytest.fixture(autouse=True)
