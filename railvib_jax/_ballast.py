@@ -36,16 +36,18 @@ from .vehicles import Train
 __all__ = ["ballast_force", "ballast_force_harmonics"]
 
 
-def ballast_force_harmonics(track, vehicle, speed, n_harmonics: int = DEFAULT_HARMONICS, p_max: int = 1):
-    """``B_p`` for p = 0..p_max [N] (complex; pure, jit/vmap/grad-able, no eager checks).
+def ballast_force_harmonics(track, vehicle, speed, n_harmonics: int = DEFAULT_HARMONICS, p_max: int = 1, harmonics=None):
+    """``B_p`` for p = 0..p_max (or for the given ``harmonics``) [N] (complex; pure,
+    jit/vmap/grad-able, no eager checks).
 
     For a :class:`railvib_jax.vehicles.Train` the sum runs over every wheel (T18)."""
     n = n_harmonics
+    harmonics = tuple(range(p_max + 1)) if harmonics is None else tuple(harmonics)
     r = solve(track, vehicle, speed, n)
     if isinstance(vehicle, Train):
         from ._train import train_ballast_harmonics
 
-        return train_ballast_harmonics(track, vehicle, speed, r.x, n, p_max)
+        return train_ballast_harmonics(track, vehicle, speed, r.x, n, harmonics=harmonics)
     l = track.sleeper_spacing
     w1 = 2.0 * jnp.pi * speed / l
     m = np.arange(-n, n + 1)
@@ -62,12 +64,12 @@ def ballast_force_harmonics(track, vehicle, speed, n_harmonics: int = DEFAULT_HA
         transmissibility = bed / (bed - track.sleeper_mass_per_length * omega**2)
         return transmissibility / (l * support_receptance_scalar(track, omega)) * jnp.sum(forces * g_hat)
 
-    return jnp.stack([harmonic(p) for p in range(p_max + 1)])
+    return jnp.stack([harmonic(p) for p in harmonics])
 
 
 @functools.partial(jax.jit, static_argnames=("n_harmonics",))
 def _ballast_force(track, vehicle, speed, n_harmonics):
-    return ballast_force_harmonics(track, vehicle, speed, n_harmonics, 1)[1]
+    return ballast_force_harmonics(track, vehicle, speed, n_harmonics, harmonics=(1,))[0]  # B_1 only
 
 
 def ballast_force(track, vehicle, speed, *, n_harmonics: int = DEFAULT_HARMONICS):

@@ -93,8 +93,8 @@ def solve_train(track, train, speed, n_harmonics: int, low_velocity: bool = True
     return x.reshape(train.n_wheels, 2 * n + 1), amat, d
 
 
-def train_ballast_harmonics(track, train, speed, x, n_harmonics: int, p_max: int = 1):
-    """``B_p`` [N] for p = 0..p_max: the force of all sleepers on the ballast under every wheel,
+def train_ballast_harmonics(track, train, speed, x, n_harmonics: int, p_max: int = 1, harmonics=None):
+    """``B_p`` [N] for p = 0..p_max (or the given ``harmonics``): the force of all sleepers on the ballast under every wheel,
     summed coherently (T18: wheel j at ``vt - p_j`` is wheel 0 delayed by ``p_j / v``)."""
     n = n_harmonics
     l = track.sleeper_spacing
@@ -114,4 +114,4 @@ def train_ballast_harmonics(track, train, speed, x, n_harmonics: int, p_max: int
         transmissibility = bed / (bed - track.sleeper_mass_per_length * omega**2)
         return transmissibility / (l * support_receptance_scalar(track, omega)) * jnp.sum(forces * delay * g_hat[None, :])
 
-    return jnp.stack([harmonic(q) for q in range(p_max + 1)])
+    return jnp.stack([harmonic(q) for q in (range(p_max + 1) if harmonics is None else harmonics)])

@@ -285,7 +285,7 @@ def test_research_use_grad_and_vmap():
 @pytest.mark.slow
 def test_ballast_force_objective(tmp_path, capsys):
     out = tmp_path / "b"
-    argv = ["optimise", "--objective", "ballast_force", "--vary", "ballast_stiffness", "--speeds", "80:160:40", "--steps", "15", "--starts", "1", "--out", str(out), "--json"]
+    argv = ["optimise", "--objective", "ballast_force", "--vehicle", "wheel", "--vary", "ballast_stiffness", "--speeds", "80:160:40", "--steps", "15", "--starts", "1", "--out", str(out), "--json"]
     assert main(argv) == 0
     report = json.loads(capsys.readouterr().out)
     assert report["objective"]["unit"] == "dB re 1 N" and report["objective"]["reduction_db"] >= 0
