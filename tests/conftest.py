@@ -35,3 +35,12 @@ def all_test_tracks():
     out["both rails"] = rv.Track(sleeper_loading="both-rails")
     out["pad damping"] = rv.Track(pad_damping=2e4)
     return out
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _release_compiled_programs():
+    """Drop JAX's in-memory caches after each test module: a suite of several hundred compiled
+    programs otherwise keeps them all alive to the end (two late runs died inside an XLA compile;
+    bounding what the process holds is the cheap mitigation; each module compiles what it uses)."""
+    yield
+    jax.clear_caches()
