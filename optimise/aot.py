@@ -116,7 +116,13 @@ def _load_or_compile(fn, name, key, flat, in_tree):
         def flat_fn(*leaves):
             return jax.tree_util.tree_leaves(fn(*jax.tree_util.tree_unflatten(in_tree, list(leaves))))
 
-        compiled = jax.jit(flat_fn).lower(*flat).compile()
+        lowered = jax.jit(flat_fn).lower(*flat)
+        compiled = lowered.compile()
+        if "custom_call" in lowered.as_text():
+            # A program that calls a library kernel (LAPACK's LU for a train's coupled system)
+            # crashes when reloaded from its serialized form (measured: a segmentation fault in
+            # the second run); it is left to JAX's own compilation cache, which handles them.
+            return compiled
         payload, _, out = serialize_executable.serialize(compiled)
         n_out = out.num_leaves
         with tempfile.NamedTemporaryFile(dir=_DIR, delete=False) as fh:  # atomic: other runs may read

@@ -373,3 +373,24 @@ def test_stored_programs_skip_tracing_on_later_runs(tmp_path):
         assert_close(got, want, rtol=1e-15)
     assert_close(again["b"][0], (levels + 1.0) * 3e-3, rtol=1e-15)
     assert aot.call(fn, "test", (problem, levels), out_tree)["a"] == plain["a"]
+
+
+def test_programs_calling_library_kernels_are_not_stored(tmp_path):
+    """A program with a custom call (LAPACK's LU, used by a train's coupled system) crashed when
+    reloaded from its serialized form (the second `railvib optimise --vehicle bogie` died with a
+    segmentation fault): it is compiled but not stored, and later calls still work."""
+    from optimise import aot
+
+    fn = jax.jit(lambda a, b: jnp.linalg.solve(a, b))
+    a, b = jnp.eye(3) * 2.0 + 0.1, jnp.ones(3)
+    try:
+        aot.enable(tmp_path)
+        first = aot.call(fn, "lapack", (a, b), jax.tree_util.tree_structure(0))
+        assert list(tmp_path.iterdir()) == []
+        aot._LOADED.clear()
+        again = aot.call(fn, "lapack", (a, b), jax.tree_util.tree_structure(0))
+    finally:
+        aot.disable()
+        aot._LOADED.clear()
+    assert_close(first, np.linalg.solve(np.asarray(a), np.asarray(b)), rtol=1e-14)
+    assert_close(again, first, rtol=0)
