@@ -10,9 +10,9 @@ contact point is ``y_v(t) = sum_m x_m exp(-i W_m t)``, ``W_m = 2 pi m v / l``, a
 i.e. ``x = A x + b``.  The dynamic contact force on the rail at harmonic ``n`` is
 ``F_n = -D(W_n) x_n`` and the wheel displacement ``x_n + F_n / k_H``.
 
-The coefficients are the closed-form ``a_j`` of :mod:`._coefficients` (no quadrature), at
-``W_0..W_N`` in one vmapped call (the static row ``a_j(0)`` with the others: one copy of the
-kernel to compile).
+The coefficients are the closed-form ``a_j`` of :mod:`._coefficients` (no quadrature): the
+static row ``a_j(0)`` depends on the track alone, so under ``vmap`` over speeds it is computed
+once per track, and each speed needs the bay operators at ``W_1..W_N`` only.
 """
 
 from __future__ import annotations
@@ -98,12 +98,12 @@ def coefficient_table(track, speed, n_harmonics: int, low_velocity: bool = True,
     n = n_harmonics
     w1 = 2.0 * jnp.pi * speed / track.sleeper_spacing
     if low_velocity:  # a_-j = a_j: only j >= 0 is computed, then mirrored
-        # The static row with the others, in one vmap: one copy of the kernel to compile (the
-        # hoisted static row compiled a second copy, 1.3 s of the solver's 3.7 s, to save 1/(N+1)
-        # of the run time).
-        half = jax.vmap(lambda m: half_coefficients_scalar(track, m * w1, 2 * n))(jnp.arange(0.0, n + 1.0))
-        half = jnp.concatenate([half[..., :0:-1], half], axis=-1)
-        static, rows = half[0], half[1:]
+        # The static row is independent of the speed, so vmap over speeds hoists it: 9.3e4 against
+        # 7.4e4 evaluations/s when it is batched with the rows (measured), at the price of a
+        # second copy of the coefficient kernel to compile (7.3 s against 5.3 s).
+        mirror = lambda h: jnp.concatenate([h[..., :0:-1], h], axis=-1)  # noqa: E731
+        static = mirror(half_coefficients_scalar(track, 0.0, 2 * n))
+        rows = mirror(jax.vmap(lambda m: half_coefficients_scalar(track, m * w1, 2 * n))(jnp.arange(1.0, n + 1.0)))
     else:
         fn = lambda w: moving_coefficients_scalar(track, w, speed, 2 * n, n_kappa)  # noqa: E731
         static = fn(0.0 * w1)
