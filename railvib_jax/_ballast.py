@@ -40,31 +40,34 @@ def ballast_force_harmonics(track, vehicle, speed, n_harmonics: int = DEFAULT_HA
     """``B_p`` for p = 0..p_max (or for the given ``harmonics``) [N] (complex; pure,
     jit/vmap/grad-able, no eager checks).
 
-    For a :class:`railvib_jax.vehicles.Train` the sum runs over every wheel (T18)."""
+    For a :class:`railvib_jax.vehicles.Train` the sum runs over every wheel (T18): wheel j at
+    ``vt - p_j`` is wheel 0 delayed by ``p_j / v``, so its forces enter with
+    ``exp(i (k_p - k_n) p_j)``; one wheel is the row ``p = 0``."""
     n = n_harmonics
     harmonics = tuple(range(p_max + 1)) if harmonics is None else tuple(harmonics)
     r = solve(track, vehicle, speed, n)
-    if isinstance(vehicle, Train):
-        from ._train import train_ballast_harmonics
-
-        return train_ballast_harmonics(track, vehicle, speed, r.x, n, harmonics=harmonics)
     l = track.sleeper_spacing
     w1 = 2.0 * jnp.pi * speed / l
     m = np.arange(-n, n + 1)
-    d = jax.vmap(vehicle.dynamic_stiffness)(w1 * m)
-    forces = -d * r.x
-    forces = forces.at[n].set(-vehicle.static_load + 0j)
+    if isinstance(vehicle, Train):
+        d = jax.vmap(vehicle.dynamic_stiffness, out_axes=1)(w1 * m)  # (W, 2N+1)
+        x, load, p = r.x, vehicle.static_load, jnp.asarray(vehicle.positions, dtype=jnp.float64)
+    else:
+        d = jax.vmap(vehicle.dynamic_stiffness)(w1 * m)[None]
+        x, load, p = r.x[None], jnp.asarray(vehicle.static_load)[None], jnp.zeros(1)
+    forces = (-d * x).at[:, n].set(-load + 0j)  # F^(j)_n, F^(j)_0 = -P_j
     k_n = 2.0 * jnp.pi * m / l
 
-    def harmonic(p):
-        omega = w1 * p
+    def harmonic(q):
+        omega = w1 * q
         ops = _green.bay_operators(track, omega)
-        g_hat = jax.vmap(lambda kap: transform_scalar(track, ops, kap, 0.0))(k_n - 2.0 * jnp.pi * p / l)
+        g_hat = jax.vmap(lambda kap: transform_scalar(track, ops, kap, 0.0))(k_n - 2.0 * jnp.pi * q / l)
+        delay = jnp.exp(1j * (2.0 * jnp.pi * q / l - k_n)[None, :] * p[:, None])  # e^{i (k_q - k_n) p_j}
         bed = track.ballast_stiffness - 1j * omega * track.ballast_damping
         transmissibility = bed / (bed - track.sleeper_mass_per_length * omega**2)
-        return transmissibility / (l * support_receptance_scalar(track, omega)) * jnp.sum(forces * g_hat)
+        return transmissibility / (l * support_receptance_scalar(track, omega)) * jnp.sum(forces * delay * g_hat[None, :])
 
-    return jnp.stack([harmonic(p) for p in harmonics])
+    return jnp.stack([harmonic(q) for q in harmonics])
 
 
 @functools.partial(jax.jit, static_argnames=("n_harmonics",))

@@ -163,13 +163,10 @@ def _traced_checks(track, vehicle, speed, n_harmonics):
     )
 
 
-def _solve_train(track, train, speed, n, solver, low_velocity, diagnostics, max_iterations, tolerance, n_kappa):
-    """:func:`solve` for a :class:`railvib_jax.vehicles.Train` (T17): leading wheel axis."""
-    from ._train import train_system
-
-    w1 = 2.0 * jnp.pi * speed / track.sleeper_spacing
-    amat, b, d = train_system(track, train, speed, n, low_velocity, n_kappa)
-    radius = margin = near = None
+def _diagnose_and_iterate(amat, b, solver, diagnostics, max_iterations, tolerance):
+    """Eigenvalue diagnostics (when asked for, or needed by the iteration) and the iteration
+    itself: ``(x or None, radius, margin, near, iterations, converged)``."""
+    radius = margin = near = x = None
     if diagnostics or solver == "iteration":
         radius, margin = _eigen_diagnostics(amat)
         near = margin < NEAR_SINGULAR_MARGIN
@@ -177,12 +174,14 @@ def _solve_train(track, train, speed, n, solver, low_velocity, diagnostics, max_
     if solver == "iteration":
         x, converged, iterations = _iterate(amat, b, max_iterations, tolerance)
         converged = converged & (radius < 1.0)
-    else:
-        x = jnp.linalg.solve(jnp.eye(amat.shape[0], dtype=amat.dtype) - amat, b)
-    x = x.reshape(train.n_wheels, 2 * n + 1)
-    pos = x[:, n + 1 :]
-    force = -d[:, n + 1 :] * pos
-    wheel = pos + force * train.contact_compliance[:, None]
+    return x, radius, margin, near, iterations, converged
+
+
+def _response(x, stiffness, compliance, w1, n, radius, margin, near, iterations, converged):
+    """:class:`ParametricResponse` from ``x`` (..., 2N+1) and ``D(W_m)`` for m = 1..N (..., N)."""
+    pos = x[..., n + 1 :]
+    force = -stiffness * pos  # F_m = -D(W_m) x_m
+    wheel = pos + force * compliance
     return ParametricResponse(
         x=x,
         rail_amplitude=2.0 * jnp.abs(pos),
@@ -195,6 +194,19 @@ def _solve_train(track, train, speed, n, solver, low_velocity, diagnostics, max_
         iterations=iterations,
         converged=converged,
     )
+
+
+def _solve_train(track, train, speed, n, solver, low_velocity, diagnostics, max_iterations, tolerance, n_kappa):
+    """:func:`solve` for a :class:`railvib_jax.vehicles.Train` (T17): leading wheel axis."""
+    from ._train import train_system
+
+    w1 = 2.0 * jnp.pi * speed / track.sleeper_spacing
+    amat, b, d = train_system(track, train, speed, n, low_velocity, n_kappa)
+    x, *rest = _diagnose_and_iterate(amat, b, solver, diagnostics, max_iterations, tolerance)
+    if x is None:
+        x = jnp.linalg.solve(jnp.eye(amat.shape[0], dtype=amat.dtype) - amat, b)
+    x = x.reshape(train.n_wheels, 2 * n + 1)
+    return _response(x, d[:, n + 1 :], train.contact_compliance[:, None], w1, n, *rest)
 
 
 def solve(track, vehicle, speed, n_harmonics, solver="direct", low_velocity=True, diagnostics=False,
@@ -206,7 +218,7 @@ def solve(track, vehicle, speed, n_harmonics, solver="direct", low_velocity=True
         return _solve_train(track, vehicle, speed, n, solver, low_velocity, diagnostics, max_iterations, tolerance, n_kappa)
     w1 = 2.0 * jnp.pi * speed / track.sleeper_spacing
     amat, b, _ = system(track, vehicle, speed, n, low_velocity, n_kappa)
-    radius = margin = near = None
+    x, *rest = _diagnose_and_iterate(amat, b, solver, diagnostics, max_iterations, tolerance)
     if solver == "direct" and not diagnostics:
         # D(0) = 0 (a vehicle adds no static stiffness), so x_0 does not enter the other rows, and
         # x_-m = conj(x_m): solve for x_1..x_N from rows m = 1..N (A[m,n] x_n + A[m,-n] conj(x_n)).
@@ -215,31 +227,11 @@ def solve(track, vehicle, speed, n_harmonics, solver="direct", low_velocity=True
         x = jnp.concatenate([jnp.conj(xs[::-1]), x0[None], xs])
     elif solver == "direct":
         x = jnp.linalg.solve(jnp.eye(2 * n + 1, dtype=amat.dtype) - amat, b)
-    if diagnostics or solver == "iteration":
-        radius, margin = _eigen_diagnostics(amat)
-        near = margin < NEAR_SINGULAR_MARGIN
-    iterations, converged = jnp.array(0), jnp.array(True)
-    if solver == "iteration":
-        x, converged, iterations = _iterate(amat, b, max_iterations, tolerance)
-        converged = converged & (radius < 1.0)
     elif solver == "three-term":  # closed form, seed eq. 17: x_1 = -P a_1(0) / (1 + a_0(W_1) D(W_1))
         x1 = b[n + 1] / (1.0 - amat[n + 1, n + 1])
         x = jnp.zeros(2 * n + 1, dtype=amat.dtype).at[n].set(b[n]).at[n + 1].set(x1).at[n - 1].set(jnp.conj(x1))
-    pos = x[n + 1 :]
-    force = -jax.vmap(vehicle.dynamic_stiffness)(w1 * np.arange(1, n + 1)) * pos  # F_m = -D(W_m) x_m
-    wheel = pos + force * vehicle.contact_compliance
-    return ParametricResponse(
-        x=x,
-        rail_amplitude=2.0 * jnp.abs(pos),
-        wheel_amplitude=2.0 * jnp.abs(wheel),
-        contact_force=force,
-        frequencies_hz=w1 * np.arange(1, n + 1) / (2.0 * jnp.pi),
-        spectral_radius=radius,
-        singularity_margin=margin,
-        near_singular=near,
-        iterations=iterations,
-        converged=converged,
-    )
+    stiffness = jax.vmap(vehicle.dynamic_stiffness)(w1 * np.arange(1, n + 1))
+    return _response(x, stiffness, vehicle.contact_compliance, w1, n, *rest)
 
 
 _solve_jit = jax.jit(solve, static_argnames=("n_harmonics", "solver", "low_velocity", "diagnostics", "max_iterations", "n_kappa"))

@@ -18,13 +18,11 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from . import _checks, _green
 from ._coefficients import half_coefficients_scalar
-from ._supports import support_receptance_scalar
 from ._transfer import default_transfer_nodes, offset_coefficients_scalar
-from ._velocity import CORRECTION_NODES, moving_coefficients_scalar, moving_offset_coefficients_scalar, transform_scalar
+from ._velocity import CORRECTION_NODES, moving_coefficients_scalar, moving_offset_coefficients_scalar
 
-__all__ = ["coefficient_tensor", "solve_train", "train_ballast_harmonics", "pairs"]
+__all__ = ["coefficient_tensor", "train_system", "pairs"]
 
 
 def pairs(n_wheels: int, symmetric: bool):
@@ -83,35 +81,3 @@ def train_system(track, train, speed, n_harmonics: int, low_velocity: bool = Tru
     static = tensor[:, :, n, 2 * n - n : 2 * n + n + 1]  # a^(ij)_m(0), m = -N..N: (W, W, 2N+1)
     b = -jnp.einsum("j,ijm->im", train.static_load + 0j, static).reshape(-1)
     return amat, b, d
-
-
-def solve_train(track, train, speed, n_harmonics: int, low_velocity: bool = True, n_kappa: int = 0, n_nodes: int = 0):
-    """``x[i, N + m]`` [m]: the rail displacement harmonics at every wheel (T17)."""
-    n = n_harmonics
-    amat, b, d = train_system(track, train, speed, n, low_velocity, n_kappa, n_nodes)
-    x = jnp.linalg.solve(jnp.eye(amat.shape[0], dtype=amat.dtype) - amat, b)
-    return x.reshape(train.n_wheels, 2 * n + 1), amat, d
-
-
-def train_ballast_harmonics(track, train, speed, x, n_harmonics: int, p_max: int = 1, harmonics=None):
-    """``B_p`` [N] for p = 0..p_max (or the given ``harmonics``): the force of all sleepers on the ballast under every wheel,
-    summed coherently (T18: wheel j at ``vt - p_j`` is wheel 0 delayed by ``p_j / v``)."""
-    n = n_harmonics
-    l = track.sleeper_spacing
-    w1 = 2.0 * jnp.pi * speed / l
-    m = np.arange(-n, n + 1)
-    d = jax.vmap(train.dynamic_stiffness, out_axes=1)(w1 * m)
-    forces = (-d * x).at[:, n].set(-train.static_load + 0j)  # F^(j)_n, (W, 2N+1)
-    k_n = 2.0 * jnp.pi * m / l
-    p = jnp.asarray(train.positions, dtype=jnp.float64)
-
-    def harmonic(q):
-        omega = w1 * q
-        ops = _green.bay_operators(track, omega)
-        g_hat = jax.vmap(lambda kap: transform_scalar(track, ops, kap, 0.0))(k_n - 2.0 * jnp.pi * q / l)
-        delay = jnp.exp(1j * (2.0 * jnp.pi * q / l - k_n)[None, :] * p[:, None])  # e^{i (k_q - k_n) p_j}
-        bed = track.ballast_stiffness - 1j * omega * track.ballast_damping
-        transmissibility = bed / (bed - track.sleeper_mass_per_length * omega**2)
-        return transmissibility / (l * support_receptance_scalar(track, omega)) * jnp.sum(forces * delay * g_hat[None, :])
-
-    return jnp.stack([harmonic(q) for q in (range(p_max + 1) if harmonics is None else harmonics)])
