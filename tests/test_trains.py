@@ -217,3 +217,16 @@ def test_moving_transfer_coefficients_limits():
     fast = c[1]
     assert np.max(np.abs(slow - low)) < 1e-3 * np.max(np.abs(fast - low))  # O(v): 0.05 / 40 of the effect
     assert np.max(np.abs(fast - low)) > 1e-3 * np.max(np.abs(low))  # the speed matters at 40 m/s
+
+
+def test_static_deflection_of_a_train_against_the_lattice_method():
+    """One wheel through the Floquet Green's function at 8 positions in the bay (superposition
+    path) against the exact-static-stiffness lattice sum of the one-wheel method (independent):
+    the maximum is at mid-span, so they agree to rounding; uncoupled axles add nothing."""
+    from railvib_jax import static_deflection
+
+    for track in (TABLE1, SOFT):
+        one = float(static_deflection(track, 100e3))
+        assert abs(float(static_deflection(track, vehicles.single(WHEEL))) / one - 1) < 1e-12
+        far = vehicles.Train((WHEEL, WHEEL), np.array([0.0, 100.0]))
+        assert abs(float(static_deflection(track, far)) / one - 1) < 1e-12
