@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import jax.numpy as jnp
 
-__all__ = ["solve_conjugate_linear"]
+__all__ = ["solve_conjugate_linear", "solve_pivoted"]
 
 
 def _compose(f, g):
@@ -62,3 +62,37 @@ def solve_conjugate_linear(direct, mirrored, rhs):
             acc = acc - _apply((alpha[i, j], beta[i, j]), x[j])
         x[i] = _apply(_inverse((alpha[i, i], beta[i, i])), acc)
     return jnp.stack(x)
+
+
+def solve_pivoted(matrix, rhs):
+    """Solve ``matrix @ x = rhs`` for one small dense complex system (n, n), (n,).
+
+    Gaussian elimination with partial pivoting (the row of largest modulus in each column, as
+    LAPACK's ``getrf``), written as two ``fori_loop``\\ s of masked whole-matrix updates: a
+    program of a few dozen operations whatever n is, with no library call (so it compiles in
+    well under a second, batches under ``vmap``, differentiates in reverse mode, and the
+    compiled program can be serialized; LAPACK's custom call cannot be reloaded).  Used for a
+    train's coupled system (T17), whose wheel-to-wheel blocks rule out the unpivoted
+    elimination above.
+    """
+    import jax
+
+    n = rhs.shape[-1]
+    rows = jnp.arange(n)
+
+    def eliminate(k, state):
+        a, b = state
+        col = jnp.where(rows >= k, jnp.abs(a[:, k]), -1.0)
+        p = jnp.argmax(col)
+        swap = jnp.where(rows == k, p, jnp.where(rows == p, k, rows))  # exchange rows k and p
+        a, b = a[swap], b[swap]
+        factor = jnp.where(rows > k, a[:, k] / a[k, k], 0.0)
+        return a - factor[:, None] * a[k][None, :], b - factor * b[k]
+
+    a, b = jax.lax.fori_loop(0, n - 1, eliminate, (matrix, rhs))
+
+    def substitute(j, x):
+        i = n - 1 - j
+        return x.at[i].set((b[i] - jnp.dot(a[i], x)) / a[i, i])  # x[i] is still 0 here
+
+    return jax.lax.fori_loop(0, n, substitute, jnp.zeros_like(b))

@@ -204,7 +204,7 @@ def _solve_train(track, train, speed, n, solver, low_velocity, diagnostics, max_
     amat, b, d = train_system(track, train, speed, n, low_velocity, n_kappa)
     x, *rest = _diagnose_and_iterate(amat, b, solver, diagnostics, max_iterations, tolerance)
     if x is None:
-        x = jnp.linalg.solve(jnp.eye(amat.shape[0], dtype=amat.dtype) - amat, b)
+        x = la.solve_pivoted(jnp.eye(amat.shape[0], dtype=amat.dtype) - amat, b)
     x = x.reshape(train.n_wheels, 2 * n + 1)
     return _response(x, d[:, n + 1 :], train.contact_compliance[:, None], w1, n, *rest)
 

@@ -7,9 +7,9 @@ so eq. 15 of the seed becomes
 
     x^(i)_m = - sum_j sum_n a^(ij)_{m-n}(W_n) D_j(W_n) x^(j)_n  -  sum_j P_j a^(ij)_m(0),   (T17)
 
-a system of size W (2N + 1), solved directly (LAPACK's pivoted LU: the wheel-to-wheel blocks
-are not small on soft track, so the unpivoted conjugate-linear elimination of the one-wheel
-solver is not used).
+a system of size W (2N + 1), solved directly by Gaussian elimination with partial pivoting
+(:func:`railvib_jax._linalg.solve_pivoted`: the wheel-to-wheel blocks are not small on soft
+track, so the unpivoted conjugate-linear elimination of the one-wheel solver is not used).
 """
 
 from __future__ import annotations

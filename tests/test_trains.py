@@ -230,3 +230,24 @@ def test_static_deflection_of_a_train_against_the_lattice_method():
         assert abs(float(static_deflection(track, vehicles.single(WHEEL))) / one - 1) < 1e-12
         far = vehicles.Train((WHEEL, WHEEL), np.array([0.0, 100.0]))
         assert abs(float(static_deflection(track, far)) / one - 1) < 1e-12
+
+
+@pytest.mark.parametrize("n", [1, 2, 9, 18, 36])
+def test_pivoted_elimination_against_lapack(n):
+    """The train's solver (partial pivoting in two loops) against LAPACK's LU (numpy), on random
+    complex systems whose first pivot is 1e-14 (fails without the row exchanges), under vmap; and
+    its reverse gradient against central differences (step 1e-6: truncation ~1e-12 relative)."""
+    from railvib_jax._linalg import solve_pivoted
+
+    rng = np.random.default_rng(n)
+    a = rng.normal(size=(3, n, n)) + 1j * rng.normal(size=(3, n, n))
+    a[:, 0, 0] = 1e-14
+    b = rng.normal(size=(3, n)) + 1j * rng.normal(size=(3, n))
+    want = np.linalg.solve(a, b[..., None])[..., 0]
+    got = np.asarray(jax.jit(jax.vmap(solve_pivoted))(jnp.asarray(a), jnp.asarray(b)))
+    # Backward error of pivoted LU: ~ n eps cond(A); these random systems have cond < 1e4.
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-10 * np.max(np.abs(want)))
+
+    f = lambda s: jnp.sum(jnp.abs(solve_pivoted(jnp.asarray(a[0]) + s * jnp.eye(n), jnp.asarray(b[0]))) ** 2)  # noqa: E731
+    fd = (f(0.3 + 1e-6) - f(0.3 - 1e-6)) / 2e-6
+    np.testing.assert_allclose(float(jax.grad(f)(0.3)), float(fd), rtol=1e-6)
