@@ -9,7 +9,8 @@ from . import roughness, tracks, vehicles
 from ._ballast import ballast_force
 from ._checks import max_frequency
 from ._coefficients import default_nodes, receptance_coefficients
-from ._design import rolling_noise_proxy, static_deflection
+from ._design import StaticResponse, rolling_noise_proxy, static_deflection, static_response
+from ._supports import ELASTOMER_TRANSITION_HZ, bed_impedance, zener_factor
 from ._green import FloquetWaves
 from ._parametric import DEFAULT_HARMONICS, ParametricResponse, parametric_response, sleeper_passing_amplitude
 from ._bands import BandLevels, band_level, band_levels, check_band_level_inputs, third_octave_bands
@@ -77,6 +78,11 @@ __all__ = [
     "pinned_pinned_frequency",
     "max_frequency",
     "static_deflection",
+    "static_response",
+    "StaticResponse",
+    "bed_impedance",
+    "zener_factor",
+    "ELASTOMER_TRANSITION_HZ",
     "rolling_noise_proxy",
 ]
 

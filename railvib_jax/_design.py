@@ -15,6 +15,8 @@ concrete (railvib_jax._checks).
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -23,7 +25,7 @@ from . import _checks
 from ._receptance import decay_rate, support_receptance
 from .vehicles import Train
 
-__all__ = ["static_deflection", "rolling_noise_proxy", "NOISE_BANDS_HZ"]
+__all__ = ["static_deflection", "static_response", "StaticResponse", "rolling_noise_proxy", "NOISE_BANDS_HZ"]
 
 #: Third-octave band centres [Hz] of the rolling-noise proxy: 250-2000 Hz, where the rail's
 #: radiation dominates rolling noise (D. J. Thompson, *Railway Noise and Vibration*, 2009;
@@ -67,25 +69,107 @@ def _static_deflection(track, load):
 TRAIN_DEFLECTION_POINTS = np.arange(8) / 8.0
 
 
+class StaticResponse(NamedTuple):
+    """The static quantities a track engineer checks, under all the train's static loads
+    together (:func:`static_response`; SI units, each the largest along the train).
+
+    Attributes:
+        deflection: rail deflection under a wheel [m].
+        rail_seat_load: force through a rail pad into a sleeper [N].
+        pad_compression: static compression of that pad, rail-seat load / static pad
+            stiffness ``K_p / r_p`` [m].
+        ballast_pressure: mean pressure under the sleeper, ``2 x rail-seat load / A_b``
+            (both rail seats of a sleeper loaded alike by the wheelsets) [Pa].
+        rail_moment: sagging bending moment of the rail under a wheel, ``-EI w''`` [N m]
+            (rail-foot tension: divide by the foot's section modulus).
+    """
+
+    deflection: jax.Array
+    rail_seat_load: jax.Array
+    pad_compression: jax.Array
+    ballast_pressure: jax.Array
+    rail_moment: jax.Array
+
+
+#: Sleepers around each wheel at which the rail-seat load is evaluated (bay offsets from the
+#: wheel's own bay): the largest load is on the sleepers next to a wheel.
+_SEAT_OFFSETS = np.arange(-2, 4)
+
+
 @jax.jit
-def _train_static_deflection(track, train):
-    """Largest static rail deflection under any wheel of a train, all loads together [m]
-    (superposition: ``w_i = sum_j P_j G_0(x_i | x_j)``), over the positions of each wheel in
-    its bay in :data:`TRAIN_DEFLECTION_POINTS`."""
+def _train_static_response(track, train):
+    """:class:`StaticResponse` by superposition of the static Green's function (T21): every
+    wheel at the positions :data:`TRAIN_DEFLECTION_POINTS` of its bay, all loads together."""
     from ._green import bay_operators, green_from_operators
 
     l = track.sleeper_spacing
     ops = bay_operators(track, 0.0)
     p = jnp.asarray(train.positions, dtype=jnp.float64)
     loads = train.static_load
+    seat_stiffness = 1.0 / support_receptance(track, 0.0).real  # static support stiffness [N/m]
 
-    def under(i, t):  # wheel i at fraction t of its bay: s - p_i = t l
-        s = p[i] + t * l
-        g = jax.vmap(lambda pj: green_from_operators(ops, l, s - p[i], s - pj))(p)
+    def deflection_at(x, s, derivative=0):  # rail at x with the train at s (wheel j at s - p_j)
+        g = jax.vmap(lambda pj: green_from_operators(ops, l, x, s - pj, derivative))(p)
         return jnp.sum(loads * g.real)
 
-    values = jax.vmap(lambda i: jax.vmap(lambda t: under(i, t))(jnp.asarray(TRAIN_DEFLECTION_POINTS)))(jnp.arange(train.n_wheels))
-    return jnp.max(values)
+    def at(i, t):  # wheel i at fraction t of its bay: s - p_i = t l
+        s = p[i] + t * l
+        under = deflection_at(s - p[i], s)
+        moment = -track.rail_bending_stiffness * deflection_at(s - p[i], s, 2)
+        seats = (jnp.floor((s - p[:, None]) / l) + _SEAT_OFFSETS[None, :]).reshape(-1) * l
+        seat_load = jnp.max(seat_stiffness * jax.vmap(lambda x: deflection_at(x, s))(seats))
+        return under, moment, seat_load
+
+    t = jnp.asarray(TRAIN_DEFLECTION_POINTS)
+    under, moment, seat = jax.vmap(lambda i: jax.vmap(lambda ti: at(i, ti))(t))(jnp.arange(train.n_wheels))
+    seat = jnp.max(seat)
+    return StaticResponse(
+        deflection=jnp.max(under),
+        rail_seat_load=seat,
+        pad_compression=seat / track.pad_static_stiffness,
+        ballast_pressure=2.0 * seat / track.sleeper_bearing_area,
+        rail_moment=jnp.max(moment),
+    )
+
+
+@jax.jit
+def _train_static_deflection(track, train):
+    """Largest static rail deflection under any wheel of a train, all loads together [m]
+    (superposition: ``w_i = sum_j P_j G_0(x_i | x_j)``), over the positions of each wheel in
+    its bay in :data:`TRAIN_DEFLECTION_POINTS`."""
+    return _train_static_response(track, train).deflection
+
+
+def static_response(track, train) -> StaticResponse:
+    """Static deflection, rail-seat load, pad compression, ballast pressure and rail bending
+    moment under a train (or one wheel) [SI; :class:`StaticResponse`].
+
+    All from the static Green's function of the periodic track (``omega = 0``: static pad
+    and under-sleeper-pad stiffnesses, T19-T21) by superposition over the wheels, each wheel
+    at 8 positions in its bay (:data:`TRAIN_DEFLECTION_POINTS`): the rail deflection and
+    the bending moment ``-EI w''`` under every wheel (exact: the receiver derivative of the
+    Green's function), and the rail-seat load ``K_s w(n l)`` (``K_s = 1 / alpha_s(0)``, the
+    static support stiffness) on the six sleepers around every wheel.  Pure; ``jit``,
+    ``vmap`` over tracks and ``grad`` compose (the maxima are subgradients).
+
+    Args:
+        track: the track (unbatched; ``jax.vmap`` over stacked tracks).
+        train: a :class:`~railvib_jax.vehicles.Train`, or one wheel (a vehicle model: its
+            static load at one position).
+
+    Example:
+        >>> import jax; jax.config.update("jax_enable_x64", True)
+        >>> from railvib_jax import static_response, tracks, vehicles
+        >>> r = static_response(tracks.design(), vehicles.bogie(vehicles.seed_wheel()))
+        >>> round(float(r.rail_seat_load) / 1e3, 1), round(float(r.rail_moment) / 1e3, 1)  # [kN], [kN m]
+        (51.3, 17.1)
+    """
+    name = "static_response"
+    _checks.check_track(name, track)
+    _checks.check_vehicle(name, train)
+    if not isinstance(train, Train):
+        train = Train((train,), np.zeros(1))
+    return _train_static_response(track, train)
 
 
 def static_deflection(track, load):

@@ -36,7 +36,7 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-from ._beam import krylov, matrix_from_krylov
+from ._beam import krylov, krylov_rows, matrix_from_krylov
 from ._supports import hysteretic, support_receptance_scalar
 
 __all__ = ["FloquetWaves", "OneBay", "one_bay", "decaying_projector", "matmul", "bay_operators", "green_scalar", "green_from_operators", "point_receptance_scalar", "LIMITING_LOSS"]
@@ -184,8 +184,11 @@ def green_scalar(track, x, x0, omega):
     return green_from_operators(bay_operators(track, omega), track.sleeper_spacing, x, x0)
 
 
-def green_from_operators(ops: BayOperators, l, x, x0):
-    """``G_w(x|x0)`` [m/N] from precomputed bay operators (scalar ``x``, ``x0`` [m])."""
+def green_from_operators(ops: BayOperators, l, x, x0, derivative: int = 0):
+    """``G_w(x|x0)`` [m/N] from precomputed bay operators (scalar ``x``, ``x0`` [m]); with
+    ``derivative = d`` (0-3, static) its d-th derivative in the receiver position ``x``
+    [m/N/m^d]: row d of ``Phi(y)`` in place of row 0 (``Phi`` maps the state
+    ``(w, w', w'', w''')``), so the bending moment ``-EI* d^2 G / dx^2`` is exact too."""
     n0, x0r = reduce_to_bay(x0, l)
     xs = x - n0 * l  # source moved into bay 0 (the track is periodic)
     nx, y = reduce_to_bay(xs, l)
@@ -197,7 +200,13 @@ def green_from_operators(ops: BayOperators, l, x, x0):
         jnp.einsum("j,jab->ab", powers, ops.decaying),
         -jnp.einsum("j,jab->ab", powers, ops.growing),
     )
-    return _row0(ops.lam, y) @ mat @ _col3_of_inverse(ops.lam, x0r) / ops.bending
+    row = _row0(ops.lam, y) if derivative == 0 else _row(ops.lam, y, derivative)
+    return row @ mat @ _col3_of_inverse(ops.lam, x0r) / ops.bending
+
+
+def _row(lam, y, d):
+    s, t, u, v = krylov(lam, y)
+    return jnp.stack(jnp.broadcast_arrays(*krylov_rows(lam, s, t, u, v)[d]))
 
 
 def point_receptance_scalar(ops: BayOperators, x):

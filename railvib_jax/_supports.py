@@ -11,7 +11,7 @@ import abc
 
 import jax.numpy as jnp
 
-__all__ = ["SleeperModel", "SLEEPER_MODELS", "pad_dynamic_stiffness", "sleeper_receptance", "support_receptance_scalar", "hysteretic"]
+__all__ = ["SleeperModel", "SLEEPER_MODELS", "ELASTOMER_TRANSITION_HZ", "zener_factor", "bed_impedance", "pad_dynamic_stiffness", "sleeper_receptance", "support_receptance_scalar", "hysteretic"]
 
 
 def hysteretic(stiffness, loss_factor, omega):
@@ -19,14 +19,51 @@ def hysteretic(stiffness, loss_factor, omega):
     return stiffness * (1.0 - 1j * loss_factor * jnp.sign(omega))
 
 
+#: Frequency [Hz] of the elastomers' transition from static to dynamic stiffness (rail pads and
+#: under-sleeper pads, T19): the Zener relaxation time is ``1 / (2 pi f_t)``.  At 1 Hz the stiffness
+#: is within 0.3 % of the dynamic value from 10 Hz up for every ratio <= 4 (EN 13146-9 measures the
+#: low-frequency dynamic stiffness at 5-20 Hz), and static means omega = 0 exactly.
+ELASTOMER_TRANSITION_HZ = 1.0
+
+
+def zener_factor(ratio, omega):
+    """``K(w) / K_static`` of a standard linear solid whose stiffness rises from 1 (w = 0) to
+    ``ratio`` (w -> inf): ``1 + (ratio - 1) z / (1 + z)``, ``z = -i w tau`` (exp(-i w t)
+    convention: the loss is the negative imaginary part), ``tau = 1 / (2 pi f_t)`` (T19).
+    Exactly 1 for ``ratio = 1``."""
+    z = -1j * omega / (2.0 * jnp.pi * ELASTOMER_TRANSITION_HZ)
+    return 1.0 + (ratio - 1.0) * z / (1.0 + z)
+
+
 def pad_dynamic_stiffness(track, omega):
-    """Rail pad ``K_p (1 - i eta_p sign w) - i w c_p`` [N/m]."""
-    return hysteretic(track.pad_stiffness, track.pad_loss_factor, omega) - 1j * omega * track.pad_damping
+    """Rail pad ``K_s Z(w) (1 - i eta_p sign w) - i w c_p`` [N/m] (T19): static stiffness
+    ``K_s = K_p / r_p`` rising to ``K_p`` (``Z`` the Zener factor); ``K_p`` itself for r_p = 1."""
+    static = track.pad_stiffness / track.pad_dynamic_ratio
+    return hysteretic(static * zener_factor(track.pad_dynamic_ratio, omega), track.pad_loss_factor, omega) - 1j * omega * track.pad_damping
 
 
-def _bed_impedance(track, omega):
-    """Ballast bed impedance per metre of sleeper ``k_b - i w c_b`` [N/m^2]."""
-    return track.ballast_stiffness - 1j * omega * track.ballast_damping
+def bed_impedance(track, omega):
+    """Dynamic stiffness of everything under the sleeper, per metre of sleeper [N/m^2] (T20).
+
+    The ballast ``k_b - i w c_b`` in series with the under-sleeper pad above it (static
+    compliance ``c_u``, Zener ratio ``r_u``, loss ``eta_u``) and, below it, the ballast mass
+    ``m_m`` on the subgrade (compliance ``c_f``, loss ``eta_f``):
+
+        1 / K_bed = C_u(w) + 1 / (k_b - i w c_b) + C_f(w) / (1 - m_m w^2 C_f(w)),
+        C_u = c_u / (Z_u (1 - i eta_u sign w)),   C_f = c_f / (1 - i eta_f sign w).
+
+    Written as ``k / (1 + k (C_u + C_below))``, so with ``c_u = c_f = 0`` it is the ballast
+    alone, exactly.
+    """
+    ballast = track.ballast_stiffness - 1j * omega * track.ballast_damping
+    sign = jnp.sign(omega)
+    usp = track.usp_compliance / (zener_factor(track.usp_dynamic_ratio, omega) * (1.0 - 1j * track.usp_loss_factor * sign))
+    ground = track.subgrade_compliance / (1.0 - 1j * track.subgrade_loss_factor * sign)
+    below = ground / (1.0 - track.ballast_mass_per_length * omega**2 * ground)
+    return ballast / (1.0 + ballast * (usp + below))
+
+
+_bed_impedance = bed_impedance
 
 
 def _beam_sleeper(track, omega):

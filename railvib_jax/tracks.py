@@ -60,6 +60,14 @@ _RULES: dict[str, tuple[str, float, bool, float, bool]] = {
     "rail_seat": ("m", -math.inf, False, math.inf, False),  # checked against sleeper_length below
     "ballast_stiffness": ("N/m^2", 0.0, False, math.inf, False),
     "ballast_damping": ("N s/m^2", 0.0, True, math.inf, False),
+    "pad_dynamic_ratio": ("-", 1.0, True, 10.0, True),
+    "sleeper_bearing_area": ("m^2", 0.0, False, math.inf, False),
+    "usp_compliance": ("m^2/N", 0.0, True, math.inf, False),
+    "usp_loss_factor": ("-", 0.0, True, 1.0, True),
+    "usp_dynamic_ratio": ("-", 1.0, True, 10.0, True),
+    "ballast_mass_per_length": ("kg/m", 0.0, True, math.inf, False),
+    "subgrade_compliance": ("m^2/N", 0.0, True, math.inf, False),
+    "subgrade_loss_factor": ("-", 0.0, True, 1.0, True),
 }
 
 
@@ -83,7 +91,8 @@ class Track:
         rail_second_moment: I [m^4].
         rail_mass_per_length: m [kg/m].
         sleeper_spacing: l [m]; supports at x = n l.
-        pad_stiffness: K_p [N/m].
+        pad_stiffness: K_p [N/m], the pad's dynamic stiffness (what the vibration sees, above
+            the elastomer transition; docs/theory.md section 11).
         pad_loss_factor: eta_p [-].
         pad_damping: viscous c_p [N s/m] in parallel with the pad spring.
         sleeper_length: L_s [m].
@@ -93,6 +102,21 @@ class Track:
         rail_seat: z0 [m], rail seat measured from the sleeper centre, |z0| <= L_s/2.
         ballast_stiffness: k_b [N/m^2], Winkler bed stiffness per metre of sleeper.
         ballast_damping: c_b [N s/m^2], bed viscous damping per metre of sleeper.
+        pad_dynamic_ratio: r_p >= 1 [-], dynamic / static pad stiffness: the static stiffness
+            (static deflection, rail-seat load, pad compression) is ``K_p / r_p``, and the
+            stiffness rises to ``K_p`` through a standard-linear-solid (Zener) transition at
+            :data:`railvib_jax.ELASTOMER_TRANSITION_HZ` (T19).  1 (default): one stiffness.
+        sleeper_bearing_area: A_b [m^2], the sleeper's area on the ballast (ballast pressure).
+        usp_compliance: 1 / k_u [m^2/N], static compliance of an under-sleeper pad per metre
+            of sleeper (k_u = bedding modulus [N/m^3] x bearing area / sleeper length); 0
+            (default): no pad.  In series with the ballast (T20).
+        usp_loss_factor: eta_u [-] of the under-sleeper pad.
+        usp_dynamic_ratio: r_u >= 1 [-], its dynamic / static stiffness (Zener, as the pad).
+        ballast_mass_per_length: m_m [kg/m] per metre of sleeper: the ballast mass of the
+            three-layer track model, between the ballast spring and the subgrade (T20).
+        subgrade_compliance: 1 / k_f [m^2/N], subgrade compliance per metre of sleeper under
+            the ballast mass; 0 (default): no ballast-mass layer (rigid ground under the bed).
+        subgrade_loss_factor: eta_f [-] of the subgrade.
         sleeper_model: "beam" (free-free Euler beam on the bed), "rigid" (heave
             and roll) or "mass" (heave only). Static.
         sleeper_loading: "one-rail" (point receptance at z0) or "both-rails"
@@ -114,6 +138,14 @@ class Track:
     rail_seat: Any = -0.75
     ballast_stiffness: Any = 60e6
     ballast_damping: Any = 60e3
+    pad_dynamic_ratio: Any = 1.0
+    sleeper_bearing_area: Any = 0.75
+    usp_compliance: Any = 0.0
+    usp_loss_factor: Any = 0.1
+    usp_dynamic_ratio: Any = 1.0
+    ballast_mass_per_length: Any = 0.0
+    subgrade_compliance: Any = 0.0
+    subgrade_loss_factor: Any = 0.1
     sleeper_model: str = "beam"
     sleeper_loading: str = "one-rail"
 
@@ -125,6 +157,11 @@ class Track:
     def rail_bending_stiffness(self):
         """E I [N m^2]."""
         return self.rail_youngs_modulus * self.rail_second_moment
+
+    @property
+    def pad_static_stiffness(self):
+        """K_p / r_p [N/m]: the pad's static stiffness."""
+        return self.pad_stiffness / self.pad_dynamic_ratio
 
     @property
     def sleeper_mass(self):

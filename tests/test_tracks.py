@@ -27,7 +27,8 @@ def test_replace_and_fields_contract():
         "rail_youngs_modulus", "rail_loss_factor", "rail_second_moment", "rail_mass_per_length",
         "sleeper_spacing", "pad_stiffness", "pad_loss_factor", "pad_damping", "sleeper_length",
         "sleeper_mass_per_length", "sleeper_bending_stiffness", "sleeper_loss_factor", "rail_seat",
-        "ballast_stiffness", "ballast_damping",
+        "ballast_stiffness", "ballast_damping", "pad_dynamic_ratio", "sleeper_bearing_area", "usp_compliance",
+        "usp_loss_factor", "usp_dynamic_ratio", "ballast_mass_per_length", "subgrade_compliance", "subgrade_loss_factor",
     }
     assert set(FLOAT_FIELDS) == expected
     assert len(jax.tree_util.tree_leaves(t)) == len(expected)
