@@ -173,6 +173,59 @@ def _table(report) -> str:
     return "\n".join(lines)
 
 
+def _ranking_table(report) -> str:
+    obj = report["objective"]
+    lines = [f"site: bed modulus {report['site']['bed_modulus_N_per_m3'] / 1e9:g} N/mm^3, scenarios x{', x'.join(f'{e:g}' for e in report['site']['scenarios'])}"]
+    lines.append(f"objective: {obj['aggregation']} of the {obj['description']} over {obj['robust_over']} [{obj['unit']}]")
+    base = report["baseline"]
+    lines.append(f"baseline   {base['construction']['label']}: {base['objective_db']:.2f} dB, cost {base['construction']['cost_per_km']:.0f}/km")
+    for t in report["ranking"]:
+        c = t["construction"]
+        binds = [x["name"] for x in t["constraints"] if x["binds"]]
+        lines.append(f"rank {t['rank']}     {c['label']}: {t['objective_db']:.2f} dB (reduction {t['reduction_db']:.2f} dB), cost {c['cost_per_km']:.0f}/km"
+                     + (f"; binding: {', '.join(binds)}" if binds else "; no constraint binds"))
+        if t["differs_from_first"]:
+            lines.append(f"           differs from rank 1: {t['differs_from_first']}")
+    rec = report["recommendation"]
+    lines.append("constraints of rank 1 (worst site scenario / limit):")
+    for x in rec["constraints"]:
+        if x["name"] == "spacing_bounds":
+            lines.append(f"  {'sleeper spacing':<17} {x['value']:>12.2f} in [{x['limit'][0]:g}, {x['limit'][1]:g}] m     {('at the ' + x['at'] + ' bound') if x['binds'] else ''}")
+            continue
+        limit = "none" if x["limit"] is None else f"{x['limit']:.4g}"
+        lines.append(f"  {x['name']:<17} {x['value']:>12.4g} / {limit:<10} {x['unit']:<16}{'binds' if x['binds'] else ''}")
+    m = report["metrics"]
+    lines.append("max over speeds, per scenario (baseline -> recommended):")
+    for name, v in m.items():
+        pairs = ", ".join(f"{b:.1f}->{r:.1f}" for b, r in zip(v["max_over_speeds_baseline_db"], v["max_over_speeds_recommended_db"]))
+        lines.append(f"  {name:<14} [{v['unit']}]: {pairs}")
+    return "\n".join(lines)
+
+
+def _construction(args, vehicle, speeds, weights, load_scale) -> int:
+    from .cli_optimise import construction_inputs
+    from .recommend import run_recommendation
+
+    inputs = construction_inputs(args, vehicle, speeds)
+    if args.starts != 4 or args.steps != 150:
+        raise ValueError("--starts and --steps apply to field mode (--vary)")
+    out = pathlib.Path(args.out)
+    print(f"recommending a construction over {speeds.size} speeds {speeds.min() * 3.6:g}-{speeds.max() * 3.6:g} km/h, "
+          f"{len(inputs['combos'])} catalogue combinations, {len(inputs['site'].scenarios)} site scenarios", file=sys.stderr, flush=True)
+    report = run_recommendation(
+        inputs["catalogue"], inputs["site"], inputs["baseline"], vehicle, speeds, out, limits=inputs["limits"], combos=inputs["combos"],
+        excluded=inputs["excluded"], objective=args.objective, aggregation=args.aggregate, weights=weights, load_scale=load_scale,
+        spacing_bounds=inputs["spacing_bounds"], top_k=inputs["top_k"], vehicles=inputs["vehicles"], pareto=args.pareto > 0,
+        progress=lambda m: print(f"  {m}", file=sys.stderr, flush=True),
+    )
+    if args.json:
+        print(json.dumps(report, indent=2, default=lambda v: None))
+    else:
+        print(_ranking_table(report))
+        print(f"wrote {', '.join(report['files'])} to {args.out}/")
+    return 0
+
+
 def _optimise(args) -> int:
     from .cli_optimise import build_vehicle, parse_bounds, parse_speeds, read_traffic
     from .problem import design_load, make_problem
@@ -201,6 +254,8 @@ def _optimise(args) -> int:
     out = pathlib.Path(args.out)
     if out.exists() and not out.is_dir():
         raise ValueError(f"--out {str(out)!r} exists and is not a folder")
+    if args.vary is None:
+        return _construction(args, vehicle, speeds, weights, load_scale)
     variables = tuple(v.strip() for v in args.vary.split(",") if v.strip())
     problem = make_problem(
         base,

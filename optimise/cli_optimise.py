@@ -4,6 +4,7 @@ before any work; messages name the flags)."""
 from __future__ import annotations
 
 import csv
+import dataclasses
 import math
 import pathlib
 
@@ -212,12 +213,34 @@ def add_sweep_parser(sub, parents=()):
 def add_optimise_parser(sub, parents=()):
     p = sub.add_parser("optimise", help="recommend a track construction for a line's speeds (the main job)", parents=list(parents))
     add_common_arguments(p, "50:250:5")
-    p.add_argument("--vary", default=",".join(DEFAULT_VARIABLES), help=f"design variables, comma-separated Track fields (default {','.join(DEFAULT_VARIABLES)})")
-    p.add_argument("--bounds", action="append", help="FIELD=LOW:HIGH in SI units (repeatable, or comma-separated)")
-    p.add_argument("--max-deflection", type=float, default=2.0, help="static rail deflection limit under the design load [mm] (default 2)")
+    g = p.add_argument_group("construction (the default mode): the site, the catalogues, the constraints")
+    g.add_argument("--bed-modulus", type=float, default=0.2, help="site: nominal bedding modulus of ballast and subgrade under the sleepers [N/mm^3] (default 0.2: the seed's 60 MN/m^2 under a 0.3 m wide sleeper)")
+    g.add_argument("--site-scenarios", default="0.5,1,2", help="site: multipliers of the bed modulus covering its uncertainty (default 0.5,1,2)")
+    g.add_argument("--bed-damping-time", type=float, default=1.0, help="site: bed damping / bed stiffness [ms] (default 1, the seed's)")
+    g.add_argument("--catalogue", default=None, help="folder with rails.toml, pads.toml, sleepers.toml and/or usps.toml replacing the shipped ones")
+    g.add_argument("--rails", default=None, help="comma-separated rail sections to choose from (default: all in the catalogue rated for the top speed)")
+    g.add_argument("--pads", default=None, help="comma-separated rail pads to choose from (default: all)")
+    g.add_argument("--sleepers", default=None, help="comma-separated sleepers to choose from (default: all rated for the top speed)")
+    g.add_argument("--usps", default=None, help="comma-separated under-sleeper pads to choose from, 'none' for none (default: all and none)")
+    g.add_argument("--baseline", default="54E1,stiff-eva,B70,none,0.65", help="the existing or reference construction RAIL,PAD,SLEEPER,USP,SPACING_m (default 54E1,stiff-eva,B70,none,0.65: close to the seed's Table 1)")
+    g.add_argument("--spacing", default="0.55:0.70", help="sleeper spacing range LOW:HIGH [m] (default 0.55:0.70: a crib wide enough to tamp, to a wide main-line spacing)")
+    g.add_argument("--top", type=int, default=3, help="constructions ranked in the report (default 3)")
+    g.add_argument("--wheel-mass-range", default=None, help="LOW:HIGH [kg]: also robust over unsprung masses (LOW, middle, HIGH)")
+    g.add_argument("--max-cost", type=float, default=None, help="cost per km limit [relative units of the catalogue] (default 1.25 x the baseline's)")
+    g.add_argument("--max-rail-seat-load", type=float, default=None, help="rail-seat load limit x dynamic factor [kN] (default: each sleeper's design load)")
+    g.add_argument("--max-pad-compression", type=float, default=None, help="pad compression limit x dynamic factor [mm] (default: each pad's)")
+    g.add_argument("--max-ballast-pressure", type=float, default=586.0, help="mean ballast pressure under a sleeper x dynamic factor [kPa] (default 586: AREMA's 85 psi)")
+    g.add_argument("--max-rail-stress", type=float, default=250.0, help="rail-foot bending stress x dynamic factor [MPa] (default 250)")
+    g.add_argument("--dynamic-factor", type=float, default=None, help="dynamic factor on static loads [-] (default: Eisenmann's at the top speed, very good track, 99.7 %%)")
+    g.add_argument("--noise-margin", type=float, default=0.0, help="rolling-noise proxy allowed above the baseline's [dB] (default 0)")
+    g.add_argument("--min-decay", default=None, help="CSV band_hz,min_decay_db_per_m: minimum track decay rate per third-octave band (default off)")
+    g = p.add_argument_group("field mode: --vary optimises Track fields continuously (research use)")
+    g.add_argument("--vary", default=None, help=f"design variables, comma-separated Track fields (e.g. {','.join(DEFAULT_VARIABLES)}); switches to field mode")
+    g.add_argument("--bounds", action="append", help="FIELD=LOW:HIGH in SI units (repeatable, or comma-separated; field mode)")
+    p.add_argument("--max-deflection", type=float, default=2.0, help="static rail deflection limit under the train [mm] (default 2)")
     p.add_argument("--aggregate", choices=list(AGGREGATIONS), default="smoothmax", help="over speeds: smoothmax (default, 1 dB temperature), energy mean, or traffic (needs --traffic)")
     p.add_argument("--traffic", default=None, help="CSV speed_km_per_h,share[,static_load_N]: speeds, weights and loads of the traffic mix")
-    p.add_argument("--pareto", type=int, default=0, help="also compute a vibration-vs-rolling-noise Pareto front with this many points (0: off)")
+    p.add_argument("--pareto", type=int, default=0, help="construction mode: any N > 0 writes the vibration-vs-cost front of the evaluated constructions; field mode: a vibration-vs-rolling-noise front with N points (0: off)")
     p.add_argument(
         "--noise",
         choices=list(NOISE_MODELS),
@@ -225,8 +248,158 @@ def add_optimise_parser(sub, parents=()):
         help="noise objective of --pareto: decay (1/decay-rate proxy, dB re 1 m/dB; default) or esd (rail energy at mid-span, "
         "excitation 700-1400 Hz, modulated contact force near f_pp at the top speed, dB re 1 nm^2 s; slower)",
     )
-    p.add_argument("--starts", type=int, default=4, help="optimiser starts in parallel (default 4)")
-    p.add_argument("--steps", type=int, default=150, help="maximum optimiser steps (default 150)")
-    p.add_argument("--out", default="railvib-out", help="output folder for report.json, levels.csv and plots (default railvib-out)")
+    p.add_argument("--starts", type=int, default=4, help="field mode: optimiser starts in parallel (default 4)")
+    p.add_argument("--steps", type=int, default=150, help="field mode: maximum optimiser steps (default 150)")
+    p.add_argument("--out", default="railvib-out", help="output folder for report.json, ranking.csv, levels.csv and plots (default railvib-out)")
     p.add_argument("--json", action="store_true", help="print report.json on stdout instead of the table")
     return p
+
+
+def _number_list(text, option, unit):
+    try:
+        values = [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise ValueError(f"{option} {text!r}: expected comma-separated numbers [{unit}]") from None
+    if not values or not all(math.isfinite(v) and v > 0 for v in values):
+        raise ValueError(f"{option} {text!r}: every value must be a finite number > 0 [{unit}]")
+    return values
+
+
+def _positive(option, value, unit, upper=math.inf):
+    if value is None:
+        return None
+    if not (math.isfinite(value) and 0 < value <= upper):
+        raise ValueError(f"{option} {value:g} {unit} must be in (0, {upper:g}] {unit}")
+    return value
+
+
+def read_min_decay(path: str):
+    """CSV ``band_hz,min_decay_db_per_m`` -> (bands [Hz], minima [dB/m])."""
+    p = pathlib.Path(path)
+    try:
+        with p.open(newline="", encoding="utf-8") as fh:
+            reader = csv.DictReader(fh)
+            if reader.fieldnames is None or not {"band_hz", "min_decay_db_per_m"} <= set(reader.fieldnames):
+                raise ValueError(f"--min-decay {path!r}: the CSV header must be band_hz,min_decay_db_per_m")
+            rows = list(reader)
+    except OSError as exc:
+        raise ValueError(f"--min-decay {path!r}: cannot read the file ({exc.strerror or exc})") from None
+    except UnicodeDecodeError:
+        raise ValueError(f"--min-decay {path!r}: not a text (UTF-8) CSV file") from None
+    try:
+        bands = np.array([float(r["band_hz"]) for r in rows])
+        minima = np.array([float(r["min_decay_db_per_m"]) for r in rows])
+    except (TypeError, ValueError):
+        raise ValueError(f"--min-decay {path!r}: every value must be a number") from None
+    if not rows or not np.all(np.isfinite(bands) & (bands > 0)) or not np.all(np.isfinite(minima) & (minima >= 0)) or bands.size > 64:
+        raise ValueError(f"--min-decay {path!r}: 1 to 64 rows with band_hz > 0 and min_decay_db_per_m >= 0, all finite")
+    return bands, minima
+
+
+def construction_inputs(args, vehicle, speeds):
+    """Everything ``railvib optimise`` needs in construction mode, validated (ValueError naming
+    the option): catalogue, site, baseline, combinations, limits, spacing bounds, vehicles."""
+    from railvib_jax import vehicles as rvv
+
+    from .catalogue import Construction, Site, combinations, cost_per_km, load_catalogue
+    from .construction import Limits, eisenmann_factor
+
+    for flag in ("bounds",):
+        if getattr(args, flag):
+            raise ValueError(f"--{flag} applies to field mode (--vary); in construction mode use --spacing and the catalogues")
+    catalogue = load_catalogue(args.catalogue)
+    scenarios = tuple(_number_list(args.site_scenarios, "--site-scenarios", "-"))
+    if len(scenarios) > 8:
+        raise ValueError(f"--site-scenarios {args.site_scenarios!r}: at most 8 scenarios")
+    bed = _positive("--bed-modulus", args.bed_modulus, "N/mm^3", 100.0)
+    damping = _positive("--bed-damping-time", args.bed_damping_time, "ms", 1e3)
+    site = Site(bed_modulus=bed * 1e9, damping_time=damping * 1e-3, scenarios=scenarios)
+    parts = args.baseline.split(",")
+    if len(parts) != 5:
+        raise ValueError(f"--baseline {args.baseline!r}: expected RAIL,PAD,SLEEPER,USP,SPACING_m, e.g. 54E1,stiff-eva,B70,none,0.65")
+    try:
+        spacing = float(parts[4])
+    except ValueError:
+        raise ValueError(f"--baseline {args.baseline!r}: SPACING must be a number [m]") from None
+    if not (math.isfinite(spacing) and 0.3 <= spacing <= 1.2):
+        raise ValueError(f"--baseline {args.baseline!r}: SPACING must be in [0.3, 1.2] m")
+    baseline = Construction(parts[0].strip(), parts[1].strip(), parts[2].strip(), parts[3].strip(), spacing)
+    for kind, name in (("rails", baseline.rail), ("pads", baseline.pad), ("sleepers", baseline.sleeper), ("usps", baseline.usp)):
+        if name not in catalogue.choices(kind):
+            raise ValueError(f"--baseline {args.baseline!r}: {name!r} is not among the catalogue's {kind} ({', '.join(catalogue.choices(kind))})")
+    try:
+        lo, hi = (float(v) for v in args.spacing.split(":"))
+    except ValueError:
+        raise ValueError(f"--spacing {args.spacing!r}: expected LOW:HIGH in m, e.g. 0.55:0.70") from None
+    if not (math.isfinite(lo) and math.isfinite(hi) and 0.3 <= lo <= hi <= 1.2):
+        raise ValueError(f"--spacing {args.spacing!r}: need 0.3 <= LOW <= HIGH <= 1.2 m")
+    if not 1 <= args.top <= 20:
+        raise ValueError(f"--top {args.top} must be in [1, 20]")
+    pick = lambda text: None if text is None else tuple(v.strip() for v in text.split(",") if v.strip())  # noqa: E731
+    top_kmh = float(np.max(speeds)) * 3.6
+    combos, excluded = combinations(catalogue, pick(args.rails), pick(args.pads), pick(args.sleepers), pick(args.usps), top_speed_kmh=top_kmh)
+    if len(combos) > 4096:
+        raise ValueError(f"the catalogue gives {len(combos)} combinations; at most 4096: restrict --rails/--pads/--sleepers/--usps")
+    _check_construction_range(catalogue, site, combos + [(baseline.rail, baseline.pad, baseline.sleeper, baseline.usp)], lo, baseline.spacing, float(np.max(speeds)))
+    phi = eisenmann_factor(top_kmh) if args.dynamic_factor is None else args.dynamic_factor
+    if not (math.isfinite(phi) and 1.0 <= phi <= 5.0):
+        raise ValueError(f"--dynamic-factor {phi:g} must be in [1, 5]")
+    if not (math.isfinite(args.noise_margin) and -20 <= args.noise_margin <= 20):
+        raise ValueError(f"--noise-margin {args.noise_margin:g} dB must be in [-20, 20] dB")
+    max_cost = _positive("--max-cost", args.max_cost, "(relative per km)", 1e12)
+    limits = Limits(
+        max_deflection=_positive("--max-deflection", args.max_deflection, "mm", 100.0) * 1e-3,
+        max_rail_seat_load=None if args.max_rail_seat_load is None else _positive("--max-rail-seat-load", args.max_rail_seat_load, "kN", 1e4) * 1e3,
+        max_pad_compression=None if args.max_pad_compression is None else _positive("--max-pad-compression", args.max_pad_compression, "mm", 100.0) * 1e-3,
+        max_ballast_pressure=_positive("--max-ballast-pressure", args.max_ballast_pressure, "kPa", 1e5) * 1e3,
+        max_rail_stress=_positive("--max-rail-stress", args.max_rail_stress, "MPa", 2e3) * 1e6,
+        noise_margin_db=float(args.noise_margin),
+        max_cost=1.25 * cost_per_km(catalogue, baseline) if max_cost is None else max_cost,
+        dynamic_factor=float(phi),
+        min_decay=None if args.min_decay is None else read_min_decay(args.min_decay),
+    )
+    variants = None
+    if args.wheel_mass_range is not None:
+        try:
+            m_lo, m_hi = (float(v) for v in args.wheel_mass_range.split(":"))
+        except ValueError:
+            raise ValueError(f"--wheel-mass-range {args.wheel_mass_range!r}: expected LOW:HIGH in kg, e.g. 500:1200") from None
+        if not (math.isfinite(m_lo) and math.isfinite(m_hi) and 0 < m_lo < m_hi <= 1e4):
+            raise ValueError(f"--wheel-mass-range {args.wheel_mass_range!r}: need 0 < LOW < HIGH <= 10000 kg")
+        train = vehicle if isinstance(vehicle, rvv.Train) else rvv.single(vehicle)
+        variants = []
+        for mass in (m_lo, 0.5 * (m_lo + m_hi), m_hi):
+            try:
+                wheels = tuple(dataclasses.replace(w, mass=mass) for w in train.wheels)
+            except (TypeError, ValueError) as exc:
+                raise ValueError(f"--wheel-mass-range: the vehicle's wheels have no unsprung mass to vary ({exc})") from None
+            variants.append(rvv.Train(wheels, train.positions) if isinstance(vehicle, rvv.Train) else wheels[0])
+    return dict(catalogue=catalogue, site=site, baseline=baseline, combos=combos, excluded=excluded, limits=limits,
+                spacing_bounds=(lo, hi), top_k=args.top, vehicles=variants)
+
+
+def _check_construction_range(catalogue, site, combos, spacing_lo, baseline_spacing, v_max):
+    """Every frequency the search needs within the validated range of every candidate rail
+    (plain arithmetic on the rail, as railvib_jax.max_frequency): the parametric harmonics up to
+    N v_max / l at the shortest spacing, and the rolling-noise bands up to 2000 Hz."""
+    import railvib_jax as rv
+
+    from .catalogue import Construction, build_track
+    from .choices import N_HARMONICS, NOISE_TOP_HZ
+
+    seen = set()
+    for rail, pad, sleeper, usp in combos:
+        if rail in seen:
+            continue
+        seen.add(rail)
+        for spacing in {spacing_lo, baseline_spacing}:
+            track = build_track(catalogue, site, Construction(rail, pad, sleeper, usp, spacing))
+            f_max = float(rv.max_frequency(track))
+            f_top = N_HARMONICS * v_max / spacing
+            if f_top > f_max:
+                raise ValueError(
+                    f"--speeds: the top speed {v_max * 3.6:g} km/h with {N_HARMONICS} harmonics needs the receptances up to "
+                    f"{f_top:.6g} Hz at a {spacing:g} m spacing, above the valid range {f_max:.6g} Hz of the {rail} track: lower the top speed"
+                )
+            if NOISE_TOP_HZ > f_max:
+                raise ValueError(f"--rails: the rolling-noise constraint needs the {rail} track up to {NOISE_TOP_HZ:g} Hz; its valid range ends at {f_max:.6g} Hz")

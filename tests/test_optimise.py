@@ -234,6 +234,8 @@ def test_cli_bad_input(tmp_path, capsys, monkeypatch, argv, message):
     for name in ("parametric_response", "ballast_force", "band_level", "rolling_noise_proxy", "static_deflection"):
         _counting(monkeypatch, name, [], fail=True)
     out = tmp_path / "never"
+    if "--vary" not in argv:  # field mode (construction mode's refusals: tests/test_recommend.py)
+        argv = ["--vary", "pad_stiffness"] + argv
     assert main(["optimise", "--out", str(out)] + argv) == 2
     err = capsys.readouterr().err
     assert message in err and err.count("\n") == 1 and "Traceback" not in err and "make_problem" not in err

@@ -1,0 +1,303 @@
+"""Catalogues of track components (TOML) and the constructions built from them.
+
+Four kinds, one TOML file each, shipped in ``optimise/catalogue/`` with the source of every
+value in a comment: ``rails.toml``, ``pads.toml``, ``sleepers.toml``, ``usps.toml``
+(under-sleeper pads).  A user folder (``--catalogue DIR``) holding any of these files replaces
+that kind; one table per item, keys as in the shipped files (SI units).  Everything here is
+plain Python and NumPy: a :class:`Construction` becomes a :class:`railvib_jax.Track` for a
+:class:`Site` scenario through :func:`build_track`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import math
+import pathlib
+import tomllib
+
+__all__ = [
+    "Rail", "Pad", "Sleeper", "UnderSleeperPad", "Catalogue", "Site", "Construction",
+    "load_catalogue", "build_track", "cost_per_km", "combinations", "EULER_SHEAR_FACTOR",
+    "SHIPPED", "NO_USP",
+]
+
+SHIPPED = pathlib.Path(__file__).parent / "catalogue"
+#: The Euler rail's effective second moment is this fraction of the section's own (the seed's
+#: 25 % reduction for shear, which puts the pinned-pinned frequency near the measured one).
+EULER_SHEAR_FACTOR = 0.75
+#: Name of the "no under-sleeper pad" choice.
+NO_USP = "none"
+#: Rail seat from the sleeper centre [m]: half the 1.5 m rail-centre distance of standard gauge.
+RAIL_SEAT = -0.75
+
+
+@dataclasses.dataclass(frozen=True)
+class Rail:
+    name: str
+    mass_per_length: float  # kg/m
+    second_moment: float  # m^4 (the section's)
+    foot_section_modulus: float  # m^3
+    youngs_modulus: float  # Pa
+    max_speed: float  # km/h
+    cost: float  # per metre of one rail
+
+
+@dataclasses.dataclass(frozen=True)
+class Pad:
+    name: str
+    static_stiffness: float  # N/m
+    dynamic_ratio: float  # -
+    loss_factor: float  # -
+    max_compression: float  # m
+    cost: float  # per pad
+
+    @property
+    def dynamic_stiffness(self) -> float:
+        return self.static_stiffness * self.dynamic_ratio
+
+
+@dataclasses.dataclass(frozen=True)
+class Sleeper:
+    name: str
+    model: str
+    mass: float  # kg
+    length: float  # m
+    bending_stiffness: float  # N m^2
+    bearing_area: float  # m^2
+    loss_factor: float  # -
+    max_rail_seat_load: float  # N
+    max_speed: float  # km/h
+    cost: float  # per sleeper
+
+
+@dataclasses.dataclass(frozen=True)
+class UnderSleeperPad:
+    name: str
+    bedding_modulus: float  # N/m^3 (EN 16730 C_stat)
+    dynamic_ratio: float
+    loss_factor: float
+    cost: float  # per sleeper
+
+
+# (key, unit, required, lower, upper) per kind; every value a finite number within (lower, upper].
+_SCHEMA = {
+    "rails": (Rail, {
+        "mass_per_length": ("kg/m", True, 0.0, 200.0),
+        "second_moment": ("m^4", True, 0.0, 1e-3),
+        "foot_section_modulus": ("m^3", True, 0.0, 1e-2),
+        "youngs_modulus": ("Pa", False, 0.0, 1e13),
+        "max_speed": ("km/h", False, 0.0, 1e3),
+        "cost": ("relative, per metre of rail", False, -1.0, 1e9),
+    }, {"youngs_modulus": 2.1e11, "max_speed": math.inf, "cost": 0.0}),
+    "pads": (Pad, {
+        "static_stiffness": ("N/m", True, 0.0, 1e11),
+        "dynamic_ratio": ("-", False, 0.999999, 10.0),
+        "loss_factor": ("-", True, -1e-300, 1.0),
+        "max_compression": ("m", False, 0.0, 0.1),
+        "cost": ("relative, per pad", False, -1.0, 1e9),
+        "transition_hz": ("Hz", False, 0.0, 1e3),
+    }, {"dynamic_ratio": 1.0, "max_compression": math.inf, "cost": 0.0, "transition_hz": 1.0}),
+    "sleepers": (Sleeper, {
+        "model": ("beam|rigid|mass", True, None, None),
+        "mass": ("kg", True, 0.0, 5e3),
+        "length": ("m", True, 1.5, 5.0),
+        "bending_stiffness": ("N m^2", True, 0.0, 1e9),
+        "bearing_area": ("m^2", True, 0.0, 10.0),
+        "loss_factor": ("-", False, -1e-300, 1.0),
+        "max_rail_seat_load": ("N", False, 0.0, 1e8),
+        "max_speed": ("km/h", False, 0.0, 1e3),
+        "cost": ("relative, per sleeper", False, -1.0, 1e9),
+    }, {"loss_factor": 0.01, "max_rail_seat_load": math.inf, "max_speed": math.inf, "cost": 0.0}),
+    "usps": (UnderSleeperPad, {
+        "bedding_modulus": ("N/m^3", True, 0.0, 1e12),
+        "dynamic_ratio": ("-", False, 0.999999, 10.0),
+        "loss_factor": ("-", True, -1e-300, 1.0),
+        "cost": ("relative, per sleeper", False, -1.0, 1e9),
+    }, {"dynamic_ratio": 1.0, "cost": 0.0}),
+}
+KINDS = tuple(_SCHEMA)
+
+
+@dataclasses.dataclass(frozen=True)
+class Catalogue:
+    rails: dict
+    pads: dict
+    sleepers: dict
+    usps: dict  # without the "none" choice
+
+    def choices(self, kind: str) -> tuple[str, ...]:
+        names = tuple(getattr(self, kind))
+        return names + (NO_USP,) if kind == "usps" else names
+
+
+def _item(kind, name, table, where):
+    cls, schema, defaults = _SCHEMA[kind]
+    if not isinstance(table, dict):
+        raise ValueError(f"{where}: [{name}] must be a table of {', '.join(schema)}")
+    unknown = sorted(set(table) - set(schema))
+    if unknown:
+        raise ValueError(f"{where}: [{name}]: unknown key {unknown[0]!r}; keys are {', '.join(schema)}")
+    values = {}
+    for key, (unit, required, lo, hi) in schema.items():
+        if key not in table:
+            if required:
+                raise ValueError(f"{where}: [{name}] needs {key} [{unit}]")
+            values[key] = defaults[key]
+            continue
+        value = table[key]
+        if key == "model":
+            if value not in ("beam", "rigid", "mass"):
+                raise ValueError(f"{where}: [{name}]: model={value!r} must be 'beam', 'rigid' or 'mass'")
+            values[key] = value
+            continue
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or not lo < value <= hi:
+            raise ValueError(f"{where}: [{name}]: {key}={value!r} must be a number in ({lo:g}, {hi:g}] {unit}")
+        values[key] = float(value)
+    values.pop("transition_hz", None)  # read for the record; the library's transition is fixed
+    return cls(name=name, **values)
+
+
+def _read(path: pathlib.Path, kind: str) -> dict:
+    where = f"catalogue {str(path)!r}"
+    try:
+        data = tomllib.loads(path.read_bytes().decode("utf-8"))
+    except OSError as exc:
+        raise ValueError(f"{where}: cannot read the file ({exc.strerror or exc})") from None
+    except UnicodeDecodeError:
+        raise ValueError(f"{where}: not a text (UTF-8) TOML file") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ValueError(f"{where}: not valid TOML ({exc})") from None
+    if not data:
+        raise ValueError(f"{where}: no items")
+    if kind == "usps" and NO_USP in data:
+        raise ValueError(f"{where}: {NO_USP!r} is reserved (the choice without under-sleeper pads)")
+    return {name: _item(kind, name, table, where) for name, table in data.items()}
+
+
+def load_catalogue(folder=None) -> Catalogue:
+    """The shipped catalogue, with each kind replaced by ``folder/KIND.toml`` where it exists."""
+    parts = {}
+    user = None if folder is None else pathlib.Path(folder)
+    if user is not None and not user.is_dir():
+        raise ValueError(f"--catalogue {str(user)!r} is not a folder (it may hold {', '.join(k + '.toml' for k in KINDS)})")
+    if user is not None and not any((user / f"{k}.toml").exists() for k in KINDS):
+        raise ValueError(f"--catalogue {str(user)!r} holds none of {', '.join(k + '.toml' for k in KINDS)}")
+    for kind in KINDS:
+        path = SHIPPED / f"{kind}.toml"
+        if user is not None and (user / f"{kind}.toml").exists():
+            path = user / f"{kind}.toml"
+        parts[kind] = _read(path, kind)
+    return Catalogue(**parts)
+
+
+@dataclasses.dataclass(frozen=True)
+class Site:
+    """The ground the track is built on (not a design choice).
+
+    Attributes:
+        bed_modulus: ballast-and-subgrade bedding modulus under the sleepers [N/m^3]
+            (Winkler; per metre of sleeper it is ``bed_modulus x bearing area / length``).
+        damping_time: ``c_b / k_b`` [s]: the bed's viscous damping follows its stiffness
+            (the seed's Table 1: 60 kN s/m^2 on 60 MN/m^2 = 1e-3 s).
+        scenarios: multipliers of ``bed_modulus`` covering its uncertainty (default x0.5, x1, x2).
+    """
+
+    bed_modulus: float = 0.2e9
+    damping_time: float = 1e-3
+    scenarios: tuple = (0.5, 1.0, 2.0)
+
+
+@dataclasses.dataclass(frozen=True)
+class Construction:
+    """What is built: catalogue names plus the sleeper spacing [m]."""
+
+    rail: str
+    pad: str
+    sleeper: str
+    usp: str
+    spacing: float
+
+    def label(self) -> str:
+        usp = "no USP" if self.usp == NO_USP else f"USP {self.usp}"
+        return f"{self.rail} rail, {self.pad} pads, {self.sleeper} sleepers at {self.spacing:.2f} m, {usp}"
+
+
+def track_fields(catalogue: Catalogue, site: Site, construction: Construction, scenario: float = 1.0) -> dict:
+    """The :class:`railvib_jax.Track` fields [SI] of a construction on a site scenario."""
+    rail = catalogue.rails[construction.rail]
+    pad = catalogue.pads[construction.pad]
+    sleeper = catalogue.sleepers[construction.sleeper]
+    width = sleeper.bearing_area / sleeper.length  # bearing width [m]
+    k_bed = site.bed_modulus * scenario * width  # per metre of sleeper [N/m^2]
+    fields = dict(
+        rail_youngs_modulus=rail.youngs_modulus,
+        rail_second_moment=EULER_SHEAR_FACTOR * rail.second_moment,
+        rail_mass_per_length=rail.mass_per_length,
+        sleeper_spacing=construction.spacing,
+        pad_stiffness=pad.dynamic_stiffness,
+        pad_dynamic_ratio=pad.dynamic_ratio,
+        pad_loss_factor=pad.loss_factor,
+        pad_damping=0.0,
+        sleeper_length=sleeper.length,
+        sleeper_mass_per_length=sleeper.mass / sleeper.length,
+        sleeper_bending_stiffness=sleeper.bending_stiffness,
+        sleeper_loss_factor=sleeper.loss_factor,
+        sleeper_bearing_area=sleeper.bearing_area,
+        rail_seat=RAIL_SEAT,
+        ballast_stiffness=k_bed,
+        ballast_damping=site.damping_time * k_bed,
+        usp_compliance=0.0,
+        usp_loss_factor=0.1,
+        usp_dynamic_ratio=1.0,
+    )
+    if construction.usp != NO_USP:
+        usp = catalogue.usps[construction.usp]
+        fields.update(usp_compliance=1.0 / (usp.bedding_modulus * width), usp_loss_factor=usp.loss_factor, usp_dynamic_ratio=usp.dynamic_ratio)
+    return fields
+
+
+def build_track(catalogue: Catalogue, site: Site, construction: Construction, scenario: float = 1.0):
+    """The :class:`railvib_jax.Track` (both-rails loading) of a construction on a site scenario."""
+    from railvib_jax import Track
+
+    sleeper = catalogue.sleepers[construction.sleeper]
+    return Track(**track_fields(catalogue, site, construction, scenario), sleeper_model=sleeper.model, sleeper_loading="both-rails")
+
+
+def cost_per_km(catalogue: Catalogue, construction: Construction) -> float:
+    """Relative cost of one km of track: two rails, ``1000 / spacing`` sleepers, two rail pads
+    per sleeper and, where fitted, the under-sleeper pads of each sleeper."""
+    per_sleeper = catalogue.sleepers[construction.sleeper].cost + 2.0 * catalogue.pads[construction.pad].cost
+    if construction.usp != NO_USP:
+        per_sleeper += catalogue.usps[construction.usp].cost
+    return 2000.0 * catalogue.rails[construction.rail].cost + 1000.0 / construction.spacing * per_sleeper
+
+
+#: The command-line option that restricts each kind.
+OPTION = {"rails": "--rails", "pads": "--pads", "sleepers": "--sleepers", "usps": "--usps"}
+
+
+def combinations(catalogue: Catalogue, rails=None, pads=None, sleepers=None, usps=None, top_speed_kmh=0.0):
+    """Every (rail, pad, sleeper, usp) name combination, each kind restricted to the given names
+    and, for rails and sleepers, to the items rated for ``top_speed_kmh`` (their ``max_speed``).
+
+    Returns ``(combinations, excluded)``: ``excluded`` maps an item name to why it was left out.
+    """
+    chosen, excluded = [], {}
+    for kind, names in (("rails", rails), ("pads", pads), ("sleepers", sleepers), ("usps", usps)):
+        available = catalogue.choices(kind)
+        names = available if names is None else tuple(names)
+        for n in names:
+            if n not in available:
+                raise ValueError(f"{OPTION[kind]} {n!r} is not in the catalogue; choose from {', '.join(available)}")
+        if kind in ("rails", "sleepers"):
+            items = getattr(catalogue, kind)
+            slow = [n for n in names if items[n].max_speed < top_speed_kmh]
+            for n in slow:
+                excluded[n] = f"rated for {items[n].max_speed:g} km/h, below the top speed {top_speed_kmh:g} km/h"
+            names = tuple(n for n in names if n not in slow)
+            if not names:
+                raise ValueError(f"{OPTION[kind]}: no {kind[:-1]} in the catalogue is rated for the top speed {top_speed_kmh:g} km/h (max_speed)")
+        chosen.append(names)
+    return list(itertools.product(*chosen)), excluded

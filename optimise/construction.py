@@ -1,0 +1,309 @@
+"""Recommend a construction from the catalogues for a site: the search, the constraints, the cost.
+
+The site (bed modulus with its uncertainty scenarios) is given; the construction (rail, rail
+pad, sleeper, under-sleeper pad, sleeper spacing) is chosen.  For every catalogue combination
+(one vmapped batch) and every sleeper spacing on a grid, the model gives:
+
+* the **level** of the objective at the sleeper-passing frequency for every site scenario and
+  speed (:func:`optimise.problem.level_db`; a train's wheels by their smooth maximum), and the
+  **robust objective**: the smooth maximum (1 dB temperature) over scenarios and speeds (or, with
+  ``aggregation="energy"``/``"traffic"``, the weighted energy mean over speeds, then the smooth
+  maximum over scenarios);
+* the **constraints**, each in every scenario (:func:`railvib_jax.static_response` under all
+  the train's static loads, static stiffnesses; :func:`railvib_jax.rolling_noise_proxy`):
+  static rail deflection; rail-seat load, pad compression, ballast pressure and rail-foot
+  bending stress, each x the dynamic factor; rolling noise not above the baseline's by more
+  than a margin; optionally a per-band minimum decay rate; and the cost per km.
+
+Search: stage 1 screens every combination on a 5 cm spacing grid with the train's heaviest
+wheel alone (the train's static constraints are exact already); stage 2 evaluates the best
+combinations with the whole train on a 1 cm grid around their best screened spacing (a
+buildable resolution), and ranks the feasible ones.  ``brute_force`` evaluates every
+combination and spacing with the whole train (the check of the ranking, and small catalogues).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+import railvib_jax as rv
+
+from .catalogue import NO_USP, Catalogue, Construction, Site, cost_per_km, track_fields
+from .choices import N_HARMONICS, OBJECTIVES
+from .problem import level_db
+
+__all__ = ["Limits", "Evaluation", "evaluate", "search", "eisenmann_factor", "LIMIT_SOURCES", "CONSTRAINTS"]
+
+#: The constraints, their units and the source of each default limit (report.json repeats them).
+LIMIT_SOURCES = {
+    "deflection": ("m", "2 mm static rail deflection under the design wheel loads: a usual upper limit for ballasted "
+                   "main-line track (Esveld, Modern Railway Track, 2001, ch. 6); --max-deflection"),
+    "rail_seat_load": ("N", "the sleeper's design rail-seat load from sleepers.toml (EN 13230-2 style), x the dynamic factor; "
+                       "--max-rail-seat-load"),
+    "pad_compression": ("m", "the fastening's allowed pad compression from pads.toml (clip travel), x the dynamic factor; "
+                        "--max-pad-compression"),
+    "ballast_pressure": ("Pa", "0.586 MPa (85 psi): AREMA Manual for Railway Engineering, ch. 30, mean pressure under a "
+                         "concrete sleeper, x the dynamic factor; --max-ballast-pressure"),
+    "rail_stress": ("Pa", "250 MPa rail-foot bending stress (moment / foot section modulus, x the dynamic factor): a "
+                    "conventional allowance for R260 rail after thermal and residual stresses (Esveld 2001, ch. 6); "
+                    "--max-rail-stress"),
+    "noise": ("dB", "rolling-noise proxy (1 / decay rate, 250-2000 Hz) not above the baseline's by more than 0 dB: "
+                    "--noise-margin"),
+    "decay": ("dB/m", "minimum track decay rate per third-octave band from --min-decay CSV (off by default)"),
+    "cost": ("relative per km", "25 % above the baseline construction's cost per km: --max-cost"),
+}
+CONSTRAINTS = tuple(LIMIT_SOURCES)
+
+
+def eisenmann_factor(speed_kmh: float, track_quality: float = 0.1, t: float = 3.0) -> float:
+    """Eisenmann's dynamic amplification of static wheel loads, ``1 + t phi (1 + (V - 60)/140)``
+    for 60 < V <= 200 km/h (``1 + t phi`` below; V capped at 200), ``phi`` 0.1 for very good
+    track, ``t = 3`` for 99.7 % of loads (Esveld 2001, ch. 6)."""
+    v = min(max(speed_kmh, 60.0), 200.0)
+    return 1.0 + t * track_quality * (1.0 + (v - 60.0) / 140.0)
+
+
+@dataclasses.dataclass(frozen=True)
+class Limits:
+    """Constraint limits [SI]; ``None``: the default of LIMIT_SOURCES."""
+
+    max_deflection: float = 2e-3
+    max_rail_seat_load: float | None = None  # None: each sleeper's own
+    max_pad_compression: float | None = None  # None: each pad's own
+    max_ballast_pressure: float = 0.586e6
+    max_rail_stress: float = 250e6
+    noise_margin_db: float = 0.0
+    max_cost: float | None = None  # None: 1.25 x the baseline's
+    dynamic_factor: float = 1.5
+    min_decay: Any = None  # (bands_hz (B,), min_db_per_m (B,)) or None
+
+
+@dataclasses.dataclass(frozen=True)
+class Evaluation:
+    """Model results for a batch of constructions (leading axis C) on the site's scenarios (E)."""
+
+    constructions: list
+    levels_db: np.ndarray  # (C, E, S)
+    objective_db: np.ndarray  # (C,)
+    values: dict  # constraint -> (C, E) values [SI]  (cost: (C,))
+    limits: dict  # constraint -> (C,) limits [SI]
+    feasible: np.ndarray  # (C,)
+
+    def margins(self, i) -> dict:
+        """Constraint -> (worst value over scenarios, limit, binds) of construction i."""
+        out = {}
+        for name, value in self.values.items():
+            worst = float(np.max(value[i]))
+            limit = float(self.limits[name][i])
+            out[name] = (worst, limit, bool(worst >= 0.98 * limit) if math.isfinite(limit) else False)
+        return out
+
+
+def _stack_tracks(catalogue, site, constructions, scenarios):
+    """Float fields (C, E) of every construction on every scenario; the static structure."""
+    rows = [[track_fields(catalogue, site, c, e) for e in scenarios] for c in constructions]
+    names = list(rows[0][0])
+    models = {catalogue.sleepers[c.sleeper].model for c in constructions}
+    if len(models) != 1:
+        raise ValueError("one search batch needs sleepers of one model (beam, rigid or mass)")
+    fields = {n: np.array([[r[n] for r in row] for row in rows]) for n in names}
+    template = rv.Track(**{n: v[0, 0] for n, v in fields.items()}, sleeper_model=models.pop(), sleeper_loading="both-rails")
+    shape = (len(constructions), len(scenarios))
+    for name in rv.tracks.FLOAT_FIELDS:  # every leaf batched (C, E)
+        fields.setdefault(name, np.full(shape, float(getattr(template, name))))
+    return dataclasses.replace(template, **fields)
+
+
+def _level_program(objective, n_harmonics):
+    @jax.jit
+    def run(tracks, vehicle, speeds, load_scale):  # tracks (C, E) -> (C, E, S) [dB]
+        one = lambda t, v, s: level_db(t, vehicle, v, objective, n_harmonics=n_harmonics, load_scale=s)  # noqa: E731
+        per_track = lambda t: jax.vmap(one, in_axes=(None, 0, 0))(t, speeds, load_scale)  # noqa: E731
+        return jax.vmap(jax.vmap(per_track))(tracks)
+
+    return run
+
+
+_LEVEL_PROGRAMS: dict = {}
+
+
+def levels(tracks, vehicle, speeds, load_scale, objective, n_harmonics=N_HARMONICS):
+    """Levels [dB] (C, E, S) of a (C, E) batch of tracks at every speed (one compiled program
+    per objective and harmonics; the shapes are arguments)."""
+    key = (objective, n_harmonics)
+    if key not in _LEVEL_PROGRAMS:
+        _LEVEL_PROGRAMS[key] = _level_program(objective, n_harmonics)
+    return np.asarray(_LEVEL_PROGRAMS[key](tracks, vehicle, jnp.asarray(speeds), jnp.asarray(load_scale)))
+
+
+@jax.jit
+def _static_and_noise(tracks, train):
+    stat = jax.vmap(jax.vmap(lambda t: rv.static_response(t, train)))(tracks)
+    noise = jax.vmap(jax.vmap(rv.rolling_noise_proxy))(tracks)
+    return stat, noise
+
+
+@jax.jit
+def _decay_rates(tracks, omegas):
+    return jax.vmap(jax.vmap(lambda t: rv.decay_rate(t, omegas)))(tracks)
+
+
+def aggregate(levels_db, weights, aggregation, smoothness_db=1.0):
+    """Robust objective [dB] (C,) of levels (C, E, S): over speeds by ``aggregation``
+    (smoothmax, or the ``weights``-weighted energy mean), then the smooth maximum over scenarios."""
+    tau = smoothness_db
+    if aggregation == "smoothmax":
+        per_scenario = tau * (np.logaddexp.reduce(levels_db / tau, axis=-1) - np.log(levels_db.shape[-1]))
+    else:
+        per_scenario = 10.0 * np.log10(np.sum(np.asarray(weights) * 10.0 ** (levels_db / 10.0), axis=-1))
+    return tau * (np.logaddexp.reduce(per_scenario / tau, axis=-1) - np.log(per_scenario.shape[-1]))
+
+
+def as_train(vehicle):
+    return vehicle if isinstance(vehicle, rv.vehicles.Train) else rv.vehicles.single(vehicle)
+
+
+def evaluate(catalogue: Catalogue, site: Site, constructions, vehicle, speeds, *, baseline: Construction, objective="displacement",
+             limits: Limits, weights=None, load_scale=None, aggregation="smoothmax", n_harmonics=N_HARMONICS,
+             level_vehicles=None, with_levels=True) -> tuple[Evaluation, Evaluation]:
+    """Levels, robust objective, constraints and feasibility of ``constructions`` and of the
+    ``baseline`` (evaluated in the same batch: its noise is the reference of the noise
+    constraint) on every scenario of ``site``.  ``level_vehicles``: the vehicles of the levels
+    if not the train itself (stage 1: its heaviest wheel; a range of unsprung masses: one
+    vehicle each, their levels side by side with the scenarios: ``levels_db`` is then
+    (C, E x M, S), scenario-major); the static constraints always use ``vehicle``.
+    Returns ``(constructions' Evaluation, baseline's Evaluation)``."""
+    constructions = list(constructions) + [baseline]
+    speeds = np.asarray(speeds, dtype=np.float64)
+    scenarios = tuple(site.scenarios)
+    load_scale = np.ones(speeds.size) if load_scale is None else np.asarray(load_scale)
+    weights = np.full(speeds.size, 1.0 / speeds.size) if weights is None else np.asarray(weights)
+    tracks = _stack_tracks(catalogue, site, constructions, scenarios)
+    if with_levels:
+        lv = np.concatenate([levels(tracks, v, speeds, load_scale, objective, n_harmonics) for v in (level_vehicles or [vehicle])], axis=1)
+        objective_db = aggregate(lv, weights, aggregation)
+    else:  # the constraints alone (none depends on the vehicle's dynamics)
+        lv, objective_db = np.zeros((len(constructions), len(scenarios), 0)), np.zeros(len(constructions))
+    stat, noise = (jax.tree_util.tree_map(np.asarray, x) for x in _static_and_noise(tracks, as_train(vehicle)))
+    phi = limits.dynamic_factor
+    rails = [catalogue.rails[c.rail] for c in constructions]
+    values = {
+        "deflection": stat.deflection,
+        "rail_seat_load": phi * stat.rail_seat_load,
+        "pad_compression": phi * stat.pad_compression,
+        "ballast_pressure": phi * stat.ballast_pressure,
+        "rail_stress": phi * stat.rail_moment / np.array([r.foot_section_modulus for r in rails])[:, None],
+        "noise": noise - noise[-1][None, :],  # above the baseline's, per scenario [dB]
+    }
+    n = len(constructions)
+    full = lambda v: np.full(n, float(v))  # noqa: E731
+    limit = {
+        "deflection": full(limits.max_deflection),
+        "rail_seat_load": np.array([catalogue.sleepers[c.sleeper].max_rail_seat_load if limits.max_rail_seat_load is None else limits.max_rail_seat_load for c in constructions]),
+        "pad_compression": np.array([catalogue.pads[c.pad].max_compression if limits.max_pad_compression is None else limits.max_pad_compression for c in constructions]),
+        "ballast_pressure": full(limits.max_ballast_pressure),
+        "rail_stress": full(limits.max_rail_stress),
+        "noise": full(limits.noise_margin_db),
+    }
+    if limits.min_decay is not None:
+        bands, minimum = (np.asarray(a, dtype=np.float64) for a in limits.min_decay)
+        rates = np.asarray(_decay_rates(tracks, jnp.asarray(2.0 * np.pi * bands)))  # (C, E, B)
+        values["decay"] = np.max(minimum - rates, axis=-1)  # shortfall below the minimum [dB/m]
+        limit["decay"] = full(0.0)
+    values["cost"] = np.array([cost_per_km(catalogue, c) for c in constructions])[:, None]
+    limit["cost"] = full(math.inf if limits.max_cost is None else limits.max_cost)
+    feasible = np.ones(n, dtype=bool)
+    for name, v in values.items():
+        feasible &= np.all(v <= limit[name][:, None] * (1.0 + 1e-12) + (1e-12 if name in ("noise", "decay") else 0.0), axis=-1)
+    feasible &= np.isfinite(objective_db)
+    ev = Evaluation(constructions, lv, objective_db, values, limit, feasible)
+    return _subset(ev, range(n - 1)), _subset(ev, [n - 1])
+
+
+def _heaviest(vehicle):
+    train = as_train(vehicle)
+    return max(train.wheels, key=lambda w: float(w.static_load))
+
+
+def _spacing_grid(lo, hi, step):
+    n = int(math.floor((hi - lo) / step + 1e-9))
+    return np.round(lo + step * np.arange(n + 1), 6)
+
+
+def search(catalogue, site, vehicle, speeds, *, combos, baseline: Construction, spacing_bounds=(0.55, 0.70), limits: Limits,
+           objective="displacement", weights=None, load_scale=None, aggregation="smoothmax", top_k=3, screen_step=0.05,
+           fine_step=0.01, n_refine=None, progress=None, vehicles=None):
+    """Find the best constructions: three passes.
+
+    1. The constraints (all static or vehicle-independent, so exact here) of every combination
+       at every spacing of the ``fine_step`` grid: which constructions are feasible.
+    2. The screen: the levels of every combination with a feasible spacing on the coarser
+       ``screen_step`` grid, with the train's heaviest wheel alone; a combination's score is its
+       best level at the coarse spacings within one screen step of a feasible spacing.
+    3. The ``n_refine`` best-scoring combinations (default max(16, 4 top_k)) at each of their
+       feasible fine spacings within one screen step of their best coarse one, with the whole
+       train: the best spacing of each, and the ranking.
+
+    Returns ``(ranking, baseline, details)``: the combinations at their best spacing, best
+    first (an Evaluation; ``None`` if no construction is feasible), the baseline's Evaluation
+    with the whole train, and counts.  ``vehicles``: several variants of ``vehicle`` (a range
+    of unsprung masses) whose levels all enter the robust objective.
+    """
+    lo, hi = spacing_bounds
+    fine = _spacing_grid(lo, hi, fine_step)
+    coarse = _spacing_grid(lo, hi, screen_step)
+    if coarse[-1] < hi - 1e-9:
+        coarse = np.append(coarse, hi)
+    vehicles = list(vehicles or [vehicle])
+    kwargs = dict(baseline=baseline, objective=objective, limits=limits, weights=weights, load_scale=load_scale, aggregation=aggregation)
+    key = lambda c: (c.rail, c.pad, c.sleeper, c.usp)  # noqa: E731
+    every = [Construction(*combo, float(x)) for combo in combos for x in fine]
+    if progress:
+        progress(f"constraints: {len(combos)} combinations x {fine.size} spacings x {len(site.scenarios)} site scenarios")
+    ev0, _ = evaluate(catalogue, site, every, vehicle, speeds, with_levels=False, **kwargs)
+    feasible = {}
+    for c, ok in zip(every, ev0.feasible):
+        if ok:
+            feasible.setdefault(key(c), []).append(c.spacing)
+    info = {"constraint_checked": len(every), "feasible_constructions": int(np.sum(ev0.feasible)), "constraints": ev0}
+    near = lambda x, xs: any(abs(x - y) <= screen_step + 1e-9 for y in xs)  # noqa: E731
+    screen = [Construction(*k, float(x)) for k, xs in feasible.items() for x in coarse if near(x, xs)]
+    if not screen:
+        _, base = evaluate(catalogue, site, [], vehicle, speeds, level_vehicles=vehicles, **kwargs)
+        info.update(screened=0, refined=0, stage2=_subset(ev0, []))
+        return None, base, info
+    if progress:
+        progress(f"screen: {len(feasible)} feasible combinations, {len(screen)} constructions x {np.size(speeds)} speeds (one wheel)")
+    ev1, _ = evaluate(catalogue, site, screen, vehicle, speeds, level_vehicles=[_heaviest(v) for v in vehicles], **kwargs)
+    best = {}
+    for c, score in zip(screen, ev1.objective_db):
+        if key(c) not in best or score < best[key(c)][0]:
+            best[key(c)] = (score, c.spacing)
+    n_refine = n_refine or max(4 * top_k, 16)
+    chosen = sorted(best.items(), key=lambda kv: kv[1][0])[:n_refine]
+    refine = [Construction(*k, float(x)) for k, (_, x0) in chosen for x in feasible[k] if abs(x - x0) <= screen_step + 1e-9]
+    if progress:
+        progress(f"refine: the best {len(chosen)} combinations at {len(refine)} feasible spacings ({fine_step * 100:g} cm grid) with the whole train")
+    ev2, base = evaluate(catalogue, site, refine, vehicle, speeds, level_vehicles=vehicles, **kwargs)
+    info.update(screened=len(screen), refined=len(refine), stage1=ev1, stage2=ev2)
+    per_combo = {}
+    for i, c in enumerate(refine):
+        score = ev2.objective_db[i] if ev2.feasible[i] else math.inf
+        if key(c) not in per_combo or score < per_combo[key(c)][0]:
+            per_combo[key(c)] = (score, i)
+    order = [i for _, (score, i) in sorted(per_combo.items(), key=lambda kv: kv[1][0]) if math.isfinite(score)]
+    return _subset(ev2, order), base, info
+
+
+def _subset(ev: Evaluation, idx) -> Evaluation:
+    idx = list(idx)
+    return Evaluation(
+        [ev.constructions[i] for i in idx], ev.levels_db[idx], ev.objective_db[idx],
+        {k: v[idx] for k, v in ev.values.items()}, {k: v[idx] for k, v in ev.limits.items()}, ev.feasible[idx],
+    )

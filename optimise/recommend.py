@@ -1,0 +1,246 @@
+"""The main job: recommend a construction from the catalogues for a site, and write the evidence.
+
+``run_recommendation`` is what ``railvib optimise`` calls (without ``--vary``).  It searches
+(:func:`optimise.construction.search`), evaluates every response metric for the baseline and
+the top-k constructions on every site scenario at the library's default harmonics, and writes
+into ``out``: ``report.json``, ``ranking.csv`` (the top-k with levels, constraints and cost),
+``levels.csv`` (metric x scenario x speed, baseline and recommendation), ``levels.png`` (one panel
+per site scenario) and, with ``pareto``, ``pareto.csv``/``pareto.png`` (vibration vs cost).
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import json
+import math
+import pathlib
+import time
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+import railvib_jax as rv
+
+from .catalogue import NO_USP, Catalogue, Construction, Site, build_track, cost_per_km, track_fields
+from .choices import OBJECTIVES
+from .construction import LIMIT_SOURCES, Evaluation, Limits, _stack_tracks, as_train, search
+from .tracks_io import vehicle_to_dict
+
+__all__ = ["run_recommendation", "METRICS", "NoFeasibleConstruction"]
+
+#: Every response metric reported for baseline and recommendation: (description, unit, reference).
+METRICS = {k: OBJECTIVES[k] for k in ("displacement", "wheel", "force", "ballast_force")}
+
+
+class NoFeasibleConstruction(ValueError):
+    """No catalogue combination meets every constraint on every site scenario."""
+
+
+@jax.jit
+def _metrics(tracks, train, speeds):
+    """Peak amplitudes (C, E, S) of the four METRICS [m, m, N, N] at the default harmonics: the
+    largest wheel of the train for the first three, the coherent ballast force for the last."""
+
+    def one(t, v):
+        r = rv.parametric_response(t, train, v)
+        b = rv.ballast_force(t, train, v)
+        return jnp.stack([jnp.max(r.rail_amplitude[:, 0]), jnp.max(r.wheel_amplitude[:, 0]), jnp.max(2.0 * jnp.abs(r.contact_force[:, 0])), 2.0 * jnp.abs(b)])
+
+    return jax.vmap(jax.vmap(lambda t: jax.vmap(lambda v: one(t, v))(speeds)))(tracks)
+
+
+def _construction_dict(catalogue: Catalogue, c: Construction) -> dict:
+    pad, sleeper, rail = catalogue.pads[c.pad], catalogue.sleepers[c.sleeper], catalogue.rails[c.rail]
+    out = {
+        "label": c.label(),
+        "rail": {"name": c.rail, **{k: v for k, v in dataclasses.asdict(rail).items() if k != "name"}},
+        "rail_pad": {"name": c.pad, "dynamic_stiffness_N_per_m": pad.dynamic_stiffness, **{k: v for k, v in dataclasses.asdict(pad).items() if k != "name"}},
+        "sleeper": {"name": c.sleeper, **{k: v for k, v in dataclasses.asdict(sleeper).items() if k != "name"}},
+        "sleeper_spacing_m": c.spacing,
+        "under_sleeper_pad": None if c.usp == NO_USP else {"name": c.usp, **{k: v for k, v in dataclasses.asdict(catalogue.usps[c.usp]).items() if k != "name"}},
+        "cost_per_km": cost_per_km(catalogue, c),
+    }
+    return json.loads(json.dumps(out, default=lambda v: None))  # inf -> null
+
+
+def _constraints(ev: Evaluation, i: int, scenarios, spacing_bounds=None) -> list:
+    rows = []
+    if spacing_bounds is not None:  # the design bound of the one continuous variable
+        lo, hi = spacing_bounds
+        x = ev.constructions[i].spacing
+        at = "lower" if x <= lo + 1e-9 else "upper" if x >= hi - 1e-9 else None
+        rows.append({
+            "name": "spacing_bounds", "unit": "m", "limit": [lo, hi], "value": x, "per_scenario": None, "holds": True, "binds": at is not None,
+            "at": at, "limit_source": "--spacing (default 0.55-0.70 m: the narrowest crib that can be tamped beside a 0.3 m "
+                                      "sleeper, to a wide main-line spacing); denser is better for the sleeper-passing level",
+        })
+    for name, value in ev.values.items():
+        unit, source = LIMIT_SOURCES[name]
+        limit = float(ev.limits[name][i])
+        per = [float(v) for v in np.atleast_1d(value[i])]
+        worst = max(per)
+        rows.append({
+            "name": name, "unit": unit, "limit": limit if math.isfinite(limit) else None, "value": worst,
+            "per_scenario": per if len(per) == len(scenarios) else None, "holds": bool(worst <= limit * (1 + 1e-12) + 1e-12),
+            "binds": bool(math.isfinite(limit) and worst >= limit - 0.02 * abs(limit) - 1e-9), "limit_source": source,
+        })
+    return rows
+
+
+def _differences(catalogue, first: Construction, other: Construction) -> str:
+    parts = []
+    for attr, what in (("rail", "rail"), ("pad", "pads"), ("sleeper", "sleepers"), ("usp", "USP")):
+        a, b = getattr(first, attr), getattr(other, attr)
+        if a != b:
+            parts.append(f"{what} {b} instead of {a}")
+    if abs(first.spacing - other.spacing) > 1e-9:
+        parts.append(f"spacing {other.spacing:.2f} m instead of {first.spacing:.2f} m")
+    return "; ".join(parts) or "the same construction"
+
+
+def _levels_png(out, speeds, scenarios, base_db, rec_db, metric, unit, labels):
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(4.0 * len(scenarios), 3.8))
+    axes = fig.subplots(1, len(scenarios), sharey=True, squeeze=False)[0]
+    for j, (ax, e) in enumerate(zip(axes, scenarios)):
+        ax.plot(speeds * 3.6, base_db[j], label=f"baseline: {labels[0]}")
+        ax.plot(speeds * 3.6, rec_db[j], label=f"recommended: {labels[1]}")
+        ax.set(xlabel="train speed [km/h]", title=f"site scenario: bed modulus x{e:g}")
+        ax.grid(True, alpha=0.3)
+    axes[0].set(ylabel=f"{metric} at f_s [{unit}]")
+    axes[0].legend(fontsize=6, loc="lower right")
+    fig.tight_layout()
+    fig.savefig(out / "levels.png", dpi=120)
+
+
+def _pareto(out, ev: Evaluation, base: Evaluation, unit):
+    from matplotlib.figure import Figure
+
+    idx = [i for i in range(len(ev.constructions)) if ev.feasible[i]]
+    cost = ev.values["cost"][:, 0]
+    front = []
+    for i in sorted(idx, key=lambda i: (cost[i], ev.objective_db[i])):
+        if not front or ev.objective_db[i] < ev.objective_db[front[-1]] - 1e-9:
+            front.append(i)
+    with open(out / "pareto.csv", "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["cost_per_km_relative", f"objective_{unit.replace(' ', '_')}", "construction"])
+        for i in front:
+            w.writerow([f"{cost[i]:.6g}", f"{ev.objective_db[i]:.6f}", ev.constructions[i].label()])
+    fig = Figure(figsize=(6, 4))
+    ax = fig.subplots()
+    ax.plot(cost[idx], ev.objective_db[idx], ".", color="0.7", label="feasible constructions evaluated")
+    ax.plot(cost[front], ev.objective_db[front], "o-", label="Pareto front")
+    ax.plot(base.values["cost"][0], base.objective_db, "s", label="baseline")
+    ax.set(xlabel="cost per km [relative]", ylabel=f"robust objective [{unit}]", title="vibration vs cost")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(out / "pareto.png", dpi=120)
+    return [{"cost_per_km": float(cost[i]), "objective_db": float(ev.objective_db[i]), "construction": ev.constructions[i].label()} for i in front]
+
+
+def run_recommendation(catalogue: Catalogue, site: Site, baseline: Construction, vehicle, speeds, out, *, limits: Limits,
+                       combos, excluded=None, objective="displacement", aggregation="smoothmax", weights=None, load_scale=None,
+                       spacing_bounds=(0.55, 0.70), top_k=3, vehicles=None, pareto=False, progress=None) -> dict:
+    """Search, evaluate and write; returns the report dict.  Raises NoFeasibleConstruction."""
+    t0 = time.perf_counter()
+    speeds = np.asarray(speeds, dtype=np.float64)
+    ranking, base, info = search(
+        catalogue, site, vehicle, speeds, combos=combos, baseline=baseline, spacing_bounds=spacing_bounds, limits=limits,
+        objective=objective, weights=weights, load_scale=load_scale, aggregation=aggregation, top_k=top_k, progress=progress,
+        vehicles=vehicles,
+    )
+    if ranking is None or not len(ranking.constructions):
+        stage1 = info["constraints"]
+        failing = {name: int(np.sum(~np.all(v <= stage1.limits[name][:, None] * (1 + 1e-12) + 1e-12, axis=-1))) for name, v in stage1.values.items()}
+        worst = ", ".join(f"{k} ({n} of {len(stage1.constructions)})" for k, n in sorted(failing.items(), key=lambda kv: -kv[1]) if n)
+        raise NoFeasibleConstruction(
+            f"no construction of the catalogue meets every constraint on every site scenario (x{', x'.join(f'{e:g}' for e in site.scenarios)}); "
+            f"constraints failed: {worst}: relax a limit or widen the catalogue"
+        )
+    k = min(top_k, len(ranking.constructions))
+    unit = OBJECTIVES[objective][1]
+    scenarios = tuple(site.scenarios)
+    if progress:
+        progress(f"evaluating every response metric for the baseline and the top {k} at the default harmonics")
+    chosen = [baseline] + ranking.constructions[:k]
+    tracks = _stack_tracks(catalogue, site, chosen, scenarios)
+    amps = np.asarray(_metrics(tracks, as_train(vehicle), jnp.asarray(speeds)))  # (1 + k, E, S, 4)
+    metric_db = {}
+    for m, (name, (desc, munit, ref)) in enumerate(METRICS.items()):
+        metric_db[name] = 20.0 * np.log10(amps[..., m] * np.asarray(load_scale if load_scale is not None else 1.0) / ref)
+    top = []
+    for i in range(k):
+        c = ranking.constructions[i]
+        top.append({
+            "rank": i + 1,
+            "construction": _construction_dict(catalogue, c),
+            "objective_db": float(ranking.objective_db[i]),
+            "reduction_db": float(base.objective_db[0] - ranking.objective_db[i]),
+            "constraints": _constraints(ranking, i, scenarios, spacing_bounds),
+            "differs_from_first": None if i == 0 else _differences(catalogue, ranking.constructions[0], c),
+            "track_nominal_scenario": build_track(catalogue, site, c).as_dict(),
+        })
+    rec = ranking.constructions[0]
+    report = {
+        "mode": "construction",
+        "site": {"bed_modulus_N_per_m3": site.bed_modulus, "bed_damping_time_s": site.damping_time, "scenarios": list(scenarios),
+                 "note": "site properties, not design choices: the bed damping follows the bed stiffness (c_b = damping_time x k_b)"},
+        "vehicle": vehicle_to_dict(vehicle),
+        "unsprung_mass_variants": None if not vehicles or len(vehicles) < 2 else [vehicle_to_dict(v) for v in vehicles],
+        "speeds_km_per_h": (speeds * 3.6).tolist(),
+        "objective": {"quantity": objective, "description": OBJECTIVES[objective][0], "unit": unit, "aggregation": aggregation,
+                      "robust_over": "site scenarios x speeds x the train's wheels" + (" x unsprung masses" if vehicles and len(vehicles) > 1 else ""),
+                      "smoothness_db": 1.0, "baseline_db": float(base.objective_db[0]), "recommended_db": float(ranking.objective_db[0]),
+                      "reduction_db": float(base.objective_db[0] - ranking.objective_db[0])},
+        "dynamic_factor": limits.dynamic_factor,
+        "baseline": {"construction": _construction_dict(catalogue, baseline), "objective_db": float(base.objective_db[0]),
+                     "constraints": _constraints(base, 0, scenarios), "feasible": bool(base.feasible[0])},
+        "recommendation": top[0],
+        "ranking": top,
+        "metrics": {name: {"description": d, "unit": u,
+                           "baseline_db": metric_db[name][0].tolist(), "recommended_db": metric_db[name][1].tolist(),
+                           "max_over_speeds_baseline_db": np.max(metric_db[name][0], axis=-1).tolist(),
+                           "max_over_speeds_recommended_db": np.max(metric_db[name][1], axis=-1).tolist()}
+                    for name, (d, u, _) in METRICS.items()},
+        "search": {"combinations": len(combos), "excluded_items": excluded or {}, "constructions_checked": info["constraint_checked"],
+                   "feasible_constructions": info["feasible_constructions"], "screened_constructions": info["screened"],
+                   "refined_constructions": info["refined"], "spacing_bounds_m": list(spacing_bounds),
+                   "method": "1: every constraint of every combination at every spacing on a 1 cm grid (whole train); 2: levels of "
+                             "the feasible combinations on a 5 cm grid with the heaviest wheel alone; 3: the best 16 (or 4 x top-k) "
+                             "combinations at their feasible 1 cm spacings within 5 cm of the best screened one, whole train; "
+                             "ranked by the robust objective",
+                   "wall_time_s": time.perf_counter() - t0},
+    }
+    out = pathlib.Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    with open(out / "ranking.csv", "w", newline="") as fh:
+        w = csv.writer(fh)
+        names = [c["name"] for c in top[0]["constraints"] if c["name"] != "spacing_bounds"]
+        w.writerow(["rank", "rail", "pad", "sleeper", "usp", "spacing_m", "cost_per_km_relative", f"objective_{unit.replace(' ', '_')}", "reduction_dB"]
+                   + [f"{n}_{LIMIT_SOURCES[n][0].replace(' ', '_')}" for n in names] + ["binding"])
+        for t in [{"rank": 0, "construction": report["baseline"]["construction"], "objective_db": report["baseline"]["objective_db"], "reduction_db": 0.0, "constraints": report["baseline"]["constraints"]}] + top:
+            c = t["construction"]
+            w.writerow([t["rank"] or "baseline", c["rail"]["name"], c["rail_pad"]["name"], c["sleeper"]["name"], (c["under_sleeper_pad"] or {"name": NO_USP})["name"],
+                        f"{c['sleeper_spacing_m']:.2f}", f"{c['cost_per_km']:.6g}", f"{t['objective_db']:.4f}", f"{t['reduction_db']:.4f}"]
+                       + [f"{x['value']:.6g}" for x in t["constraints"] if x["name"] != "spacing_bounds"] + [" ".join(x["name"] for x in t["constraints"] if x["binds"])])
+    with open(out / "levels.csv", "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["metric", "unit", "bed_modulus_scenario", "speed_km_per_h", "fs_baseline_hz", "fs_recommended_hz", "baseline_level", "recommended_level"])
+        for name, (_, u, _) in METRICS.items():
+            for j, e in enumerate(scenarios):
+                for s, v in enumerate(speeds):
+                    w.writerow([name, u, f"{e:g}", f"{v * 3.6:.6g}", f"{v / baseline.spacing:.6g}", f"{v / rec.spacing:.6g}",
+                                f"{metric_db[name][0, j, s]:.6f}", f"{metric_db[name][1, j, s]:.6f}"])
+    _levels_png(out, speeds, scenarios, metric_db[objective][0], metric_db[objective][1], objective, unit, (baseline.label(), rec.label()))
+    files = ["report.json", "ranking.csv", "levels.csv", "levels.png"]
+    if pareto:
+        report["pareto_front"] = _pareto(out, info["stage2"], base, unit)
+        files += ["pareto.csv", "pareto.png"]
+    report["files"] = files
+    (out / "report.json").write_text(json.dumps(report, indent=2, default=lambda v: None) + "\n")
+    return report

@@ -1,0 +1,221 @@
+"""`railvib optimise` in construction mode: catalogues, site vs construction, constraints, cost,
+the ranking against brute force, and its refusals."""
+
+import json
+import math
+import shutil
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import railvib_jax as rv
+from optimise import catalogue as cat_mod
+from optimise.catalogue import Construction, Site, build_track, cost_per_km, load_catalogue
+from optimise.cli import main
+from optimise.construction import Limits, eisenmann_factor, search
+
+SMALL_SLEEPERS = """
+[B70]
+model = "beam"
+mass = 280.0
+length = 2.6
+bending_stiffness = 4.6e6
+bearing_area = 0.78
+max_rail_seat_load = 250e3
+max_speed = 250.0
+cost = 1.0
+"""
+
+
+@pytest.fixture
+def small_catalogue(tmp_path):
+    """Two rails (shipped), two pads, one sleeper, two under-sleeper pads (+ none): 12 combinations."""
+    folder = tmp_path / "cat"
+    folder.mkdir()
+    pads = (cat_mod.SHIPPED / "pads.toml").read_text()
+    keep = []
+    for block in pads.split("\n["):
+        if block.startswith(("stiff-eva]", "soft-rubber]")) or block.startswith("#"):
+            keep.append(block)
+    (folder / "pads.toml").write_text("\n[".join(keep))
+    (folder / "sleepers.toml").write_text(SMALL_SLEEPERS)
+    usps = (cat_mod.SHIPPED / "usps.toml").read_text()
+    (folder / "usps.toml").write_text("\n[".join(b for b in usps.split("\n[") if not b.startswith("stiff]")))
+    rails = (cat_mod.SHIPPED / "rails.toml").read_text()
+    (folder / "rails.toml").write_text("\n[".join(b for b in rails.split("\n[") if not b.startswith("49E1]")))
+    return folder
+
+
+def test_catalogue_items_and_sources():
+    """Every shipped item parses, every value carries a source comment in its file, and the
+    construction's track puts the site's bed under the chosen sleeper (the site is not chosen)."""
+    cat = load_catalogue()
+    assert {"60E1", "54E1", "49E1"} <= set(cat.rails) and "none" in cat.choices("usps")
+    for kind in cat_mod.KINDS:
+        text = (cat_mod.SHIPPED / f"{kind}.toml").read_text()
+        assert text.lstrip().startswith("#") and "Source" in text or "EN " in text
+    site = Site(bed_modulus=0.15e9, scenarios=(0.5, 1.0, 2.0))
+    c = Construction("60E1", "medium-rubber", "B70", "medium", 0.6)
+    for e in site.scenarios:
+        t = build_track(cat, site, c, e)
+        width = cat.sleepers["B70"].bearing_area / cat.sleepers["B70"].length
+        assert t.ballast_stiffness == pytest.approx(0.15e9 * e * width, rel=1e-15)
+        assert t.ballast_damping == pytest.approx(site.damping_time * t.ballast_stiffness, rel=1e-15)
+        assert t.usp_compliance == pytest.approx(1.0 / (cat.usps["medium"].bedding_modulus * width), rel=1e-15)
+        assert t.pad_static_stiffness == pytest.approx(cat.pads["medium-rubber"].static_stiffness, rel=1e-15)
+    # Cost per km: two rails, 1000/l sleepers with two pads and the USPs of each.
+    per = cat.sleepers["B70"].cost + 2 * cat.pads["medium-rubber"].cost + cat.usps["medium"].cost
+    assert cost_per_km(cat, c) == pytest.approx(2000 * cat.rails["60E1"].cost + per * 1000 / 0.6, rel=1e-15)
+
+
+def test_eisenmann_factor():
+    # 1 + 3 x 0.1 x (1 + (V - 60)/140): 1.3 up to 60 km/h, 1.6 at 200 km/h (and above: capped).
+    assert eisenmann_factor(40) == pytest.approx(1.3)
+    assert eisenmann_factor(200) == pytest.approx(1.6)
+    assert eisenmann_factor(300) == pytest.approx(1.6)
+
+
+def _brute_force(cat, site, combos, baseline, train, speeds, limits, spacings):
+    """Every combination at every spacing with the whole train, through public functions only:
+    robust objective (1 dB smooth maxima over wheels, speeds, scenarios), every constraint."""
+    level = jax.jit(lambda t: jax.vmap(lambda v: rv.sleeper_passing_amplitude(t, train, v, n_harmonics=3))(jnp.asarray(speeds)))
+    static = jax.jit(lambda t: (rv.static_response(t, train), rv.rolling_noise_proxy(t)))
+    smax = lambda x, axis: np.log(np.mean(np.exp(x), axis=axis))  # noqa: E731 (tau = 1 dB)
+
+    def assess(c):
+        objs, ok = [], True
+        for e in site.scenarios:
+            t = build_track(cat, site, c, e)
+            db = 20 * np.log10(np.asarray(level(t)) / 1e-6)  # (S, W)
+            objs.append(smax(smax(db, 1), 0))
+            r, noise = static(t)
+            b_noise = float(static(build_track(cat, site, baseline, e))[1])
+            phi = limits.dynamic_factor
+            ok &= float(r.deflection) <= limits.max_deflection
+            ok &= phi * float(r.rail_seat_load) <= cat.sleepers[c.sleeper].max_rail_seat_load
+            ok &= phi * float(r.pad_compression) <= cat.pads[c.pad].max_compression
+            ok &= phi * float(r.ballast_pressure) <= limits.max_ballast_pressure
+            ok &= phi * float(r.rail_moment) / cat.rails[c.rail].foot_section_modulus <= limits.max_rail_stress
+            ok &= float(noise) <= b_noise + limits.noise_margin_db + 1e-12
+        ok &= cost_per_km(cat, c) <= limits.max_cost
+        return smax(np.array(objs), 0), ok
+
+    best = {}
+    for combo in combos:
+        for x in spacings:
+            obj, ok = assess(Construction(*combo, float(x)))
+            if ok and (combo not in best or obj < best[combo][0]):
+                best[combo] = (obj, float(x))
+    return sorted(best.items(), key=lambda kv: kv[1][0])
+
+
+@pytest.mark.slow
+def test_ranking_matches_brute_force(small_catalogue):
+    """The search (screen on a 5 cm grid with one wheel, refine on 1 cm with the bogie) ranks
+    the small catalogue's 12 combinations as an enumeration of every construction does."""
+    cat = load_catalogue(small_catalogue)
+    site = Site()
+    combos, _ = cat_mod.combinations(cat)
+    assert len(combos) == 12
+    baseline = Construction("54E1", "stiff-eva", "B70", "none", 0.65)
+    train = rv.vehicles.bogie(rv.vehicles.seed_wheel())
+    speeds = np.array([80.0, 120.0, 160.0]) / 3.6
+    # A 3 dB noise margin: with 0 dB, this small catalogue leaves only the baseline's combination.
+    limits = Limits(dynamic_factor=eisenmann_factor(160), max_cost=1.25 * cost_per_km(cat, baseline), noise_margin_db=3.0)
+    ranking, base, info = search(cat, site, train, speeds, combos=combos, baseline=baseline, spacing_bounds=(0.56, 0.63), limits=limits)
+    spacings = np.round(np.arange(0.56, 0.63 + 1e-9, 0.01), 6)
+    brute = _brute_force(cat, site, combos, baseline, train, speeds, limits, spacings)
+    got = [((c.rail, c.pad, c.sleeper, c.usp), c.spacing, o) for c, o in zip(ranking.constructions, ranking.objective_db)]
+    assert len(got) == len(brute) >= 3
+    for (combo, spacing, obj), (b_combo, (b_obj, b_spacing)) in zip(got[:3], brute[:3]):
+        assert combo == b_combo and spacing == pytest.approx(b_spacing)
+        # The same model (N = 3): the only difference is the order of the smooth maxima's sums.
+        assert obj == pytest.approx(b_obj, abs=1e-9)
+
+
+@pytest.mark.slow
+def test_cli_construction_end_to_end(small_catalogue, tmp_path, capsys):
+    """The default mode recommends catalogue items meeting every constraint on every site
+    scenario, ranks the top three, and reports every metric for baseline and recommendation;
+    the constraint values it reports agree with the public static response."""
+    out = tmp_path / "run"
+    argv = ["optimise", "--catalogue", str(small_catalogue), "--speeds", "80:160:40", "--out", str(out), "--json", "--pareto", "2", "--noise-margin", "3"]
+    assert main(argv) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["mode"] == "construction" and len(report["ranking"]) == 3
+    cat = load_catalogue(small_catalogue)
+    rec = report["recommendation"]["construction"]
+    assert rec["rail"]["name"] in cat.rails and rec["rail_pad"]["name"] in cat.pads and rec["sleeper"]["name"] in cat.sleepers
+    assert all(c["holds"] for t in report["ranking"] for c in t["constraints"])
+    assert report["objective"]["reduction_db"] > 0
+    for name, m in report["metrics"].items():
+        assert len(m["baseline_db"]) == 3 and len(m["baseline_db"][0]) == 3
+    # Levels fall in every site scenario (the robust objective's quantity).
+    d = report["metrics"]["displacement"]
+    assert all(r < b for r, b in zip(d["max_over_speeds_recommended_db"], d["max_over_speeds_baseline_db"]))
+    # Reported constraints against the public static response of the named construction.
+    c = Construction(rec["rail"]["name"], rec["rail_pad"]["name"], rec["sleeper"]["name"], (rec["under_sleeper_pad"] or {"name": "none"})["name"], rec["sleeper_spacing_m"])
+    train = rv.vehicles.bogie(rv.vehicles.seed_wheel())
+    phi = report["dynamic_factor"]
+    values = {x["name"]: x for x in report["recommendation"]["constraints"]}
+    worst = {k: -math.inf for k in ("deflection", "rail_seat_load", "ballast_pressure", "rail_stress")}
+    for e in (0.5, 1.0, 2.0):
+        r = rv.static_response(build_track(cat, Site(), c, e), train)
+        worst["deflection"] = max(worst["deflection"], float(r.deflection))
+        worst["rail_seat_load"] = max(worst["rail_seat_load"], phi * float(r.rail_seat_load))
+        worst["ballast_pressure"] = max(worst["ballast_pressure"], phi * 2 * float(r.rail_seat_load) / cat.sleepers[c.sleeper].bearing_area)
+        worst["rail_stress"] = max(worst["rail_stress"], phi * float(r.rail_moment) / cat.rails[c.rail].foot_section_modulus)
+    for k, v in worst.items():
+        assert values[k]["value"] == pytest.approx(v, rel=1e-12)
+    for name in report["files"]:
+        assert (out / name).stat().st_size > 0
+    assert json.loads((out / "report.json").read_text())["ranking"] == report["ranking"]
+
+
+def _write(path, text):
+    path.write_text(text)
+    return path
+
+
+@pytest.mark.parametrize(
+    "case, message",
+    [
+        ("unknown-pad", "--pads 'nosuch' is not in the catalogue"),
+        ("pad-without-stiffness", "needs static_stiffness [N/m]"),
+        ("binary-toml", "not a text (UTF-8) TOML file"),
+        ("infeasible", "no construction of the catalogue meets every constraint"),
+        ("baseline", "--baseline 'x,y': expected RAIL,PAD,SLEEPER,USP,SPACING_m"),
+        ("spacing", "--spacing '0.7:0.5': need 0.3 <= LOW <= HIGH <= 1.2 m"),
+        ("bounds", "--bounds applies to field mode"),
+        ("scenarios", "--site-scenarios '0.5,-1'"),
+        ("speed-rating", "--rails: no rail in the catalogue is rated for the top speed"),
+    ],
+)
+def test_construction_bad_input(case, message, tmp_path, capsys, small_catalogue):
+    """One line naming the option or file, exit code 2, nothing written."""
+    out = tmp_path / "never"
+    argv = ["optimise", "--out", str(out), "--speeds", "80:160:40", "--catalogue", str(small_catalogue)]
+    if case == "unknown-pad":
+        argv += ["--pads", "nosuch"]
+    elif case == "pad-without-stiffness":
+        _write(small_catalogue / "pads.toml", "[odd]\nloss_factor = 0.2\n")
+    elif case == "binary-toml":
+        (small_catalogue / "sleepers.toml").write_bytes(b"\xff\xfe\x00binary")
+    elif case == "infeasible":
+        argv += ["--max-deflection", "0.05"]
+    elif case == "baseline":
+        argv += ["--baseline", "x,y"]
+    elif case == "spacing":
+        argv += ["--spacing", "0.7:0.5"]
+    elif case == "bounds":
+        argv += ["--bounds", "pad_stiffness=1e8:2e8"]
+    elif case == "scenarios":
+        argv += ["--site-scenarios", "0.5,-1"]
+    elif case == "speed-rating":
+        argv += ["--rails", "54E1", "--speeds", "200:300:50"]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[-1].startswith("railvib: error:") and message in err[-1] and not any("Traceback" in line for line in err)
+    assert not out.exists()
