@@ -21,6 +21,7 @@ import math
 import os
 import pathlib
 import sys
+import time
 
 # JAX and the library are imported after the arguments are parsed (``main``): ``--help`` and
 # bad arguments answer at once, and JAX is configured before the library is imported.
@@ -206,6 +207,7 @@ def _construction(args, vehicle, speeds, weights, load_scale) -> int:
     from .cli_optimise import construction_inputs
     from .recommend import run_recommendation
 
+    t0 = time.perf_counter()
     inputs = construction_inputs(args, vehicle, speeds)
     if args.starts != 4 or args.steps != 150:
         raise ValueError("--starts and --steps apply to field mode (--vary)")
@@ -216,7 +218,7 @@ def _construction(args, vehicle, speeds, weights, load_scale) -> int:
         inputs["catalogue"], inputs["site"], inputs["baseline"], vehicle, speeds, out, limits=inputs["limits"], combos=inputs["combos"],
         excluded=inputs["excluded"], objective=args.objective, aggregation=args.aggregate, weights=weights, load_scale=load_scale,
         spacing_bounds=inputs["spacing_bounds"], top_k=inputs["top_k"], vehicles=inputs["vehicles"], pareto=args.pareto > 0,
-        progress=lambda m: print(f"  {m}", file=sys.stderr, flush=True),
+        progress=lambda m: print(f"  [{time.perf_counter() - t0:6.1f} s] {m}", file=sys.stderr, flush=True),
     )
     if args.json:
         print(json.dumps(report, indent=2, default=lambda v: None))

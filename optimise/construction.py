@@ -25,6 +25,7 @@ combination and spacing with the whole train (the check of the ranking, and smal
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from typing import Any
 
@@ -94,6 +95,8 @@ class Evaluation:
     values: dict  # constraint -> (C, E) values [SI]  (cost: (C,))
     limits: dict  # constraint -> (C,) limits [SI]
     feasible: np.ndarray  # (C,)
+    amplitudes: Any = None  # per level vehicle: (per-wheel (C, E, S, 3, W), ballast (C, E, S)) with all_metrics
+    baseline: Any = None  # the baseline's Evaluation, evaluated in the same batch
 
     def margins(self, i) -> dict:
         """Constraint -> (worst value over scenarios, limit, binds) of construction i."""
@@ -169,15 +172,48 @@ def as_train(vehicle):
     return vehicle if isinstance(vehicle, rv.vehicles.Train) else rv.vehicles.single(vehicle)
 
 
+@functools.partial(jax.jit, static_argnames=("n_harmonics",))
+def _amplitudes(tracks, train, speeds, n_harmonics):
+    """Peak amplitudes of every response metric for a (C, E) batch of tracks at every speed:
+    ``(per-wheel (C, E, S, 3, W): rail [m], wheel [m], contact force [N]; ballast (C, E, S) [N])``."""
+
+    def one(t, v):
+        r = rv.parametric_response(t, train, v, n_harmonics=n_harmonics)
+        per_wheel = jnp.stack([r.rail_amplitude[:, 0], r.wheel_amplitude[:, 0], 2.0 * jnp.abs(r.contact_force[:, 0])])
+        return per_wheel, 2.0 * jnp.abs(rv.ballast_force(t, train, v, n_harmonics=n_harmonics))
+
+    return jax.vmap(jax.vmap(lambda t: jax.vmap(lambda v: one(t, v))(speeds)))(tracks)
+
+
+#: METRIC -> row of the per-wheel amplitudes (None: the train's coherent ballast force).
+_ROWS = {"displacement": 0, "wheel": 1, "force": 2, "ballast_force": None}
+
+
+def metric_levels(per_wheel, ballast, metric, load_scale):
+    """Level [dB re the metric's reference] (C, E, S) of ``metric``: a train's wheels by their
+    smooth maximum (:data:`optimise.problem.WHEEL_SMOOTHNESS_DB`, as the objective), the
+    ballast force coherent."""
+    from .problem import WHEEL_SMOOTHNESS_DB as tau
+
+    ref = OBJECTIVES[metric][2]
+    if _ROWS[metric] is None:
+        return 20.0 * np.log10(np.asarray(load_scale) * ballast / ref)
+    db = 20.0 * np.log10(np.asarray(load_scale)[:, None] * per_wheel[..., _ROWS[metric], :] / ref)
+    return tau * (np.logaddexp.reduce(db / tau, axis=-1) - np.log(db.shape[-1]))
+
+
 def evaluate(catalogue: Catalogue, site: Site, constructions, vehicle, speeds, *, baseline: Construction, objective="displacement",
              limits: Limits, weights=None, load_scale=None, aggregation="smoothmax", n_harmonics=N_HARMONICS,
-             level_vehicles=None, with_levels=True) -> tuple[Evaluation, Evaluation]:
+             level_vehicles=None, with_levels=True, constraints_from=None, all_metrics=False) -> tuple[Evaluation, Evaluation]:
     """Levels, robust objective, constraints and feasibility of ``constructions`` and of the
     ``baseline`` (evaluated in the same batch: its noise is the reference of the noise
     constraint) on every scenario of ``site``.  ``level_vehicles``: the vehicles of the levels
     if not the train itself (stage 1: its heaviest wheel; a range of unsprung masses: one
     vehicle each, their levels side by side with the scenarios: ``levels_db`` is then
     (C, E x M, S), scenario-major); the static constraints always use ``vehicle``.
+    ``constraints_from``: an Evaluation holding these constructions' constraints already (they
+    are looked up, not recomputed); ``all_metrics``: the levels come from every metric's
+    amplitudes of the whole train (kept in ``Evaluation.amplitudes``).
     Returns ``(constructions' Evaluation, baseline's Evaluation)``."""
     constructions = list(constructions) + [baseline]
     speeds = np.asarray(speeds, dtype=np.float64)
@@ -185,11 +221,26 @@ def evaluate(catalogue: Catalogue, site: Site, constructions, vehicle, speeds, *
     load_scale = np.ones(speeds.size) if load_scale is None else np.asarray(load_scale)
     weights = np.full(speeds.size, 1.0 / speeds.size) if weights is None else np.asarray(weights)
     tracks = _stack_tracks(catalogue, site, constructions, scenarios)
-    if with_levels:
+    amplitudes = None
+    if with_levels and all_metrics:
+        amplitudes = [jax.tree_util.tree_map(np.asarray, _amplitudes(tracks, as_train(v), jnp.asarray(speeds), n_harmonics)) for v in (level_vehicles or [vehicle])]
+        lv = np.concatenate([metric_levels(a, b, objective, load_scale) for a, b in amplitudes], axis=1)
+        objective_db = aggregate(lv, weights, aggregation)
+    elif with_levels:
         lv = np.concatenate([levels(tracks, v, speeds, load_scale, objective, n_harmonics) for v in (level_vehicles or [vehicle])], axis=1)
         objective_db = aggregate(lv, weights, aggregation)
     else:  # the constraints alone (none depends on the vehicle's dynamics)
         lv, objective_db = np.zeros((len(constructions), len(scenarios), 0)), np.zeros(len(constructions))
+    if constraints_from is not None:
+        where = {c: i for i, c in enumerate(constraints_from.constructions)}
+        where[baseline] = where.get(baseline, None)
+        idx = [where[c] for c in constructions[:-1]]
+        base_ev = constraints_from.baseline
+        values = {k: np.concatenate([v[idx], base_ev.values[k]]) for k, v in constraints_from.values.items()}
+        limit = {k: np.concatenate([v[idx], base_ev.limits[k]]) for k, v in constraints_from.limits.items()}
+        feasible = np.concatenate([constraints_from.feasible[idx], base_ev.feasible]) & np.isfinite(objective_db)
+        ev = Evaluation(constructions, lv, objective_db, values, limit, feasible, amplitudes)
+        return _subset(ev, range(len(constructions) - 1)), _subset(ev, [len(constructions) - 1])
     stat, noise = (jax.tree_util.tree_map(np.asarray, x) for x in _static_and_noise(tracks, as_train(vehicle)))
     phi = limits.dynamic_factor
     rails = [catalogue.rails[c.rail] for c in constructions]
@@ -222,8 +273,9 @@ def evaluate(catalogue: Catalogue, site: Site, constructions, vehicle, speeds, *
     for name, v in values.items():
         feasible &= np.all(v <= limit[name][:, None] * (1.0 + 1e-12) + (1e-12 if name in ("noise", "decay") else 0.0), axis=-1)
     feasible &= np.isfinite(objective_db)
-    ev = Evaluation(constructions, lv, objective_db, values, limit, feasible)
-    return _subset(ev, range(n - 1)), _subset(ev, [n - 1])
+    ev = Evaluation(constructions, lv, objective_db, values, limit, feasible, amplitudes)
+    out, base = _subset(ev, range(n - 1)), _subset(ev, [n - 1])
+    return dataclasses.replace(out, baseline=base), base
 
 
 def _heaviest(vehicle):
@@ -257,9 +309,10 @@ def search(catalogue, site, vehicle, speeds, *, combos, baseline: Construction, 
     """
     lo, hi = spacing_bounds
     fine = _spacing_grid(lo, hi, fine_step)
-    coarse = _spacing_grid(lo, hi, screen_step)
-    if coarse[-1] < hi - 1e-9:
-        coarse = np.append(coarse, hi)
+    if fine[-1] < hi - 1e-9:
+        fine = np.append(fine, hi)
+    stride = max(1, int(round(screen_step / fine_step)))
+    coarse = fine[::stride] if (fine.size - 1) % stride == 0 else np.append(fine[::stride], fine[-1])  # a subset of the fine grid
     vehicles = list(vehicles or [vehicle])
     kwargs = dict(baseline=baseline, objective=objective, limits=limits, weights=weights, load_scale=load_scale, aggregation=aggregation)
     key = lambda c: (c.rail, c.pad, c.sleeper, c.usp)  # noqa: E731
@@ -274,13 +327,12 @@ def search(catalogue, site, vehicle, speeds, *, combos, baseline: Construction, 
     info = {"constraint_checked": len(every), "feasible_constructions": int(np.sum(ev0.feasible)), "constraints": ev0}
     near = lambda x, xs: any(abs(x - y) <= screen_step + 1e-9 for y in xs)  # noqa: E731
     screen = [Construction(*k, float(x)) for k, xs in feasible.items() for x in coarse if near(x, xs)]
-    if not screen:
-        _, base = evaluate(catalogue, site, [], vehicle, speeds, level_vehicles=vehicles, **kwargs)
+    if not screen:  # nothing to rank (and no report to write: no levels are computed)
         info.update(screened=0, refined=0, stage2=_subset(ev0, []))
-        return None, base, info
+        return None, ev0.baseline, info
     if progress:
         progress(f"screen: {len(feasible)} feasible combinations, {len(screen)} constructions x {np.size(speeds)} speeds (one wheel)")
-    ev1, _ = evaluate(catalogue, site, screen, vehicle, speeds, level_vehicles=[_heaviest(v) for v in vehicles], **kwargs)
+    ev1, _ = evaluate(catalogue, site, screen, vehicle, speeds, level_vehicles=[_heaviest(v) for v in vehicles], constraints_from=ev0, **kwargs)
     best = {}
     for c, score in zip(screen, ev1.objective_db):
         if key(c) not in best or score < best[key(c)][0]:
@@ -290,7 +342,7 @@ def search(catalogue, site, vehicle, speeds, *, combos, baseline: Construction, 
     refine = [Construction(*k, float(x)) for k, (_, x0) in chosen for x in feasible[k] if abs(x - x0) <= screen_step + 1e-9]
     if progress:
         progress(f"refine: the best {len(chosen)} combinations at {len(refine)} feasible spacings ({fine_step * 100:g} cm grid) with the whole train")
-    ev2, base = evaluate(catalogue, site, refine, vehicle, speeds, level_vehicles=vehicles, **kwargs)
+    ev2, base = evaluate(catalogue, site, refine, vehicle, speeds, level_vehicles=vehicles, constraints_from=ev0, all_metrics=True, **kwargs)
     info.update(screened=len(screen), refined=len(refine), stage1=ev1, stage2=ev2)
     per_combo = {}
     for i, c in enumerate(refine):
@@ -303,7 +355,8 @@ def search(catalogue, site, vehicle, speeds, *, combos, baseline: Construction, 
 
 def _subset(ev: Evaluation, idx) -> Evaluation:
     idx = list(idx)
+    amps = None if ev.amplitudes is None else [jax.tree_util.tree_map(lambda a: a[idx], a) for a in ev.amplitudes]
     return Evaluation(
         [ev.constructions[i] for i in idx], ev.levels_db[idx], ev.objective_db[idx],
-        {k: v[idx] for k, v in ev.values.items()}, {k: v[idx] for k, v in ev.limits.items()}, ev.feasible[idx],
+        {k: v[idx] for k, v in ev.values.items()}, {k: v[idx] for k, v in ev.limits.items()}, ev.feasible[idx], amps, ev.baseline,
     )

@@ -25,7 +25,7 @@ import railvib_jax as rv
 
 from .catalogue import NO_USP, Catalogue, Construction, Site, build_track, cost_per_km, track_fields
 from .choices import OBJECTIVES
-from .construction import LIMIT_SOURCES, Evaluation, Limits, _stack_tracks, as_train, search
+from .construction import LIMIT_SOURCES, Evaluation, Limits, metric_levels, search
 from .tracks_io import vehicle_to_dict
 
 __all__ = ["run_recommendation", "METRICS", "NoFeasibleConstruction"]
@@ -36,19 +36,6 @@ METRICS = {k: OBJECTIVES[k] for k in ("displacement", "wheel", "force", "ballast
 
 class NoFeasibleConstruction(ValueError):
     """No catalogue combination meets every constraint on every site scenario."""
-
-
-@jax.jit
-def _metrics(tracks, train, speeds):
-    """Peak amplitudes (C, E, S) of the four METRICS [m, m, N, N] at the default harmonics: the
-    largest wheel of the train for the first three, the coherent ballast force for the last."""
-
-    def one(t, v):
-        r = rv.parametric_response(t, train, v)
-        b = rv.ballast_force(t, train, v)
-        return jnp.stack([jnp.max(r.rail_amplitude[:, 0]), jnp.max(r.wheel_amplitude[:, 0]), jnp.max(2.0 * jnp.abs(r.contact_force[:, 0])), 2.0 * jnp.abs(b)])
-
-    return jax.vmap(jax.vmap(lambda t: jax.vmap(lambda v: one(t, v))(speeds)))(tracks)
 
 
 def _construction_dict(catalogue: Catalogue, c: Construction) -> dict:
@@ -166,13 +153,12 @@ def run_recommendation(catalogue: Catalogue, site: Site, baseline: Construction,
     unit = OBJECTIVES[objective][1]
     scenarios = tuple(site.scenarios)
     if progress:
-        progress(f"evaluating every response metric for the baseline and the top {k} at the default harmonics")
-    chosen = [baseline] + ranking.constructions[:k]
-    tracks = _stack_tracks(catalogue, site, chosen, scenarios)
-    amps = np.asarray(_metrics(tracks, as_train(vehicle), jnp.asarray(speeds)))  # (1 + k, E, S, 4)
+        progress("writing the report")
+    scale = np.ones(speeds.size) if load_scale is None else np.asarray(load_scale)
     metric_db = {}
-    for m, (name, (desc, munit, ref)) in enumerate(METRICS.items()):
-        metric_db[name] = 20.0 * np.log10(amps[..., m] * np.asarray(load_scale if load_scale is not None else 1.0) / ref)
+    for name in METRICS:  # the nominal vehicle's amplitudes (the first level vehicle), kept by the search
+        rows = [metric_levels(*ev.amplitudes[0], name, scale)[i] for ev, i in ((base, 0),) + tuple((ranking, j) for j in range(k))]
+        metric_db[name] = np.stack(rows)  # (1 + k, E, S)
     top = []
     for i in range(k):
         c = ranking.constructions[i]
