@@ -100,7 +100,7 @@ _SEAT_OFFSETS = np.arange(-2, 4)
 def _train_static_response(track, train):
     """:class:`StaticResponse` by superposition of the static Green's function (T21): every
     wheel at the positions :data:`TRAIN_DEFLECTION_POINTS` of its bay, all loads together."""
-    from ._green import bay_operators, green_from_operators
+    from ._green import bay_operators, green_at_support, green_from_operators, reduce_to_bay
 
     l = track.sleeper_spacing
     ops = bay_operators(track, 0.0)
@@ -112,12 +112,17 @@ def _train_static_response(track, train):
         g = jax.vmap(lambda pj: green_from_operators(ops, l, x, s - pj, derivative))(p)
         return jnp.sum(loads * g.real)
 
+    def at_support(k, s):  # rail deflection on support k (an integer) with the train at s
+        g = jax.vmap(lambda pj: green_at_support(ops, l, k, s - pj))(p)
+        return jnp.sum(loads * g.real)
+
     def at(i, t):  # wheel i at fraction t of its bay: s - p_i = t l
         s = p[i] + t * l
         under = deflection_at(s - p[i], s)
         moment = -track.rail_bending_stiffness * deflection_at(s - p[i], s, 2)
-        seats = (jnp.floor((s - p[:, None]) / l) + _SEAT_OFFSETS[None, :]).reshape(-1) * l
-        seat_load = jnp.max(seat_stiffness * jax.vmap(lambda x: deflection_at(x, s))(seats))
+        bays = jax.vmap(lambda x: reduce_to_bay(x, l)[0])(s - p)  # each wheel's bay
+        seats = jax.lax.stop_gradient((bays[:, None] + _SEAT_OFFSETS[None, :]).reshape(-1))
+        seat_load = jnp.max(seat_stiffness * jax.vmap(lambda k: at_support(k, s))(seats))
         return under, moment, seat_load
 
     t = jnp.asarray(TRAIN_DEFLECTION_POINTS)

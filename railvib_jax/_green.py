@@ -204,6 +204,20 @@ def green_from_operators(ops: BayOperators, l, x, x0, derivative: int = 0):
     return row @ mat @ _col3_of_inverse(ops.lam, x0r) / ops.bending
 
 
+def green_at_support(ops: BayOperators, l, k, x0):
+    """``G_w(k l | x0)`` [m/N]: the receiver exactly on support ``k`` (an integer-valued
+    array), the source anywhere.  The receiver's bay is the integer ``k - n0`` and ``y = 0``,
+    so no ``floor`` of a position that lies on a bay boundary is taken (rounding could put such
+    a point in either bay; G is continuous there, but a bay index and an in-bay position
+    rounded apart would be one bay off)."""
+    n0, x0r = reduce_to_bay(x0, l)
+    nx = jax.lax.stop_gradient(k - n0)
+    right = nx >= 1  # at nx = 0 the receiver is at the left end of the source's bay: left of it
+    powers = jnp.exp(jnp.abs(nx) * jnp.log(ops.waves.multiplier))
+    mat = jnp.where(right, jnp.einsum("j,jab->ab", powers, ops.decaying), -jnp.einsum("j,jab->ab", powers, ops.growing))
+    return mat[0] @ _col3_of_inverse(ops.lam, x0r) / ops.bending
+
+
 def _row(lam, y, d):
     s, t, u, v = krylov(lam, y)
     return jnp.stack(jnp.broadcast_arrays(*krylov_rows(lam, s, t, u, v)[d]))
