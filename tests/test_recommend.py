@@ -141,11 +141,23 @@ def test_cli_construction_end_to_end(small_catalogue, tmp_path, capsys):
     scenario, ranks the top three, and reports every metric for baseline and recommendation;
     the constraint values it reports agree with the public static response."""
     out = tmp_path / "run"
-    argv = ["optimise", "--catalogue", str(small_catalogue), "--speeds", "80:160:40", "--out", str(out), "--json", "--pareto", "2", "--noise-margin", "3"]
+    decay = _write(tmp_path / "decay.csv", "band_hz,min_decay_db_per_m\n500,0.5\n1000,0.8\n")
+    argv = ["optimise", "--catalogue", str(small_catalogue), "--speeds", "80:160:40", "--out", str(out), "--json", "--pareto", "2",
+            "--noise-margin", "3", "--min-decay", str(decay), "--wheel-mass-range", "500:900", "--custom-pad", "100:150", "--custom-pad-like", "soft-rubber"]
     assert main(argv) == 0
     report = json.loads(capsys.readouterr().out)
+    # Robust over three unsprung masses; the decay-rate limit is checked (worst shortfall <= 0).
+    assert [w["wheels"][0]["mass"] for w in report["unsprung_mass_variants"]] == [500.0, 700.0, 900.0]
+    assert "unsprung masses" in report["objective"]["robust_over"]
+    decay_row = [x for x in report["recommendation"]["constraints"] if x["name"] == "decay"][0]
+    assert decay_row["holds"] and decay_row["limit"] == 0.0
+    # Custom pads on a 15 % log grid between 100 and 150 MN/m joined the catalogue's pads.
+    # (100 to 150 MN/m in 15 % steps: 4 pads), so 2 rails x 6 pads x 1 sleeper x 3 USP choices.
+    assert report["search"]["combinations"] == 36
     assert report["mode"] == "construction" and len(report["ranking"]) == 3
-    cat = load_catalogue(small_catalogue)
+    from optimise.cli_optimise import _with_custom_pads
+
+    cat = _with_custom_pads(load_catalogue(small_catalogue), "100:150", "soft-rubber")
     rec = report["recommendation"]["construction"]
     assert rec["rail"]["name"] in cat.rails and rec["rail_pad"]["name"] in cat.pads and rec["sleeper"]["name"] in cat.sleepers
     assert all(c["holds"] for t in report["ranking"] for c in t["constraints"])
