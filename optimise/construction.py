@@ -35,7 +35,7 @@ import numpy as np
 
 import railvib_jax as rv
 
-from .catalogue import NO_USP, Catalogue, Construction, Site, cost_per_km, track_fields
+from .catalogue import Catalogue, Construction, Site, cost_per_km, track_fields
 from .choices import N_HARMONICS, OBJECTIVES
 from .problem import level_db
 

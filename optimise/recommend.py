@@ -17,13 +17,9 @@ import math
 import pathlib
 import time
 
-import jax
-import jax.numpy as jnp
 import numpy as np
 
-import railvib_jax as rv
-
-from .catalogue import NO_USP, Catalogue, Construction, Site, build_track, cost_per_km, track_fields
+from .catalogue import NO_USP, Catalogue, Construction, Site, build_track, cost_per_km
 from .choices import OBJECTIVES
 from .construction import LIMIT_SOURCES, Evaluation, Limits, metric_levels, search
 from .tracks_io import vehicle_to_dict

@@ -88,7 +88,6 @@ def _bay_mean(lam, e_d, half):
     """``EI* (1/half) int_0^half alpha dx`` by the Green identity (T10b)."""
     s, t, u, v = krylov(lam, half)
     ds, dt, du, dv = krylov_derivative(lam, half)
-    z = jnp.zeros_like(s)
     # d/dlam of Phi(half): the Krylov derivatives, plus the explicit lam of the lower rows.
     d_phi = matrix_from_krylov(lam, ds, dt, du, dv) + _lam_part(s, t, u, v)
     phi_minus = matrix_from_krylov(lam, s, -t, u, -v)  # Phi(-half) = Phi(half)^-1

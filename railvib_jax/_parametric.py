@@ -17,7 +17,6 @@ once per track, and each speed needs the bay operators at ``W_1..W_N`` only.
 
 from __future__ import annotations
 
-import functools
 from typing import NamedTuple
 
 import jax

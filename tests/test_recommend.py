@@ -3,7 +3,6 @@ the ranking against brute force, and its refusals."""
 
 import json
 import math
-import shutil
 
 import jax
 import jax.numpy as jnp
