@@ -93,17 +93,23 @@ def parse_axis(text: str):
     return Axis(name, values)
 
 
+def _csv_rows(path: str, option: str, required: set, header: str) -> list:
+    """The rows (dicts) of a CSV file whose header holds ``required``; ValueError naming ``option``."""
+    try:
+        with pathlib.Path(path).open(newline="", encoding="utf-8") as fh:
+            reader = csv.DictReader(fh)
+            if reader.fieldnames is None or not required <= set(reader.fieldnames):
+                raise ValueError(f"{option} {path!r}: the CSV header must {header}")
+            return list(reader)
+    except OSError as exc:
+        raise ValueError(f"{option} {path!r}: cannot read the file ({exc.strerror or exc})") from None
+    except UnicodeDecodeError:
+        raise ValueError(f"{option} {path!r}: not a text (UTF-8) CSV file") from None
+
+
 def read_traffic(path: str):
     """Traffic mix CSV: ``speed_km_per_h,share[,static_load_N]`` -> (speeds m/s, weights, loads N|None)."""
-    p = pathlib.Path(path)
-    try:
-        with p.open(newline="") as fh:
-            reader = csv.DictReader(fh)
-            if reader.fieldnames is None or not {"speed_km_per_h", "share"} <= set(reader.fieldnames):
-                raise ValueError(f"--traffic {path!r}: the CSV header must contain speed_km_per_h,share[,static_load_N]")
-            rows = list(reader)
-    except OSError as exc:
-        raise ValueError(f"--traffic {path!r}: cannot read the file ({exc.strerror or exc})") from None
+    rows = _csv_rows(path, "--traffic", {"speed_km_per_h", "share"}, "contain speed_km_per_h,share[,static_load_N]")
     if not rows:
         raise ValueError(f"--traffic {path!r}: no data rows")
     try:
@@ -277,17 +283,7 @@ def _positive(option, value, unit, upper=math.inf):
 
 def read_min_decay(path: str):
     """CSV ``band_hz,min_decay_db_per_m`` -> (bands [Hz], minima [dB/m])."""
-    p = pathlib.Path(path)
-    try:
-        with p.open(newline="", encoding="utf-8") as fh:
-            reader = csv.DictReader(fh)
-            if reader.fieldnames is None or not {"band_hz", "min_decay_db_per_m"} <= set(reader.fieldnames):
-                raise ValueError(f"--min-decay {path!r}: the CSV header must be band_hz,min_decay_db_per_m")
-            rows = list(reader)
-    except OSError as exc:
-        raise ValueError(f"--min-decay {path!r}: cannot read the file ({exc.strerror or exc})") from None
-    except UnicodeDecodeError:
-        raise ValueError(f"--min-decay {path!r}: not a text (UTF-8) CSV file") from None
+    rows = _csv_rows(path, "--min-decay", {"band_hz", "min_decay_db_per_m"}, "be band_hz,min_decay_db_per_m")
     try:
         bands = np.array([float(r["band_hz"]) for r in rows])
         minima = np.array([float(r["min_decay_db_per_m"]) for r in rows])
