@@ -233,7 +233,6 @@ def evaluate(catalogue: Catalogue, site: Site, constructions, vehicle, speeds, *
         lv, objective_db = np.zeros((len(constructions), len(scenarios), 0)), np.zeros(len(constructions))
     if constraints_from is not None:
         where = {c: i for i, c in enumerate(constraints_from.constructions)}
-        where[baseline] = where.get(baseline, None)
         idx = [where[c] for c in constructions[:-1]]
         base_ev = constraints_from.baseline
         values = {k: np.concatenate([v[idx], base_ev.values[k]]) for k, v in constraints_from.values.items()}
