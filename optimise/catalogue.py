@@ -201,11 +201,16 @@ class Site:
         damping_time: ``c_b / k_b`` [s]: the bed's viscous damping follows its stiffness
             (the seed's Table 1: 60 kN s/m^2 on 60 MN/m^2 = 1e-3 s).
         scenarios: multipliers of ``bed_modulus`` covering its uncertainty (default x0.5, x1, x2).
+        ballast_mass, subgrade_modulus: the three-layer model's ballast mass [kg per m^2 of
+            bearing area] on a subgrade of this bedding modulus [N/m^3] (scaled by the
+            scenarios too); 0 (default): the bed alone, on rigid ground.
     """
 
     bed_modulus: float = 0.2e9
     damping_time: float = 1e-3
     scenarios: tuple = (0.5, 1.0, 2.0)
+    ballast_mass: float = 0.0
+    subgrade_modulus: float = 0.0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -250,6 +255,8 @@ def track_fields(catalogue: Catalogue, site: Site, construction: Construction, s
         usp_compliance=0.0,
         usp_loss_factor=0.1,
         usp_dynamic_ratio=1.0,
+        ballast_mass_per_length=site.ballast_mass * width,
+        subgrade_compliance=0.0 if site.subgrade_modulus == 0 else 1.0 / (site.subgrade_modulus * scenario * width),
     )
     if construction.usp != NO_USP:
         usp = catalogue.usps[construction.usp]

@@ -223,6 +223,7 @@ def add_optimise_parser(sub, parents=()):
     g.add_argument("--bed-modulus", type=float, default=0.2, help="site: nominal bedding modulus of ballast and subgrade under the sleepers [N/mm^3] (default 0.2: the seed's 60 MN/m^2 under a 0.3 m wide sleeper)")
     g.add_argument("--site-scenarios", default="0.5,1,2", help="site: multipliers of the bed modulus covering its uncertainty (default 0.5,1,2)")
     g.add_argument("--bed-damping-time", type=float, default=1.0, help="site: bed damping / bed stiffness [ms] (default 1, the seed's)")
+    g.add_argument("--ballast-mass-layer", default=None, help="MASS:SUBGRADE: site with the three-layer model, a ballast mass [kg per m^2 of sleeper bearing area, e.g. 1500] on a subgrade of this bedding modulus [N/mm^3] (default off: the bed on rigid ground)")
     g.add_argument("--catalogue", default=None, help="folder with rails.toml, pads.toml, sleepers.toml and/or usps.toml replacing the shipped ones")
     g.add_argument("--rails", default=None, help="comma-separated rail sections to choose from (default: all in the catalogue rated for the top speed)")
     g.add_argument("--pads", default=None, help="comma-separated rail pads to choose from (default: all)")
@@ -313,7 +314,15 @@ def construction_inputs(args, vehicle, speeds):
         raise ValueError(f"--site-scenarios {args.site_scenarios!r}: at most 8 scenarios")
     bed = _positive("--bed-modulus", args.bed_modulus, "N/mm^3", 100.0)
     damping = _positive("--bed-damping-time", args.bed_damping_time, "ms", 1e3)
-    site = Site(bed_modulus=bed * 1e9, damping_time=damping * 1e-3, scenarios=scenarios)
+    mass, subgrade = 0.0, 0.0
+    if args.ballast_mass_layer is not None:
+        try:
+            mass, subgrade = (float(v) for v in args.ballast_mass_layer.split(":"))
+        except ValueError:
+            raise ValueError(f"--ballast-mass-layer {args.ballast_mass_layer!r}: expected MASS:SUBGRADE, kg/m^2 and N/mm^3, e.g. 1500:0.4") from None
+        if not (math.isfinite(mass) and math.isfinite(subgrade) and 0 < mass <= 1e5 and 0 < subgrade <= 100):
+            raise ValueError(f"--ballast-mass-layer {args.ballast_mass_layer!r}: need 0 < MASS <= 1e5 kg/m^2 and 0 < SUBGRADE <= 100 N/mm^3")
+    site = Site(bed_modulus=bed * 1e9, damping_time=damping * 1e-3, scenarios=scenarios, ballast_mass=mass, subgrade_modulus=subgrade * 1e9)
     parts = args.baseline.split(",")
     if len(parts) != 5:
         raise ValueError(f"--baseline {args.baseline!r}: expected RAIL,PAD,SLEEPER,USP,SPACING_m, e.g. 54E1,stiff-eva,B70,none,0.65")

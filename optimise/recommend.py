@@ -171,6 +171,7 @@ def run_recommendation(catalogue: Catalogue, site: Site, baseline: Construction,
     report = {
         "mode": "construction",
         "site": {"bed_modulus_N_per_m3": site.bed_modulus, "bed_damping_time_s": site.damping_time, "scenarios": list(scenarios),
+                 "ballast_mass_kg_per_m2": site.ballast_mass, "subgrade_modulus_N_per_m3": site.subgrade_modulus,
                  "note": "site properties, not design choices: the bed damping follows the bed stiffness (c_b = damping_time x k_b)"},
         "vehicle": vehicle_to_dict(vehicle),
         "unsprung_mass_variants": None if not vehicles or len(vehicles) < 2 else [vehicle_to_dict(v) for v in vehicles],

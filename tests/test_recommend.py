@@ -64,6 +64,11 @@ def test_catalogue_items_and_sources():
         assert t.ballast_damping == pytest.approx(site.damping_time * t.ballast_stiffness, rel=1e-15)
         assert t.usp_compliance == pytest.approx(1.0 / (cat.usps["medium"].bedding_modulus * width), rel=1e-15)
         assert t.pad_static_stiffness == pytest.approx(cat.pads["medium-rubber"].static_stiffness, rel=1e-15)
+    # A three-layer site: ballast mass per metre of sleeper and the subgrade under it follow the sleeper's width.
+    layered = Site(ballast_mass=1500.0, subgrade_modulus=0.4e9)
+    t = build_track(cat, layered, c, 2.0)
+    assert t.ballast_mass_per_length == pytest.approx(1500.0 * width, rel=1e-15)
+    assert t.subgrade_compliance == pytest.approx(1.0 / (0.4e9 * 2.0 * width), rel=1e-15)
     # Cost per km: two rails, 1000/l sleepers with two pads and the USPs of each.
     per = cat.sleepers["B70"].cost + 2 * cat.pads["medium-rubber"].cost + cat.usps["medium"].cost
     assert cost_per_km(cat, c) == pytest.approx(2000 * cat.rails["60E1"].cost + per * 1000 / 0.6, rel=1e-15)
