@@ -6,11 +6,12 @@ import numpy as np
 import pytest
 
 import railvib_jax as rv
+from conftest import ZERO_FIELD_SCALES
 from railvib_jax.tracks import FLOAT_FIELDS
 
 L = 0.65
 #: Perturbation scale for fields whose Table 1 value is zero [field unit].
-ZERO_SCALE = {"pad_damping": 1e4, "usp_compliance": 2e-8, "ballast_mass_per_length": 500.0, "subgrade_compliance": 1e-8}
+ZERO_SCALE = ZERO_FIELD_SCALES
 F_FD_HZ = (0.0, 120.0, 927.0)  # static, near the wheel/track resonance region, pinned-pinned
 
 

@@ -6,7 +6,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from conftest import assert_close
+from conftest import ZERO_FIELD_SCALES, assert_close
 
 import railvib_jax as rv
 from railvib_jax import vehicles
@@ -215,7 +215,7 @@ def test_gradients_track_and_vehicle_against_finite_differences(table1, speed):
         gleaves = jax.tree_util.tree_leaves(grads)
         for i, (p, name) in enumerate(zip(leaves, names)):
             p = float(p)
-            s = abs(p) if p != 0 else 1e4
+            s = abs(p) if p != 0 else ZERO_FIELD_SCALES.get(name, 1e4)
 
             def ev(step, tree=tree, i=i, p=p, s=s):
                 args = (_with_leaf(tree, i, p + step * s), veh) if tree is table1 else (table1, _with_leaf(tree, i, p + step * s))
