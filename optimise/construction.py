@@ -58,6 +58,8 @@ LIMIT_SOURCES = {
                     "--noise-margin"),
     "decay": ("dB/m", "minimum track decay rate per third-octave band from --min-decay CSV (off by default)"),
     "cost": ("relative per km", "25 % above the baseline construction's cost per km: --max-cost"),
+    "level_vs_baseline": ("dB", "the objective's level (over the speeds) in each site scenario not above the baseline's: "
+                                "a recommendation improves every scenario, not only the robust maximum"),
 }
 CONSTRAINTS = tuple(LIMIT_SOURCES)
 
@@ -157,14 +159,20 @@ def _decay_rates(tracks, omegas):
     return jax.vmap(jax.vmap(lambda t: rv.decay_rate(t, omegas)))(tracks)
 
 
-def aggregate(levels_db, weights, aggregation, smoothness_db=1.0):
-    """Robust objective [dB] (C,) of levels (C, E, S): over speeds by ``aggregation``
-    (smoothmax, or the ``weights``-weighted energy mean), then the smooth maximum over scenarios."""
+def over_speeds(levels_db, weights, aggregation, smoothness_db=1.0):
+    """Level [dB] (C, E) of each scenario: over the speeds by ``aggregation`` (smoothmax, or
+    the ``weights``-weighted energy mean) of levels (C, E, S)."""
     tau = smoothness_db
     if aggregation == "smoothmax":
-        per_scenario = tau * (np.logaddexp.reduce(levels_db / tau, axis=-1) - np.log(levels_db.shape[-1]))
-    else:
-        per_scenario = 10.0 * np.log10(np.sum(np.asarray(weights) * 10.0 ** (levels_db / 10.0), axis=-1))
+        return tau * (np.logaddexp.reduce(levels_db / tau, axis=-1) - np.log(levels_db.shape[-1]))
+    return 10.0 * np.log10(np.sum(np.asarray(weights) * 10.0 ** (levels_db / 10.0), axis=-1))
+
+
+def aggregate(levels_db, weights, aggregation, smoothness_db=1.0):
+    """Robust objective [dB] (C,) of levels (C, E, S): :func:`over_speeds`, then the smooth
+    maximum over scenarios."""
+    tau = smoothness_db
+    per_scenario = over_speeds(levels_db, weights, aggregation, smoothness_db)
     return tau * (np.logaddexp.reduce(per_scenario / tau, axis=-1) - np.log(per_scenario.shape[-1]))
 
 
@@ -342,6 +350,15 @@ def search(catalogue, site, vehicle, speeds, *, combos, baseline: Construction, 
     if progress:
         progress(f"refine: the best {len(chosen)} combinations at {len(refine)} feasible spacings ({fine_step * 100:g} cm grid) with the whole train")
     ev2, base = evaluate(catalogue, site, refine, vehicle, speeds, level_vehicles=vehicles, constraints_from=ev0, all_metrics=True, **kwargs)
+    # A recommendation must lower the level in every site scenario (and for every unsprung
+    # mass), not only the robust maximum: the rise over the baseline is a constraint too.
+    w = np.full(np.size(speeds), 1.0 / np.size(speeds)) if weights is None else np.asarray(weights)
+    rise = over_speeds(ev2.levels_db, w, aggregation) - over_speeds(base.levels_db, w, aggregation)
+    ev2.values["level_vs_baseline"] = rise
+    ev2.limits["level_vs_baseline"] = np.zeros(len(refine))
+    ev2.feasible[:] &= np.all(rise <= 1e-9, axis=-1)
+    base.values["level_vs_baseline"] = np.zeros_like(base.levels_db[..., 0])
+    base.limits["level_vs_baseline"] = np.zeros(1)
     info.update(screened=len(screen), refined=len(refine), stage1=ev1, stage2=ev2)
     per_combo = {}
     for i, c in enumerate(refine):

@@ -137,7 +137,12 @@ def run_recommendation(catalogue: Catalogue, site: Site, baseline: Construction,
         objective=objective, weights=weights, load_scale=load_scale, aggregation=aggregation, top_k=top_k, progress=progress,
         vehicles=vehicles,
     )
-    if ranking is None or not len(ranking.constructions):
+    if ranking is not None and not len(ranking.constructions):
+        raise NoFeasibleConstruction(
+            f"{info['feasible_constructions']} constructions meet every constraint, but none of the best {info['refined']} refined "
+            "lowers the level below the baseline's in every site scenario: the baseline is already as good for this objective"
+        )
+    if ranking is None:
         stage1 = info["constraints"]
         failing = {name: int(np.sum(~np.all(v <= stage1.limits[name][:, None] * (1 + 1e-12) + 1e-12, axis=-1))) for name, v in stage1.values.items()}
         worst = ", ".join(f"{k} ({n} of {len(stage1.constructions)})" for k, n in sorted(failing.items(), key=lambda kv: -kv[1]) if n)

@@ -104,12 +104,15 @@ def _brute_force(cat, site, combos, baseline, train, speeds, limits, spacings):
             ok &= phi * float(r.rail_moment) / cat.rails[c.rail].foot_section_modulus <= limits.max_rail_stress
             ok &= float(noise) <= b_noise + limits.noise_margin_db + 1e-12
         ok &= cost_per_km(cat, c) <= limits.max_cost
-        return smax(np.array(objs), 0), ok
+        return np.array(objs), ok
 
+    base_objs = assess(baseline)[0]  # a recommendation lowers the level in every scenario
     best = {}
     for combo in combos:
         for x in spacings:
-            obj, ok = assess(Construction(*combo, float(x)))
+            objs, ok = assess(Construction(*combo, float(x)))
+            ok &= bool(np.all(objs <= base_objs + 1e-9))
+            obj = smax(objs, 0)
             if ok and (combo not in best or obj < best[combo][0]):
                 best[combo] = (obj, float(x))
     return sorted(best.items(), key=lambda kv: kv[1][0])
