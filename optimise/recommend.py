@@ -94,8 +94,9 @@ def _levels_png(out, speeds, scenarios, base_db, rec_db, metric, unit, labels):
         ax.set(xlabel="train speed [km/h]", title=f"site scenario: bed modulus x{e:g}")
         ax.grid(True, alpha=0.3)
     axes[0].set(ylabel=f"{metric} at f_s [{unit}]")
-    axes[0].legend(fontsize=6, loc="lower right")
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.1, 1, 1))
+    handles, names = axes[0].get_legend_handles_labels()
+    fig.legend(handles, names, loc="lower center", ncol=2, fontsize=7, frameon=False)
     fig.savefig(out / "levels.png", dpi=120)
 
 
