@@ -100,15 +100,6 @@ class Evaluation:
     amplitudes: Any = None  # per level vehicle: (per-wheel (C, E, S, 3, W), ballast (C, E, S)) with all_metrics
     baseline: Any = None  # the baseline's Evaluation, evaluated in the same batch
 
-    def margins(self, i) -> dict:
-        """Constraint -> (worst value over scenarios, limit, binds) of construction i."""
-        out = {}
-        for name, value in self.values.items():
-            worst = float(np.max(value[i]))
-            limit = float(self.limits[name][i])
-            out[name] = (worst, limit, bool(worst >= 0.98 * limit) if math.isfinite(limit) else False)
-        return out
-
 
 def _stack_tracks(catalogue, site, constructions, scenarios):
     """Float fields (C, E) of every construction on every scenario; the static structure."""
