@@ -341,6 +341,9 @@ def main(argv=None) -> int:
         # (equinox's EQX_ON_ERROR=nan, read when equinox is first imported), and the programs
         # are cached.  An EQX_ON_ERROR of the user's own wins.
         os.environ.setdefault("EQX_ON_ERROR", "nan")
+    import railvib_jax  # creates no array: XLA's flags are read at the first computation
+
+    railvib_jax.fast_cpu_compilation()  # before the first computation: ~35 % shorter XLA compiles, same results
     import jax
 
     jax.config.update("jax_enable_x64", True)

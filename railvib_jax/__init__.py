@@ -8,6 +8,7 @@ Enable float64 before use: ``jax.config.update("jax_enable_x64", True)``.
 from . import roughness, tracks, vehicles
 from ._ballast import ballast_force
 from ._checks import max_frequency
+from ._compiler import fast_cpu_compilation
 from ._coefficients import default_nodes, receptance_coefficients
 from ._design import StaticResponse, rolling_noise_proxy, static_deflection, static_response
 from ._supports import ELASTOMER_TRANSITION_HZ, bed_impedance, zener_factor
@@ -84,6 +85,7 @@ __all__ = [
     "zener_factor",
     "ELASTOMER_TRANSITION_HZ",
     "rolling_noise_proxy",
+    "fast_cpu_compilation",
 ]
 
 __version__ = "0.1.0"

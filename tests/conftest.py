@@ -1,13 +1,17 @@
 """Test configuration: float64, rank promotion raises, shared helpers."""
 
-import jax
-import numpy as np
-import pytest
+import railvib_jax  # creates no array, so XLA has not read its flags yet
+
+railvib_jax.fast_cpu_compilation()  # before the first computation: ~35 % shorter XLA compiles, same results
+
+import jax  # noqa: E402
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
 
 jax.config.update("jax_enable_x64", True)
 jax.config.update("jax_numpy_rank_promotion", "raise")
 
-import railvib_jax as rv  # noqa: E402
+rv = railvib_jax
 
 #: Frequencies [Hz] for checks against independent methods: static, the wheel/track
 #: resonance region, pass and stop bands, the pinned-pinned frequency, high frequencies.

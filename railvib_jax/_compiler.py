@@ -1,0 +1,53 @@
+"""Opt-in XLA setting that shortens CPU compilation (the results are the same).
+
+XLA's CPU back end compiles elementwise fusions with MLIR "fusion emitters" by default.  For
+this library's programs (small complex-valued matrix algebra, vmapped) the older LLVM IR
+emitters compile the same fusions about 35 % faster with the same run time (measured on
+jaxlib 0.10.2, 2 cores: the parametric solve 5.3 s -> 3.5 s; one-bay operators 1.8 s -> 1.15 s;
+run time within 5 %).  The switch is the XLA flag ``--xla_cpu_use_fusion_emitters=false``,
+which XLA reads from ``XLA_FLAGS`` when JAX first creates its CPU client, so it must be set
+before the first computation.  An unknown flag aborts the process, so it is only set on the
+jaxlib versions where it was tested.
+
+This is process-wide state, so the library never sets it by itself: the ``railvib`` command
+line and the test suite call :func:`fast_cpu_compilation`; research code may.
+"""
+
+from __future__ import annotations
+
+import os
+from importlib import metadata
+
+__all__ = ["fast_cpu_compilation", "FAST_COMPILATION_FLAG"]
+
+#: The XLA flag (see the module docstring).
+FAST_COMPILATION_FLAG = "--xla_cpu_use_fusion_emitters=false"
+#: jaxlib versions ``[lo, hi)`` (major, minor) on which the flag exists and was measured.
+_TESTED = ((0, 10), (0, 11))
+
+
+def _jaxlib_version():
+    try:
+        parts = metadata.version("jaxlib").split(".")
+        return int(parts[0]), int(parts[1])
+    except (metadata.PackageNotFoundError, ValueError, IndexError):
+        return None
+
+
+def fast_cpu_compilation(environ=None) -> bool:
+    """Append :data:`FAST_COMPILATION_FLAG` to ``XLA_FLAGS`` (about 35 % shorter CPU
+    compilation, same results), unless ``XLA_FLAGS`` already names ``xla_cpu_use_fusion_emitters``
+    (the user's choice wins) or the installed jaxlib is not one where the flag was tested.
+
+    Call it before the first JAX computation of the process (later calls have no effect on
+    the running process).  Returns True if the flag is in ``XLA_FLAGS`` afterwards.
+    """
+    env = os.environ if environ is None else environ
+    flags = env.get("XLA_FLAGS", "")
+    if "xla_cpu_use_fusion_emitters" in flags:
+        return FAST_COMPILATION_FLAG in flags.split()
+    version = _jaxlib_version()
+    if version is None or not (_TESTED[0] <= version < _TESTED[1]):
+        return False
+    env["XLA_FLAGS"] = f"{flags} {FAST_COMPILATION_FLAG}".strip()
+    return True
