@@ -35,6 +35,7 @@ import numpy as np
 
 import railvib_jax as rv
 
+from . import aot
 from .catalogue import Catalogue, Construction, Site, cost_per_km, track_fields
 from .choices import N_HARMONICS, OBJECTIVES
 from .problem import level_db
@@ -127,6 +128,11 @@ def _level_program(objective, n_harmonics):
 
 
 _LEVEL_PROGRAMS: dict = {}
+#: Result structures of the compiled programs (for :func:`optimise.aot.call`, which reloads them
+#: on later runs without tracing: tracing these vmapped programs costs seconds).
+_ONE = jax.tree_util.tree_structure(0)
+_PAIR = jax.tree_util.tree_structure((0, 0))
+_CONSTRAINTS_TREE = jax.tree_util.tree_structure((rv.StaticResponse(*[0] * len(rv.StaticResponse._fields)), 0))
 
 
 def levels(tracks, vehicle, speeds, load_scale, objective, n_harmonics=N_HARMONICS):
@@ -135,7 +141,8 @@ def levels(tracks, vehicle, speeds, load_scale, objective, n_harmonics=N_HARMONI
     key = (objective, n_harmonics)
     if key not in _LEVEL_PROGRAMS:
         _LEVEL_PROGRAMS[key] = _level_program(objective, n_harmonics)
-    return np.asarray(_LEVEL_PROGRAMS[key](tracks, vehicle, jnp.asarray(speeds), jnp.asarray(load_scale)))
+    args = (tracks, vehicle, jnp.asarray(speeds), jnp.asarray(load_scale))
+    return np.asarray(aot.call(_LEVEL_PROGRAMS[key], "construction_levels", args, _ONE, key=repr(key)))
 
 
 @jax.jit
@@ -222,7 +229,9 @@ def evaluate(catalogue: Catalogue, site: Site, constructions, vehicle, speeds, *
     tracks = _stack_tracks(catalogue, site, constructions, scenarios)
     amplitudes = None
     if with_levels and all_metrics:
-        amplitudes = [jax.tree_util.tree_map(np.asarray, _amplitudes(tracks, as_train(v), jnp.asarray(speeds), n_harmonics)) for v in (level_vehicles or [vehicle])]
+        program = functools.partial(_amplitudes, n_harmonics=n_harmonics)
+        amplitudes = [jax.tree_util.tree_map(np.asarray, aot.call(program, "construction_amplitudes", (tracks, as_train(v), jnp.asarray(speeds)), _PAIR, key=f"n_harmonics={n_harmonics}"))
+                      for v in (level_vehicles or [vehicle])]
         lv = np.concatenate([metric_levels(a, b, objective, load_scale) for a, b in amplitudes], axis=1)
         objective_db = aggregate(lv, weights, aggregation)
     elif with_levels:
@@ -239,7 +248,7 @@ def evaluate(catalogue: Catalogue, site: Site, constructions, vehicle, speeds, *
         feasible = np.concatenate([constraints_from.feasible[idx], base_ev.feasible]) & np.isfinite(objective_db)
         ev = Evaluation(constructions, lv, objective_db, values, limit, feasible, amplitudes)
         return _subset(ev, range(len(constructions) - 1)), _subset(ev, [len(constructions) - 1])
-    stat, noise = (jax.tree_util.tree_map(np.asarray, x) for x in _static_and_noise(tracks, as_train(vehicle)))
+    stat, noise = (jax.tree_util.tree_map(np.asarray, x) for x in aot.call(_static_and_noise, "construction_constraints", (tracks, as_train(vehicle)), _CONSTRAINTS_TREE))
     phi = limits.dynamic_factor
     rails = [catalogue.rails[c.rail] for c in constructions]
     values = {
@@ -262,7 +271,7 @@ def evaluate(catalogue: Catalogue, site: Site, constructions, vehicle, speeds, *
     }
     if limits.min_decay is not None:
         bands, minimum = (np.asarray(a, dtype=np.float64) for a in limits.min_decay)
-        rates = np.asarray(_decay_rates(tracks, jnp.asarray(2.0 * np.pi * bands)))  # (C, E, B)
+        rates = np.asarray(aot.call(_decay_rates, "construction_decay", (tracks, jnp.asarray(2.0 * np.pi * bands)), _ONE))  # (C, E, B)
         values["decay"] = np.max(minimum - rates, axis=-1)  # shortfall below the minimum [dB/m]
         limit["decay"] = full(0.0)
     values["cost"] = np.array([cost_per_km(catalogue, c) for c in constructions])[:, None]

@@ -54,3 +54,15 @@ def _release_compiled_programs():
     bounding what the process holds is the cheap mitigation; each module compiles what it uses)."""
     yield
     jax.clear_caches()
+
+
+@pytest.fixture(scope="session")
+def cli_env(tmp_path_factory):
+    """Environment for ``railvib`` subprocesses: the persistent compilation cache on (as a user
+    runs it) in one folder shared by the session's subprocesses, not the user's: a later
+    process loads what an earlier one compiled instead of compiling it again."""
+    import os
+
+    env = {k: v for k, v in os.environ.items() if k != "RAILVIB_NO_CACHE"}
+    env["XDG_CACHE_HOME"] = str(tmp_path_factory.mktemp("xdg-cache"))
+    return env

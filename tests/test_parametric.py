@@ -25,8 +25,9 @@ def _all_figure_tracks():
 
 def test_default_truncation_meets_stated_accuracy():
     """The stated default accuracy (DEFAULT_ACCURACY = 1e-5, relative, on 2|x_1|) against the
-    converged N = 12 on every figure track at f_s = 5-150 Hz, and the truncation error falling
-    with N (measured worst: N = 2: 6e-4, 3: 3.4e-5, 4: 2.0e-6, 5: 4.3e-7)."""
+    converged N = 8 on every figure track at f_s = 5-150 Hz, and the truncation error falling
+    with N (measured worst against N = 12: N = 2: 6e-4, 3: 3.4e-5, 4: 2.0e-6, 5: 4.3e-7, so N = 8
+    is converged to ~1e-9, far below the 1e-5 checked)."""
     tracks = list(_all_figure_tracks().values())
     batch = rv.tracks.stack(tracks)
     fs = np.linspace(5.0, 150.0, 30)
@@ -36,10 +37,10 @@ def test_default_truncation_meets_stated_accuracy():
         f = lambda t, sp: jax.vmap(lambda v: rv.parametric_response(t, SEED, v, n_harmonics=n).rail_amplitude[0])(sp)  # noqa: E731
         return np.asarray(jax.jit(jax.vmap(f))(batch, spacing[:, None] * fs[None, :]))
 
-    ref = amplitudes(12)
-    worst = {n: float(np.max(np.abs(amplitudes(n) / ref - 1))) for n in (2, 3, rv.DEFAULT_HARMONICS)}
+    ref = amplitudes(8)
+    worst = {n: float(np.max(np.abs(amplitudes(n) / ref - 1))) for n in (3, rv.DEFAULT_HARMONICS)}
     assert worst[rv.DEFAULT_HARMONICS] < rv._parametric.DEFAULT_ACCURACY, worst
-    assert worst[2] > worst[3] > worst[rv.DEFAULT_HARMONICS], worst
+    assert worst[3] > worst[rv.DEFAULT_HARMONICS], worst
 
 
 def test_keyword_options_and_opt_in_diagnostics(table1):

@@ -82,17 +82,17 @@ def _run(args, env=None):
 
 
 @pytest.mark.slow
-def test_two_devices_and_two_processes_match_one(tmp_path):
+def test_two_devices_and_two_processes_match_one(tmp_path, cli_env):
     one = tmp_path / "one.zarr"
-    _run(["sweep", *AXES, *SPEEDS, "--out", str(one)])
-    env = dict(os.environ, XLA_FLAGS="--xla_force_host_platform_device_count=2")
+    _run(["sweep", *AXES, *SPEEDS, "--out", str(one)], env=cli_env)
+    env = dict(cli_env, XLA_FLAGS="--xla_force_host_platform_device_count=2")
     two_dev = tmp_path / "two_dev.zarr"
     proc = _run(["sweep", *AXES, *SPEEDS, "--out", str(two_dev)], env=env)
     assert "2 device(s)" in proc.stderr
     shards = tmp_path / "shards.zarr"
     # Two processes at once, each with half of the units; process 1 waits for process 0's store.
     procs = [
-        subprocess.Popen([sys.executable, "-m", "optimise.cli", "sweep", *AXES, *SPEEDS, "--out", str(shards), "--shard", f"{i}/2"])
+        subprocess.Popen([sys.executable, "-m", "optimise.cli", "sweep", *AXES, *SPEEDS, "--out", str(shards), "--shard", f"{i}/2"], env=cli_env)
         for i in (1, 0)
     ]
     assert [p.wait() for p in procs] == [0, 0]
@@ -130,7 +130,7 @@ def test_different_sweep_in_same_store_is_refused(tmp_path, capsys):
 
 
 @pytest.mark.slow
-def test_jax_distributed_two_local_processes(tmp_path):
+def test_jax_distributed_two_local_processes(tmp_path, cli_env):
     """Under jax.distributed.initialize (two local CPU processes) each process takes its share
     of the units from jax.process_index(); together they fill the store as one process does."""
     import socket
@@ -143,7 +143,7 @@ def test_jax_distributed_two_local_processes(tmp_path):
     procs = [subprocess.Popen([*worker, str(i), str(port), str(out), *AXES, *SPEEDS]) for i in (0, 1)]
     assert [p.wait(timeout=300) for p in procs] == [0, 0]
     one = tmp_path / "one.zarr"
-    _run(["sweep", *AXES, *SPEEDS, "--out", str(one)])
+    _run(["sweep", *AXES, *SPEEDS, "--out", str(one)], env=cli_env)
     dist = xr.open_zarr(out, consolidated=False)
     assert int(dist["unit_done"].sum()) == dist["unit_done"].size
     np.testing.assert_allclose(dist["level_db"].values, xr.open_zarr(one)["level_db"].values, rtol=1e-12)
