@@ -33,6 +33,8 @@ import numpy as np
 __all__ = ["enable", "disable", "call"]
 
 _DIR: pathlib.Path | None = None
+#: A compiler option at its default value (see _load_or_compile).
+_FRESH = {"xla_embed_ir_in_executable": False}
 #: (name, key, structure, shapes, folder) -> loaded executable, per process.
 _LOADED: dict = {}
 
@@ -117,7 +119,17 @@ def _load_or_compile(fn, name, key, flat, in_tree):
             return jax.tree_util.tree_leaves(fn(*jax.tree_util.tree_unflatten(in_tree, list(leaves))))
 
         lowered = jax.jit(flat_fn).lower(*flat)
-        compiled = lowered.compile()
+        # A fresh compilation, never one from JAX's own compilation cache: an executable loaded
+        # from there serializes without its machine code (measured: the next run's reload
+        # failed with "Function multiply_negate_fusion not found").  A compiler option at its
+        # default value gives the program its own cache key (so no read can hit), and writes
+        # are off meanwhile (this file holds the program; writing it there too cost seconds).
+        previous = jax.config.jax_enable_compilation_cache
+        jax.config.update("jax_enable_compilation_cache", False)
+        try:
+            compiled = lowered.compile(compiler_options=_FRESH)
+        finally:
+            jax.config.update("jax_enable_compilation_cache", previous)
         if "custom_call" in lowered.as_text():
             # A program that calls a library kernel (LAPACK's LU for a train's coupled system)
             # crashes when reloaded from its serialized form (measured: a segmentation fault in
@@ -130,10 +142,19 @@ def _load_or_compile(fn, name, key, flat, in_tree):
         os.replace(fh.name, path)
         return compiled
     try:
-        return serialize_executable.deserialize_and_load(payload, flat_in_tree, jax.tree_util.tree_structure([0] * n_out))
+        program = serialize_executable.deserialize_and_load(payload, flat_in_tree, jax.tree_util.tree_structure([0] * n_out))
     except Exception:
         path.unlink(missing_ok=True)  # unreadable here (another jaxlib build?): compile afresh next time
         raise
+
+    def checked(*leaves):
+        try:
+            return jax.block_until_ready(program(*leaves))  # a failure inside the program surfaces here
+        except Exception:
+            path.unlink(missing_ok=True)  # it loaded but does not run: compile afresh next time
+            raise
+
+    return checked
 
 
 def call(fn, name: str, args: tuple, out_tree, key: str = ""):

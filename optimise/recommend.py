@@ -15,6 +15,7 @@ import dataclasses
 import json
 import math
 import pathlib
+import threading
 import time
 
 import numpy as np
@@ -83,6 +84,11 @@ def _differences(catalogue, first: Construction, other: Construction) -> str:
     return "; ".join(parts) or "the same construction"
 
 
+def _import_matplotlib():
+    import matplotlib.figure  # noqa: F401
+    from matplotlib.backends import backend_agg  # noqa: F401
+
+
 def _levels_png(out, speeds, scenarios, base_db, rec_db, metric, unit, labels):
     from matplotlib.figure import Figure
 
@@ -132,6 +138,9 @@ def run_recommendation(catalogue: Catalogue, site: Site, baseline: Construction,
                        spacing_bounds=(0.55, 0.70), top_k=3, vehicles=None, pareto=False, progress=None) -> dict:
     """Search, evaluate and write; returns the report dict.  Raises NoFeasibleConstruction."""
     t0 = time.perf_counter()
+    # matplotlib's import (~0.8 s) overlaps the search, whose compiled programs release the GIL.
+    preload = threading.Thread(target=_import_matplotlib, daemon=True)
+    preload.start()
     speeds = np.asarray(speeds, dtype=np.float64)
     ranking, base, info = search(
         catalogue, site, vehicle, speeds, combos=combos, baseline=baseline, spacing_bounds=spacing_bounds, limits=limits,
@@ -225,6 +234,7 @@ def run_recommendation(catalogue: Catalogue, site: Site, baseline: Construction,
                 for s, v in enumerate(speeds):
                     w.writerow([name, u, f"{e:g}", f"{v * 3.6:.6g}", f"{v / baseline.spacing:.6g}", f"{v / rec.spacing:.6g}",
                                 f"{metric_db[name][0, j, s]:.6f}", f"{metric_db[name][1, j, s]:.6f}"])
+    preload.join()
     _levels_png(out, speeds, scenarios, metric_db[objective][0], metric_db[objective][1], objective, unit, (baseline.label(), rec.label()))
     files = ["report.json", "ranking.csv", "levels.csv", "levels.png"]
     if pareto:

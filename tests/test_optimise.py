@@ -396,3 +396,40 @@ def test_programs_calling_library_kernels_are_not_stored(tmp_path):
         aot._LOADED.clear()
     assert_close(first, np.linalg.solve(np.asarray(a), np.asarray(b)), rtol=1e-14)
     assert_close(again, first, rtol=0)
+
+
+_AOT_SCRIPT = """
+import os, sys
+os.environ["EQX_ON_ERROR"] = "nan"
+import railvib_jax as rv
+rv.fast_cpu_compilation()
+import jax, jax.numpy as jnp
+jax.config.update("jax_enable_x64", True)
+from optimise import aot, cli
+cli.enable_compilation_cache(sys.argv[1])
+fn = jax.jit(jax.vmap(lambda v: rv.sleeper_passing_amplitude(rv.tracks.table1(), rv.vehicles.seed_wheel(), v)))
+speeds = jnp.linspace(10.0, 60.0, 8)
+if sys.argv[2] == "plain":
+    print(repr(float(fn(speeds)[3])))  # into JAX's own compilation cache
+else:  # aot under a key (a new key: as after a change of the source, which is in the file's key)
+    print(repr(float(aot.call(fn, "spa", (speeds,), jax.tree_util.tree_structure(0), key=sys.argv[2])[3])))
+"""
+
+
+@pytest.mark.slow
+def test_stored_program_is_a_fresh_compilation(tmp_path):
+    """A program JAX's compilation cache holds already is compiled afresh for optimise.aot (an
+    executable loaded from that cache serializes without its machine code: the next run's
+    reload failed, 'Function multiply_negate_fusion not found'); the stored one then runs in a
+    new process and stays."""
+    import subprocess
+    import sys
+
+    run = lambda mode: subprocess.run([sys.executable, "-c", _AOT_SCRIPT, str(tmp_path / "jax"), mode],  # noqa: E731
+                                      capture_output=True, text=True, check=True).stdout.strip()
+    plain = run("plain")
+    assert run("k1") == plain  # compiles and stores
+    assert run("k2") == plain  # the same program under a new key: compiled again (not from JAX's cache)
+    assert run("k2") == plain  # loads and runs the stored program
+    stored = sorted((tmp_path / "jax-programs").iterdir())
+    assert len(stored) == 2  # a program that failed to run would have been removed
