@@ -122,14 +122,15 @@ def _load_or_compile(fn, name, key, flat, in_tree):
         # A fresh compilation, never one from JAX's own compilation cache: an executable loaded
         # from there serializes without its machine code (measured: the next run's reload
         # failed with "Function multiply_negate_fusion not found").  A compiler option at its
-        # default value gives the program its own cache key (so no read can hit), and writes
-        # are off meanwhile (this file holds the program; writing it there too cost seconds).
-        previous = jax.config.jax_enable_compilation_cache
-        jax.config.update("jax_enable_compilation_cache", False)
+        # default value gives the program its own cache key, which is never written there (a
+        # minimum compile time no compilation reaches; this file holds the program, and writing
+        # it there too cost seconds), so no read can hit.
+        previous = jax.config.jax_persistent_cache_min_compile_time_secs
+        jax.config.update("jax_persistent_cache_min_compile_time_secs", float("inf"))
         try:
             compiled = lowered.compile(compiler_options=_FRESH)
         finally:
-            jax.config.update("jax_enable_compilation_cache", previous)
+            jax.config.update("jax_persistent_cache_min_compile_time_secs", previous)
         if "custom_call" in lowered.as_text():
             # A program that calls a library kernel (LAPACK's LU for a train's coupled system)
             # crashes when reloaded from its serialized form (measured: a segmentation fault in
