@@ -36,6 +36,7 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
+from . import _cmath as cmath
 from ._beam import krylov, krylov_rows, matrix_from_krylov
 from ._supports import hysteretic, support_receptance_scalar
 
@@ -75,7 +76,7 @@ class BayOperators(NamedTuple):
 
 def _stable_quadratic_roots(b, d):
     """Roots of ``c^2 - b c + d = 0`` without cancellation."""
-    root = jnp.sqrt(b * b - 4.0 * d)
+    root = cmath.sqrt(b * b - 4.0 * d)
     root = jnp.where((jnp.conj(b) * root).real >= 0.0, root, -root)
     big = 0.5 * (b + root)
     return big, d / big
@@ -83,7 +84,7 @@ def _stable_quadratic_roots(b, d):
 
 def _decaying_multiplier(c):
     """``mu`` with ``cosh(gamma) = c`` and |mu| <= 1 (the wave decaying towards +x)."""
-    s = jnp.sqrt(c * c - 1.0)
+    s = cmath.sqrt(c * c - 1.0)
     s = jnp.where((jnp.conj(c) * s).real >= 0.0, s, -s)
     return 1.0 / (c + s)
 

@@ -11,6 +11,8 @@ import abc
 
 import jax.numpy as jnp
 
+from . import _cmath as cmath
+
 __all__ = ["SleeperModel", "SLEEPER_MODELS", "ELASTOMER_TRANSITION_HZ", "zener_factor", "bed_impedance", "pad_dynamic_stiffness", "sleeper_receptance", "support_receptance_scalar", "hysteretic"]
 
 
@@ -81,7 +83,7 @@ def _beam_sleeper(track, omega):
     half = 0.5 * length
     bend = hysteretic(track.sleeper_bending_stiffness, track.sleeper_loss_factor, omega)
     lam = (track.sleeper_mass_per_length * omega**2 - _bed_impedance(track, omega)) / bend
-    q = jnp.sqrt(jnp.sqrt(lam.astype(jnp.complex128)))  # principal fourth root, arg in (-pi/4, pi/4]
+    q = cmath.sqrt(cmath.sqrt(lam.astype(jnp.complex128)))  # principal fourth root, arg in (-pi/4, pi/4]
     kappa = jnp.stack([jnp.where(q.imag >= 0, q, -q), 1j * q])  # the two roots with Im >= 0
     amp = 1j / (4.0 * bend * kappa**3)  # g(z) = sum_j amp_j exp(i kappa_j |z|)
     ik = 1j * kappa

@@ -73,3 +73,26 @@ def test_hysteretic_sign_convention():
     track = rv.Track()
     assert complex(rv.support_receptance(track, 2 * np.pi * 50.0)).imag > 0
     assert complex(rv.receptance(track, 0.0, 0.0, 2 * np.pi * 50.0)).imag > 0
+
+
+def test_complex_sqrt_against_numpy():
+    """railvib_jax._cmath.sqrt (the algebraic principal root) against NumPy's csqrt over 20
+    decades of modulus and every quadrant, on the branch cut with signed zeros, at 0, and its
+    derivative against 1 / (2 sqrt z) (forward mode, a holomorphic check)."""
+    import jax
+    import jax.numpy as jnp
+
+    from railvib_jax import _cmath
+
+    rng = np.random.default_rng(3)
+    n = 20000
+    z = rng.standard_normal(n) * 10.0 ** rng.uniform(-10, 10, n) + 1j * rng.standard_normal(n) * 10.0 ** rng.uniform(-10, 10, n)
+    edges = np.array([0.0, -1.0, complex(-1.0, -0.0), 1j, -1j, 4.0, -4.0, complex(-4.0, 1e-300), complex(3.0, -0.0)])
+    z = np.concatenate([z, edges])
+    got = np.asarray(jax.jit(_cmath.sqrt)(jnp.asarray(z)))
+    want = np.sqrt(z)
+    assert np.all(np.abs(got - want) <= 4e-16 * np.abs(want)), np.max(np.abs(got - want) / np.maximum(np.abs(want), 1e-300))
+    assert np.array_equal(np.signbit(got.imag[-len(edges):]), np.signbit(want.imag[-len(edges):]))
+    w = jnp.asarray(z[:1000])
+    _, tangent = jax.jvp(_cmath.sqrt, (w,), (jnp.ones_like(w),))
+    assert np.allclose(np.asarray(tangent), 0.5 / np.sqrt(z[:1000]), rtol=1e-13, atol=0)
