@@ -4,11 +4,14 @@
   the optimiser's best against the best of a 128 x 128 grid of the same objective
   (aim: within 0.2 dB, with at least 100x fewer model evaluations; a gradient is counted as
   one evaluation).
-* The optimiser step's compile time on its own (the default problem: 41 speeds, 5 variables,
-  4 starts; `jax.jit(...).lower(...).compile()`).
-* The default `railvib optimise` in fresh processes: without the persistent compilation cache
-  (`--no-cache`), then with an empty cache (first run) and again with the cache it filled
-  (second run), each with its wall time and the compile share (first optimiser step).
+* The field-mode optimiser step's compile time on its own (the default problem: 41 speeds,
+  5 variables, 4 starts; `jax.jit(...).lower(...).compile()`), with the XLA flag the command
+  line sets (`railvib_jax.fast_cpu_compilation`).
+* The default `railvib optimise` (construction mode, the README's main job) in fresh
+  processes: without the persistent compilation cache (`--no-cache`), then with an empty
+  cache (first run) and again with the cache it filled (second run), wall time each; and the
+  same three for field mode (`--vary` the default variables) with the compile share (first
+  optimiser step).
 
     python benchmarks/optimiser.py         # writes benchmarks/results/optimiser.json
 """
@@ -23,14 +26,17 @@ import sys
 import tempfile
 import time
 
-import jax
+import railvib_jax as rv
+
+rv.fast_cpu_compilation()  # as the command line does (before the first computation)
+
+import jax  # noqa: E402
 
 jax.config.update("jax_enable_x64", True)
 
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
-import railvib_jax as rv  # noqa: E402
 from optimise.cli_optimise import parse_speeds  # noqa: E402
 from optimise.optimizer import optimise, projected_adam_init, projected_adam_step  # noqa: E402
 from optimise.problem import DEFAULT_VARIABLES, make_problem  # noqa: E402
@@ -51,10 +57,18 @@ def step_compile_s():
     return {"trace_and_lower_s": t1 - t0, "compile_s": t2 - t1}
 
 
-def cli_run(out, *extra, env=None):
-    """``railvib optimise`` (defaults) in a fresh process: wall time [s] and its report."""
+def construction_run(out, *extra, env=None):
+    """``railvib optimise`` (defaults: construction mode) in a fresh process: wall time [s]."""
     t0 = time.perf_counter()
-    proc = subprocess.run([sys.executable, "-m", "optimise.cli", "optimise", "--out", out, "--json", *extra], capture_output=True, text=True, check=True, env=env)
+    subprocess.run([sys.executable, "-m", "optimise.cli", "optimise", "--out", out, *extra], capture_output=True, text=True, check=True, env=env)
+    return {"wall_s_end_to_end": time.perf_counter() - t0}
+
+
+def cli_run(out, *extra, env=None):
+    """``railvib optimise --vary ...`` (field mode) in a fresh process: wall time [s] and its report."""
+    t0 = time.perf_counter()
+    argv = ["optimise", "--vary", ",".join(DEFAULT_VARIABLES), "--out", out, "--json", *extra]
+    proc = subprocess.run([sys.executable, "-m", "optimise.cli", *argv], capture_output=True, text=True, check=True, env=env)
     wall = time.perf_counter() - t0
     report = json.loads(proc.stdout)
     opt = report["optimiser"]
@@ -86,12 +100,14 @@ def main():
     grid_evals = grid.shape[0] * problem.speeds.size
 
     compile_times = step_compile_s()
-    with tempfile.TemporaryDirectory() as tmp:
-        uncached = cli_run(tmp, "--no-cache")
-        env = {k: v for k, v in os.environ.items() if k != "RAILVIB_NO_CACHE"}
-        env["XDG_CACHE_HOME"] = os.path.join(tmp, "cache")  # an empty cache, then the one it filled
-        first = cli_run(tmp, env=env)
-        second = cli_run(tmp, env=env)
+    runs = {}
+    for mode, run in (("construction", construction_run), ("field", cli_run)):
+        with tempfile.TemporaryDirectory() as tmp:
+            env = {k: v for k, v in os.environ.items() if k not in ("RAILVIB_NO_CACHE", "XLA_FLAGS")}
+            runs[f"{mode}_no_cache"] = run(tmp, "--no-cache", env=env)
+            env["XDG_CACHE_HOME"] = os.path.join(tmp, "cache")  # an empty cache, then the one it filled
+            runs[f"{mode}_first_with_empty_cache"] = run(tmp, env=env)
+            runs[f"{mode}_second_with_filled_cache"] = run(tmp, env=env)
     result_json = {
         "jax_version": jax.__version__,
         "two_variable_check": {
@@ -105,10 +121,9 @@ def main():
             "grid_s": t_grid,
             "steps": result.steps,
         },
+        "xla_flags": os.environ.get("XLA_FLAGS", ""),
         "step_compile_default_problem": compile_times,
-        "default_cli_run_no_cache": uncached,
-        "default_cli_run_first_with_empty_cache": first,
-        "default_cli_run_second_with_filled_cache": second,
+        "cli_runs": runs,
     }
     path = HERE / "results" / "optimiser.json"
     path.write_text(json.dumps(result_json, indent=2) + "\n")

@@ -66,3 +66,34 @@ def cli_env(tmp_path_factory):
     env = {k: v for k, v in os.environ.items() if k != "RAILVIB_NO_CACHE"}
     env["XDG_CACHE_HOME"] = str(tmp_path_factory.mktemp("xdg-cache"))
     return env
+
+
+def _compile_log():
+    """With ``RAILVIB_TEST_COMPILE_LOG=FILE``, append one line per XLA compilation (test, program,
+    seconds) to FILE: where the suite's time goes (compilation dominates it)."""
+    import os
+
+    path = os.environ.get("RAILVIB_TEST_COMPILE_LOG")
+    if not path:
+        return
+    import jax.monitoring
+
+    current = {"test": "collection"}
+
+    def listener(event, duration, **kwargs):
+        if event == "/jax/core/compile/backend_compile_duration":
+            with open(path, "a") as fh:
+                fh.write(f"{current['test']}\t{kwargs.get('fun_name', '?')}\t{duration:.3f}\n")
+
+    jax.monitoring.register_event_duration_secs_listener(listener)
+    return current
+
+
+_COMPILES = _compile_log()
+
+
+@pytest.fixture(autouse=True)
+def _name_compiles(request):
+    if _COMPILES is not None:
+        _COMPILES["test"] = request.node.nodeid
+    yield
