@@ -84,25 +84,28 @@ def _beam_sleeper(track, omega):
     bend = hysteretic(track.sleeper_bending_stiffness, track.sleeper_loss_factor, omega)
     lam = (track.sleeper_mass_per_length * omega**2 - _bed_impedance(track, omega)) / bend
     q = cmath.sqrt(cmath.sqrt(lam.astype(jnp.complex128)))  # principal fourth root, arg in (-pi/4, pi/4]
-    kappa = jnp.stack([jnp.where(q.imag >= 0, q, -q), 1j * q])  # the two roots with Im >= 0
-    amp = 1j / (4.0 * bend * kappa**3)  # g(z) = sum_j amp_j exp(i kappa_j |z|)
-    ik = 1j * kappa
+    # The two roots with Im >= 0, kept as two scalars (not a stacked (2,) axis: under vmap that
+    # costs 2.4x the time of the arithmetic itself, measured).
+    kappa = (jnp.where(q.imag >= 0, q, -q), 1j * q)
+    amp = [1j / (4.0 * bend * k**3) for k in kappa]  # g(z) = sum_j amp_j exp(i kappa_j |z|)
+    ik = [1j * k for k in kappa]
     z0 = track.rail_seat
-    at_seat_left = jnp.exp(1j * kappa * (z0 + half))  # e^{i k (z0 + L/2)}: left-end waves at z0
-    at_seat_right = jnp.exp(1j * kappa * (half - z0))  # right-end waves at z0; also source -z0 seen from z = -L/2
-    decay = at_seat_left * at_seat_right  # e^{i k L}
+    at_seat_left = [jnp.exp(1j * k * (z0 + half)) for k in kappa]  # e^{i k (z0 + L/2)}: left-end waves at z0
+    at_seat_right = [jnp.exp(1j * k * (half - z0)) for k in kappa]  # right-end waves at z0; also source -z0 seen from z = -L/2
+    decay = [a * b for a, b in zip(at_seat_left, at_seat_right)]  # e^{i k L}
     # e^{i k |2 z0|} as the ratio of the two (the smaller over the larger: no overflow).
-    between = jnp.where(z0 <= 0.0, at_seat_right / at_seat_left, at_seat_left / at_seat_right)
+    between = [jnp.where(z0 <= 0.0, b / a, a / b) for a, b in zip(at_seat_left, at_seat_right)]
 
     def pair(sign):
         # Loads 1/2 at z0 and sign/2 at -z0; free waves A_j e^{i k (z + L/2)} + sign A_j e^{i k (L/2 - z)}.
         # At the left end z = -L/2 (left of both sources): w'' = w''' = 0.
-        m = [ik**p + sign * (-ik) ** p * decay for p in (2, 3)]  # rows p, columns j
-        r = [-0.5 * jnp.sum(amp * (-ik) ** p * (at_seat_left + sign * at_seat_right)) for p in (2, 3)]
-        det = m[0][0] * m[1][1] - m[0][1] * m[1][0]
-        coeffs = jnp.stack([r[0] * m[1][1] - m[0][1] * r[1], m[0][0] * r[1] - r[0] * m[1][0]]) / det
-        direct = 0.5 * jnp.sum(amp * (1.0 + sign * between))
-        return direct + jnp.sum(coeffs * (at_seat_left + sign * at_seat_right))
+        at_seats = [a + sign * b for a, b in zip(at_seat_left, at_seat_right)]
+        m = [[ik[j] ** p + sign * (-ik[j]) ** p * decay[j] for j in range(2)] for p in (2, 3)]  # rows p, columns j
+        r = [-0.5 * sum(amp[j] * (-ik[j]) ** p * at_seats[j] for j in range(2)) for p in (2, 3)]
+        inv_det = 1.0 / (m[0][0] * m[1][1] - m[0][1] * m[1][0])
+        coeffs = ((r[0] * m[1][1] - m[0][1] * r[1]) * inv_det, (m[0][0] * r[1] - r[0] * m[1][0]) * inv_det)
+        direct = 0.5 * sum(amp[j] * (1.0 + sign * between[j]) for j in range(2))
+        return direct + coeffs[0] * at_seats[0] + coeffs[1] * at_seats[1]
 
     if track.sleeper_loading == "both-rails":
         return 2.0 * pair(1.0)  # alpha(z0|z0) + alpha(z0|-z0): the symmetric pair with unit loads
