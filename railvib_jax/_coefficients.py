@@ -47,7 +47,7 @@ import numpy as np
 
 from . import _checks, _green
 from ._quadrature import gauss_legendre
-from ._beam import krylov, krylov_derivative, krylov_rows
+from ._beam import krylov, krylov_derivative, matrix_from_krylov
 
 __all__ = ["receptance_coefficients", "default_nodes", "coefficients_scalar", "half_coefficients_scalar", "quadrature_coefficients_scalar", "METHODS"]
 
@@ -79,42 +79,39 @@ _WEIGHTS = {m: _derivative_weights(m) for m in (3, 5, 7)}
 
 
 def _derivative_at_support(lam, e_d, m: int):
-    """``EI* alpha^(m)(0+)`` from the entries of the projector ``E_d`` (a nested 4x4 list)."""
+    """``EI* alpha^(m)(0+)`` from the projector ``E_d`` (4, 4)."""
     w0, w1 = _WEIGHTS[m]
-    terms = []
-    for i in range(4):
-        for j in range(4):
-            if w1[i, j]:
-                terms.append(e_d[i][j] * (w0[i, j] + lam * w1[i, j]))
-            elif w0[i, j]:
-                terms.append(e_d[i][j] * w0[i, j])
-    return sum(terms)
+    return jnp.sum(e_d * (w0 + lam * w1))
 
 
 def _bay_mean(lam, e_d, half):
-    """``EI* (1/half) int_0^half alpha dx`` by the Green identity (T10b); ``E_d`` as entries."""
+    """``EI* (1/half) int_0^half alpha dx`` by the Green identity (T10b)."""
     s, t, u, v = krylov(lam, half)
     ds, dt, du, dv = krylov_derivative(lam, half)
-    # d/dlam of Phi(half): the Krylov derivatives, plus the explicit lam of the lower rows
-    # (row r holds lam in its first r entries: V, U, T from the left).
-    explicit = [[], [v], [u, v], [t, u, v]]
-    d_phi = [[entry + (explicit[i][j] if j < i else 0.0) for j, entry in enumerate(row)]
-             for i, row in enumerate(krylov_rows(lam, ds, dt, du, dv))]
-    phi_minus = krylov_rows(lam, s, -t, u, -v)  # Phi(-half) = Phi(half)^-1
-    product = _green.rows_matmul(phi_minus, d_phi)
-    return sum(e_d[i][j] * product[j][i] for i in range(4) for j in range(4)) / half  # tr(E_d Phi(-h) dPhi(h))
+    # d/dlam of Phi(half): the Krylov derivatives, plus the explicit lam of the lower rows.
+    d_phi = matrix_from_krylov(lam, ds, dt, du, dv) + _lam_part(s, t, u, v)
+    phi_minus = matrix_from_krylov(lam, s, -t, u, -v)  # Phi(-half) = Phi(half)^-1
+    return jnp.sum(e_d * _green.matmul(phi_minus, d_phi).T) / half  # tr(E_d Phi(-h) dPhi(h))
+
+
+def _lam_part(s, t, u, v):
+    """``d Phi / d lam`` at fixed Krylov values: the entries that carry a factor lam."""
+    z = jnp.zeros_like(s)
+    return jnp.stack([jnp.stack([z, z, z, z]), jnp.stack([v, z, z, z]), jnp.stack([u, v, z, z]), jnp.stack([t, u, v, z])])
 
 
 def half_coefficients_scalar(track, omega, n_max: int):
     """``a_0..a_n_max(omega)`` [m/N] at one scalar ``omega`` [rad/s] (``a_-n = a_n``), closed form."""
-    lam, bending, e_d = _green.decaying_projector_entries(track, omega)
+    bay = _green.one_bay(track, omega)
+    lam = bay.lam
     l = track.sleeper_spacing
+    e_d = _green.decaying_projector(bay)
     d3, d5, d7 = (_derivative_at_support(lam, e_d, m) for m in (3, 5, 7))
     p = -((2.0 * np.pi * np.arange(1, n_max + 1)) ** 2) / l**2  # P = -k_n^2, n = 1..n_max
     num = p * p * d3 + p * d5 + d7 - 12.0 * lam * d3
     den = (p * p - 16.0 * lam) * (p * p + 4.0 * lam)
     a_0 = _bay_mean(lam, e_d, 0.5 * l)
-    return jnp.concatenate([jnp.asarray(a_0)[None], (2.0 / l) * num / den]) / bending
+    return jnp.concatenate([a_0[None], (2.0 / l) * num / den]) / bay.bending
 
 
 def coefficients_scalar(track, omega, n_max: int):

@@ -37,7 +37,7 @@ import jax
 import jax.numpy as jnp
 
 from . import _cmath as cmath
-from ._beam import krylov, krylov_rows
+from ._beam import krylov, krylov_rows, matrix_from_krylov
 from ._supports import hysteretic, support_receptance_scalar
 
 __all__ = ["FloquetWaves", "OneBay", "one_bay", "decaying_projector", "matmul", "bay_operators", "green_scalar", "green_from_operators", "point_receptance_scalar", "LIMITING_LOSS"]
@@ -121,21 +121,6 @@ def one_bay(track, omega) -> OneBay:
     ``P^-1 = Phi(-l) J^-1`` are a row and a column update, and the projectors need a single
     4x4 product ``P F_1`` (``F_2 = I - F_1``).
     """
-    lam, bending, c1, c2, mu1, mu2, e1, e2, f1 = _one_bay_entries(track, omega)
-    stack = lambda rows: jnp.stack([jnp.stack(jnp.broadcast_arrays(*row), axis=-1) for row in rows], axis=-2)  # noqa: E731
-    return OneBay(lam, bending, jnp.stack([c1, c2]), jnp.stack([mu1, mu2]), jnp.stack([stack(e1), stack(e2)]), stack(f1))
-
-
-def _one_bay_entries(track, omega):
-    """:func:`one_bay` as scalars: ``(lam, EI*, c1, c2, mu1, mu2, E_1, E_2, F_1)`` with each 4x4
-    matrix a nested list of its 16 entries.
-
-    The algebra is written entry by entry, not on stacked (4, 4) arrays: under ``vmap`` every
-    entry is then one array over the batch and XLA fuses the whole map into a few element-wise
-    loops, where small stacked axes cost gathers, reductions and copies.  Measured on the
-    parametric solver's benchmark (benchmarks/parametric.py, 1000 tracks x 64 speeds, 2 cores):
-    +13 % throughput, on top of +20 % from writing the beam sleeper's two roots the same way.
-    """
     lam, bending = rail_lambda(track, omega)
     alpha = support_receptance_scalar(track, omega)
     s, t, u, v = krylov(lam, track.sleeper_spacing)
@@ -147,34 +132,22 @@ def _one_bay_entries(track, omega):
     mu1, mu2 = _decaying_multiplier(c1), _decaying_multiplier(c2)
 
     g = 2.0 * inv  # 1 / (alpha EI*): the jump of w''' per unit w at a support
-    phi, phi_inv = krylov_rows(lam, s, t, u, v), krylov_rows(lam, s, -t, u, -v)
-    p = phi[:3] + [[phi[3][j] - g * phi[0][j] for j in range(4)]]  # J Phi(l), J = I - g e3 e0^T
-    p_inv = [[row[0] + g * row[3]] + row[1:] for row in phi_inv]  # Phi(-l) J^-1
-    scale = 1.0 / (c1 - c2)
-    f1 = [[(0.5 * (p[i][j] + p_inv[i][j]) - (c2 if i == j else 0.0)) * scale for j in range(4)] for i in range(4)]
-    pf1 = rows_matmul(p, f1)
+    phi, phi_inv = matrix_from_krylov(lam, s, t, u, v), matrix_from_krylov(lam, s, -t, u, -v)
+    row3 = jnp.asarray([0.0, 0.0, 0.0, 1.0])
+    p = phi - g * row3[:, None] * phi[0][None, :]  # J Phi(l), J = I - g e3 e0^T
+    p_inv = phi_inv + g * phi_inv[:, 3][:, None] * (1.0 - jnp.sign(jnp.arange(4.0)))[None, :]  # Phi(-l) J^-1
+    eye = jnp.eye(4, dtype=p.dtype)
+    f1 = (0.5 * (p + p_inv) - c2 * eye) / (c1 - c2)
+    pf1 = matmul(p, f1)
     beta1, beta2 = 1.0 / (mu1 - 1.0 / mu1), 1.0 / (mu2 - 1.0 / mu2)
-    inv1, inv2 = 1.0 / mu1, 1.0 / mu2
-    e1 = [[beta1 * (pf1[i][j] - f1[i][j] * inv1) for j in range(4)] for i in range(4)]  # (P - I/mu1) F1 / (mu1 - 1/mu1)
-    e2 = [[beta2 * ((p[i][j] - pf1[i][j]) - ((1.0 if i == j else 0.0) - f1[i][j]) * inv2) for j in range(4)]
-          for i in range(4)]  # (P - I/mu2) F2 / (mu2 - 1/mu2)
-    return lam, bending, c1, c2, mu1, mu2, e1, e2, f1
-
-
-def rows_matmul(a, b):
-    """``a @ b`` for 4x4 matrices held as nested lists of entries (see :func:`_one_bay_entries`)."""
-    return [[sum(a[i][k] * b[k][j] for k in range(4)) for j in range(4)] for i in range(4)]
+    e1 = beta1 * (pf1 - f1 / mu1)  # (P - I/mu1) F1 / (mu1 - 1/mu1)
+    e2 = beta2 * ((p - pf1) - (eye - f1) / mu2)  # (P - I/mu2) F2 / (mu2 - 1/mu2)
+    return OneBay(lam, bending, jnp.stack([c1, c2]), jnp.stack([mu1, mu2]), jnp.stack([e1, e2]), f1)
 
 
 def decaying_projector(bay: OneBay):
     """``E_d = E_1 + E_2`` (4, 4): the state just right of a unit load is ``E_d e3 / EI*``."""
     return bay.decaying[0] + bay.decaying[1]
-
-
-def decaying_projector_entries(track, omega):
-    """``(lam, EI*, E_d)`` with ``E_d`` (:func:`decaying_projector`) as a nested list of entries."""
-    lam, bending, _, _, _, _, e1, e2, _ = _one_bay_entries(track, omega)
-    return lam, bending, [[e1[i][j] + e2[i][j] for j in range(4)] for i in range(4)]
 
 
 def bay_operators(track, omega) -> BayOperators:
