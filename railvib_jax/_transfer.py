@@ -68,11 +68,20 @@ def offset_coefficients_scalar(track, omega, offset, n_max: int, n_nodes: int):
     mats = jnp.einsum("qj,jab->qab", powers, bay.decaying)
     x = _green.matmul(shift, mats)  # (2, 4, 4)
     values = jnp.einsum("qna,qab,qnb->qn", rows, x, cols) / bay.bending  # G(u + d | u)
-    n = np.arange(-n_max, n_max + 1)
-    phase = jnp.exp(1j * (2.0 * np.pi / l) * n[:, None, None] * u[None])  # (2n+1, 2, n)
-    c = jnp.sum(phase * (weights * values)[None], axis=(1, 2))
+    # exp(+i k_n u) for n = 0..n_max as powers of exp(i k_1 u) (one complex exponential per node,
+    # not one per node and harmonic: the exponentials were most of the cost), n < 0 by conjugation.
+    weighted = weights * values
+    step = jnp.exp(1j * (2.0 * np.pi / l) * u)
+    power, positive = jnp.ones_like(step), []
+    for _ in range(n_max + 1):
+        positive.append(power)
+        power = power * step
+    positive = jnp.stack(positive)  # (n_max + 1, 2, n)
+    c_pos = jnp.sum(positive * weighted[None], axis=(1, 2))
+    c_neg = jnp.sum(jnp.conj(positive[1:]) * weighted[None], axis=(1, 2))
+    c = jnp.concatenate([c_neg[::-1], c_pos])
     # Reciprocity: c_n(-d) = exp(+i k_n d) c_n(d).
-    back = jnp.exp(1j * (2.0 * np.pi / l) * n * d)
+    back = jnp.exp(1j * (2.0 * np.pi / l) * np.arange(-n_max, n_max + 1) * d)
     return jnp.where(offset < 0, back * c, c)
 
 
