@@ -100,7 +100,10 @@ def _levels_png(out, speeds, scenarios, base_db, rec_db, metric, unit, labels):
         ax.set(xlabel="train speed [km/h]", title=f"site scenario: bed modulus x{e:g}")
         ax.grid(True, alpha=0.3)
     axes[0].set(ylabel=f"{metric} at f_s [{unit}]")
-    fig.tight_layout(rect=(0, 0.1, 1, 1))
+    # Fixed margins (in inches, converted to figure fractions), not tight_layout: measuring every
+    # label's extent took 0.5 s of a 7 s cached run.
+    width, height = fig.get_size_inches()
+    fig.subplots_adjust(left=0.75 / width, right=1 - 0.15 / width, top=1 - 0.35 / height, bottom=0.95 / height, wspace=0.08)
     handles, names = axes[0].get_legend_handles_labels()
     fig.legend(handles, names, loc="lower center", ncol=2, fontsize=7, frameon=False)
     fig.savefig(out / "levels.png", dpi=120)
