@@ -84,8 +84,8 @@ def _beam_sleeper(track, omega):
     bend = hysteretic(track.sleeper_bending_stiffness, track.sleeper_loss_factor, omega)
     lam = (track.sleeper_mass_per_length * omega**2 - _bed_impedance(track, omega)) / bend
     q = cmath.sqrt(cmath.sqrt(lam.astype(jnp.complex128)))  # principal fourth root, arg in (-pi/4, pi/4]
-    # The two roots with Im >= 0, kept as two scalars (not a stacked (2,) axis: under vmap that
-    # costs 2.4x the time of the arithmetic itself, measured).
+    # The two roots with Im >= 0, kept as two scalars: under vmap a stacked (2,) axis made this
+    # function 2.4x slower (684 against 280 ns per frequency, measured).
     kappa = (jnp.where(q.imag >= 0, q, -q), 1j * q)
     amp = [1j / (4.0 * bend * k**3) for k in kappa]  # g(z) = sum_j amp_j exp(i kappa_j |z|)
     ik = [1j * k for k in kappa]
