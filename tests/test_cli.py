@@ -95,7 +95,7 @@ def test_cache_dir(monkeypatch, tmp_path):
     assert cli.cache_dir() == tmp_path / ".cache" / "railvib-jax" / "jax"
 
 
-@pytest.mark.slow  # heavy for the inner loop (-m "not slow"); runs in CI
+@pytest.mark.slow
 def test_console_script_runs_and_fills_the_cache(tmp_path):
     """As a user runs it (a fresh process, the cache on): the compiled programs land in
     $XDG_CACHE_HOME/railvib-jax/jax."""

@@ -12,7 +12,7 @@ import reference as ref
 L = 0.65
 
 
-@pytest.mark.slow  # heavy for the inner loop (-m "not slow"); runs in CI
+@pytest.mark.slow
 @pytest.mark.parametrize("f_hz", [0.0, 300.0, 927.0, 2500.0])
 def test_gauss_legendre_converges_geometrically(table1, f_hz):
     """G(x|x) is entire in x, so the half-bay Gauss-Legendre error falls geometrically with the
@@ -32,7 +32,7 @@ def test_gauss_legendre_converges_geometrically(table1, f_hz):
     assert np.max(np.abs(quad(rv.default_nodes(n_max)) - exact)) < 1e-12 * scale
 
 
-@pytest.mark.slow  # heavy for the inner loop (-m "not slow"); runs in CI
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["table1", "fig6: pad 20 MN/m", "fig8: pad 500 MN/m", "rigid sleeper", "mass sleeper", "both rails", "pad damping"])
 def test_closed_form_against_quadrature(name):
     """The closed form (T10a, T10b) against 48-node Gauss-Legendre quadrature of G(x|x) on the
@@ -68,7 +68,7 @@ def test_closed_form_lossless_rail_near_pinned_pinned():
         assert np.max(np.abs(closed - quad)) < bound * abs(quad[4]), (df, np.max(np.abs(closed - quad)) / abs(quad[4]))
 
 
-@pytest.mark.slow  # heavy for the inner loop (-m "not slow"); runs in CI
+@pytest.mark.slow
 @pytest.mark.parametrize("f_hz", [0.0, 300.0, 927.0])
 def test_against_finite_support_full_bay_quadrature(table1, f_hz):
     """a_n from the finite-support direct solve's point receptance at 48 Gauss-Legendre points of
@@ -97,7 +97,7 @@ def test_coefficients_decay_like_n_to_the_minus_4(table1, f_hz):
     assert -4.3 < slope < -3.7, slope
 
 
-@pytest.mark.slow  # heavy for the inner loop (-m "not slow"); runs in CI
+@pytest.mark.slow
 def test_fourier_series_reconstructs_the_receptance(table1):
     """sum_n a_n exp(-i k_n x) = G(x|x).  With |a_n| ~ C n^-4 the omitted tail is at most
     2 sum_{n>N} |a_n| ~ 2 |a_N| N / 3 (N = 12), allowed with a 50 % margin."""
@@ -123,7 +123,7 @@ def test_paper_targets(table1):
     assert abs(float(rv.pinned_pinned_frequency(table1)) - 927.0) < 0.005 * 927.0
 
 
-@pytest.mark.slow  # heavy for the inner loop (-m "not slow"); runs in CI
+@pytest.mark.slow
 def test_shapes_and_bad_arguments(table1):
     w = 2 * np.pi * np.linspace(0, 1000, 6).reshape(2, 3)
     assert rv.receptance_coefficients(table1, w, 4).shape == (2, 3, 9)
@@ -148,7 +148,7 @@ def test_range_check_survives_jit_and_vmap(table1):
             jax.block_until_ready(f(np.array([0.0, bad])))
 
 
-@pytest.mark.slow  # heavy for the inner loop (-m "not slow"); runs in CI
+@pytest.mark.slow
 def test_jit_vmap_compose(table1):
     f = jax.jit(jax.vmap(lambda w: rv.receptance_coefficients(table1, w, 2)[3]))
     w = 2 * np.pi * np.array([0.0, 50.0, 500.0])

@@ -26,7 +26,7 @@ def test_untested_jaxlib_is_left_alone(monkeypatch):
         assert not rv.fast_cpu_compilation(env) and "XLA_FLAGS" not in env
 
 
-@pytest.mark.slow  # heavy for the inner loop (-m "not slow"); runs in CI
+@pytest.mark.slow
 def test_importing_the_library_starts_no_backend():
     """The flag works only if nothing computed before it: importing railvib_jax must not
     create an array (XLA reads XLA_FLAGS when its CPU client is created)."""

@@ -398,7 +398,7 @@ def test_static_response_gradients_against_finite_differences(model, mode):
 # --- 5. jit and vmap ---------------------------------------------------------------------------
 
 
-@pytest.mark.slow  # heavy for the inner loop (-m "not slow"); runs in CI
+@pytest.mark.slow
 def test_static_response_under_jit_and_vmap():
     """The same operations traced once (jit) or batched (vmap): only XLA's fusion and batching
     may reorder floating-point operations, so they agree with the eager calls to the rounding of

@@ -98,7 +98,7 @@ def _fd(fn, track, field, h=1e-5):
     return (float(up) - float(down)) / (2 * h * v)
 
 
-@pytest.mark.slow  # heavy for the inner loop (-m "not slow"); runs in CI
+@pytest.mark.slow
 @pytest.mark.parametrize("function", list(FUNCTIONS))
 def test_vmap_grad_against_finite_differences(function):
     """One compiled jit(vmap(value_and_grad)) over two stacked tracks: values as one at a time,

@@ -40,7 +40,7 @@ def _scale(track, name):
     return abs(value) if value != 0.0 else ZERO_SCALE[name]
 
 
-@pytest.mark.slow  # heavy for the inner loop (-m "not slow"); runs in CI
+@pytest.mark.slow
 @pytest.mark.parametrize("track_name", ["table1", "soft pads, rigid sleeper"])
 @pytest.mark.parametrize("f_hz", F_FD_HZ)
 def test_grad_every_field_against_finite_differences(f_hz, track_name):
@@ -81,7 +81,7 @@ def test_grad_every_field_against_finite_differences(f_hz, track_name):
         assert np.max(np.abs(ad - d1)) <= tol, (name, f_hz, ad, d1, tol)
 
 
-@pytest.mark.slow  # heavy for the inner loop (-m "not slow"); runs in CI
+@pytest.mark.slow
 def test_gradients_finite_at_singular_points(table1):
     """w = 0 exactly, a support point, and the pinned-pinned frequency; also d/domega and d/dx."""
     f_pp = float(rv.pinned_pinned_frequency(table1))
@@ -91,7 +91,7 @@ def test_gradients_finite_at_singular_points(table1):
             assert all(np.all(np.isfinite(v)) for v in jax.tree_util.tree_leaves(g))
 
 
-@pytest.mark.slow  # heavy for the inner loop (-m "not slow"); runs in CI
+@pytest.mark.slow
 def test_forward_and_reverse_and_vmap_agree(table1):
     f = lambda t, w: jnp.real(rv.receptance_coefficients(t, w, 1)[2])  # noqa: E731
     w = 2 * np.pi * np.array([0.0, 60.0, 900.0])

@@ -22,7 +22,7 @@ def _ours(track, omega, pairs):
     return np.asarray(rv.receptance(track, x, x0, omega))
 
 
-@pytest.mark.slow  # heavy for the inner loop (-m "not slow"); runs in CI
+@pytest.mark.slow
 @pytest.mark.parametrize("f_hz", CHECK_FREQUENCIES_HZ)
 def test_finite_support_direct_solve(table1, f_hz):
     """G against an infinite rail with N discrete supports (free-beam Green's function).
@@ -51,7 +51,7 @@ def test_finite_support_direct_solve(table1, f_hz):
     assert np.all(err <= truncation + 1e-10 * scale), (f_hz, err / scale, truncation / scale)
 
 
-@pytest.mark.slow  # heavy for the inner loop (-m "not slow"); runs in CI
+@pytest.mark.slow
 @pytest.mark.parametrize("name", list(all_test_tracks()))
 def test_theta_quadrature_all_tracks(name):
     """G against the dense theta-quadrature of the lattice integral (docs/theory.md section 2).

@@ -154,7 +154,7 @@ def _doppler_prediction(track, f0, v, sign):
     return f
 
 
-@pytest.mark.slow  # heavy for the inner loop (-m "not slow"); runs in CI
+@pytest.mark.slow
 @pytest.mark.parametrize("f0", [600.0, 1500.0])
 def test_doppler_peak_positions(f0):
     """The two main peaks of |Y| for a moving harmonic force lie at f0 (1 +- v/c_B)^-1 with the
@@ -185,7 +185,7 @@ def _kappa_energy(spectrum, v, beta, k_span, n=_MOVING_POINTS):
     return 2 * np.pi * v * np.trapezoid(np.abs(y) ** 2, kappa)
 
 
-@pytest.mark.slow  # heavy for the inner loop (-m "not slow"); runs in CI
+@pytest.mark.slow
 def test_parseval_moving_force_low_velocity():
     """Seed A2: 2 pi int |Y|^2 dw -> int |G_w0(x|x0)|^2 dx / v as v -> 0; the difference is
     O(v) (the Doppler-shifted frequencies w0 -+ v kappa see a slightly different track), and at
@@ -262,7 +262,7 @@ def test_parseval_modulated_low_velocity():
 # --- the contact force (eqs. 19-21) ------------------------------------------------------------
 
 
-@pytest.mark.slow  # heavy for the inner loop (-m "not slow"); runs in CI
+@pytest.mark.slow
 @pytest.mark.parametrize("f_hz", [50.0, 150.0, 400.0])
 def test_b0_against_averaged_rail(f_hz):
     """b_0 = <1/(D + delta(x))> with D = a_0 + alpha_w + 1/k_H and delta = alpha_r - a_0 of zero
@@ -318,7 +318,7 @@ class _BayFFT:
         return np.sum(np.abs(self.fft[np.abs(m) > n_max]) ** 2) / np.sum(np.abs(self.fft) ** 2)
 
 
-@pytest.mark.slow  # heavy for the inner loop (-m "not slow"); runs in CI
+@pytest.mark.slow
 @pytest.mark.parametrize("track,f_hz", [(TABLE1, 930.0), (SOFT, 937.0), (TABLE1, 300.0)], ids=["stiff-fpp", "soft-fpp", "stiff-300"])
 def test_contact_coefficients_against_fft(track, f_hz):
     """b_n (eq. 20), c_n (eq. 21), the truncation and the bay mean squares (eqs. 25-26) against
@@ -376,7 +376,7 @@ def test_truncation_default_near_fpp():
         assert np.max(np.abs(np.asarray(co.b) - np.asarray(fine.b))) < 1e-9 * np.sqrt(np.max(np.asarray(fine.force_mean_square)))
 
 
-@pytest.mark.slow  # heavy for the inner loop (-m "not slow"); runs in CI
+@pytest.mark.slow
 def test_tabulated_wheel_receptance():
     """A measured (tabulated) radial receptance drives the modulation like the model it samples:
     a table of the rigid wheel's -1/(M w^2) every 10 Hz (the Hermite interpolation of D = -M w^2
@@ -396,7 +396,7 @@ def test_tabulated_wheel_receptance():
 # --- rail ESD, contact PSDs and band levels (eqs. 24-26) ----------------------------------------
 
 
-@pytest.mark.slow  # heavy for the inner loop (-m "not slow"); runs in CI
+@pytest.mark.slow
 def test_rail_esd_and_contact_psd_against_fft_coefficients():
     """The rail ESD (eq. 24) and the contact-force PSD (eqs. 25-26) for the seed spectrum, rebuilt
     from the FFT of the sampled contact force (_BayFFT): S = (1/v) sum_n |b_n|^2
@@ -544,7 +544,7 @@ def test_roughness_spectrum_base_class():
         rv.contact_psd(TABLE1, WHEEL, LookAlike(), w, v)
 
 
-@pytest.mark.slow  # heavy for the inner loop (-m "not slow"); runs in CI
+@pytest.mark.slow
 def test_gradient_wrt_spectrum_and_track():
     """jax.grad (under jit) of the contact-force PSD with respect to the whole
     ThirdOctaveSpectrum pytree (its wavelengths traced too: the old wavenumber_range and the
@@ -577,7 +577,7 @@ def test_gradient_wrt_spectrum_and_track():
 # --- kinematics -------------------------------------------------------------------------------
 
 
-@pytest.mark.slow  # heavy for the inner loop (-m "not slow"); runs in CI
+@pytest.mark.slow
 def test_critical_speed_growth():
     """A moving constant load's spectrum grows as v approaches the critical speed."""
     v_cr, f_cr = rv.critical_speed(TABLE1)

@@ -58,7 +58,7 @@ def _backend_compiles():
         jax.monitoring.unregister_event_duration_listener(listener)
 
 
-@pytest.mark.slow  # heavy for the inner loop (-m "not slow"); runs in CI
+@pytest.mark.slow
 def test_step_compiles_once(monkeypatch):
     """The model is traced once, and the step compiled once, for all steps and the final
     sensitivities (the first call's arguments are committed to the device like the later
@@ -138,7 +138,7 @@ def test_optimum_against_brute_force_grid():
     assert result.evaluations * 10 < grid.shape[0] * SPEEDS.size
 
 
-@pytest.mark.slow  # heavy for the inner loop (-m "not slow"); runs in CI
+@pytest.mark.slow
 def test_deflection_limit_never_violated_and_binds():
     problem = _problem(max_deflection=1.2e-3)
     result = optimizer.optimise(problem, n_starts=2, max_steps=60)
@@ -149,7 +149,7 @@ def test_deflection_limit_never_violated_and_binds():
         optimizer.optimise(_problem(max_deflection=1e-5), n_starts=2, max_steps=3)
 
 
-@pytest.mark.slow  # heavy for the inner loop (-m "not slow"); runs in CI
+@pytest.mark.slow
 def test_sensitivities_against_finite_differences():
     """The reported dB per doubling against central differences (one-sided at a bound) of the
     penalised objective, evaluated by the same compiled step (two designs per call: no other
@@ -175,7 +175,7 @@ def test_sensitivities_against_finite_differences():
         assert result.sensitivities_db_per_doubling[name] == pytest.approx(fd, rel=1e-3, abs=1e-4)
 
 
-@pytest.mark.slow  # heavy for the inner loop (-m "not slow"); runs in CI
+@pytest.mark.slow
 def test_cli_end_to_end(tmp_path, capsys):
     out = tmp_path / "run"
     argv = ["optimise", "--speeds", "80:160:10", "--vary", "pad_stiffness,ballast_stiffness", "--steps", "25", "--starts", "2", "--out", str(out), "--json"]

@@ -23,7 +23,7 @@ def _all_figure_tracks():
     return out
 
 
-@pytest.mark.slow  # heavy for the inner loop (-m "not slow"); runs in CI
+@pytest.mark.slow
 def test_default_truncation_meets_stated_accuracy():
     """The stated default accuracy (DEFAULT_ACCURACY = 1e-5, relative, on 2|x_1|) against the
     converged N = 8 on every figure track at f_s = 5-150 Hz, and the truncation error falling
@@ -44,7 +44,7 @@ def test_default_truncation_meets_stated_accuracy():
     assert worst[3] > worst[rv.DEFAULT_HARMONICS], worst
 
 
-@pytest.mark.slow  # heavy for the inner loop (-m "not slow"); runs in CI
+@pytest.mark.slow
 def test_keyword_options_and_opt_in_diagnostics(table1):
     with pytest.raises(TypeError):
         rv.parametric_response(table1, SEED, 10.0, 4)  # numerical options are keyword-only
@@ -56,7 +56,7 @@ def test_keyword_options_and_opt_in_diagnostics(table1):
     assert_close(plain.x, diag.x, rtol=1e-12)
 
 
-@pytest.mark.slow  # heavy for the inner loop (-m "not slow"); runs in CI
+@pytest.mark.slow
 def test_element_wise_solve_against_lapack():
     """The unrolled block elimination without pivoting (default) against LAPACK's pivoted LU
     (the ``diagnostics=True`` path) on an undamped track under a 50 t wheel, whose wheel/track
@@ -74,7 +74,7 @@ def test_element_wise_solve_against_lapack():
     assert np.max(rel[safe]) < 1e-9, np.max(rel[safe])
 
 
-@pytest.mark.slow  # heavy for the inner loop (-m "not slow"); runs in CI
+@pytest.mark.slow
 def test_traced_checks_survive_jit_and_vmap(table1):
     """A speed that is negative, NaN, or so high that N f_s leaves the validated range raises
     inside jit/vmap too (it gave numbers silently before)."""
@@ -100,7 +100,7 @@ def test_low_speed_limit(table1):
     assert 50 < dev[1] / dev[0] < 150  # a factor 10 in speed: ~100 in the deviation
 
 
-@pytest.mark.slow  # heavy for the inner loop (-m "not slow"); runs in CI
+@pytest.mark.slow
 def test_iteration_matches_direct_below_resonance(table1):
     """The seed's iteration converges when every kept harmonic N f_s is below the wheel/track
     resonance (about 60 Hz): with N = 5, f_s <= 6 Hz."""
@@ -153,7 +153,7 @@ def test_contact_spring_wheel_displacement(table1):
     assert_close(r.wheel_amplitude, 2 * np.abs(y_wheel), rtol=1e-12)
 
 
-@pytest.mark.slow  # heavy for the inner loop (-m "not slow"); runs in CI
+@pytest.mark.slow
 def test_vmap_over_speeds_equals_loop(table1):
     speeds = np.linspace(2.0, 90.0, 100)
     batched = jax.jit(jax.vmap(lambda v: rv.parametric_response(table1, SEED, v).rail_amplitude))(speeds)
@@ -163,7 +163,7 @@ def test_vmap_over_speeds_equals_loop(table1):
     assert_close(batched, loop, rtol=1e-12)
 
 
-@pytest.mark.slow  # heavy for the inner loop (-m "not slow"); runs in CI
+@pytest.mark.slow
 def test_vmap_over_tracks(table1):
     pads = [20e6, 60e6, 500e6]
     batch = rv.tracks.stack([dataclasses.replace(table1, pad_stiffness=k) for k in pads])
@@ -172,7 +172,7 @@ def test_vmap_over_tracks(table1):
         assert float(out[i]) == pytest.approx(float(rv.sleeper_passing_amplitude(dataclasses.replace(table1, pad_stiffness=k), SEED, 40.0)), rel=1e-12)
 
 
-@pytest.mark.slow  # heavy for the inner loop (-m "not slow"); runs in CI
+@pytest.mark.slow
 def test_instability_flag():
     """Clear for every figure track and both seed vehicles at f_s = 5-150 Hz (smallest margin
     measured: 0.15); set for an unphysically heavy wheel (50 t) on an undamped track, whose
@@ -287,7 +287,7 @@ def test_wheel_bogie_limits():
     assert complex(stiff.dynamic_stiffness(0.0)) == 0
 
 
-@pytest.mark.slow  # heavy for the inner loop (-m "not slow"); runs in CI
+@pytest.mark.slow
 def test_tabulated_vehicle_interpolation_and_csv(tmp_path, table1):
     """A table sampled from the 2-DOF model reproduces it between the samples (C1 cubic:
     error O(h^3) in the slopes), and a CSV round trip gives the same parametric response."""
@@ -316,7 +316,7 @@ def test_tabulated_vehicle_interpolation_and_csv(tmp_path, table1):
         vehicles.from_csv(bad, 1e5)
 
 
-@pytest.mark.slow  # heavy for the inner loop (-m "not slow"); runs in CI
+@pytest.mark.slow
 def test_gradient_with_respect_to_a_tabulated_vehicle(table1):
     """Bug fix: max_frequency_hz converted the table with NumPy, so jax.grad with respect to a
     TabulatedVehicle failed.  The gradient against central differences of one table value

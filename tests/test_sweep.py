@@ -28,7 +28,7 @@ def _sweep(out, *extra):
     return main(["sweep", *AXES, *SPEEDS, "--out", str(out), *extra])
 
 
-@pytest.mark.slow  # heavy for the inner loop (-m "not slow"); runs in CI
+@pytest.mark.slow
 def test_values_and_xarray(tmp_path, capsys):
     out = tmp_path / "s.zarr"
     assert _sweep(out) == 0
@@ -47,7 +47,7 @@ def test_values_and_xarray(tmp_path, capsys):
     assert "nothing to compute" in capsys.readouterr().err
 
 
-@pytest.mark.slow  # heavy for the inner loop (-m "not slow"); runs in CI
+@pytest.mark.slow
 def test_killed_sweep_resumes_with_any_vehicle(tmp_path):
     """Interrupted after two of six write units (by its progress callback, as a Ctrl-C between
     batches would), the sweep resumes with the other four and ends equal to an uninterrupted
@@ -122,7 +122,7 @@ def test_bad_input(tmp_path, capsys, args, message):
     assert not out.exists()
 
 
-@pytest.mark.slow  # heavy for the inner loop (-m "not slow"); runs in CI
+@pytest.mark.slow
 def test_different_sweep_in_same_store_is_refused(tmp_path, capsys):
     out = tmp_path / "s.zarr"
     assert _sweep(out) == 0  # the shapes of test_values_and_xarray: its compiled program

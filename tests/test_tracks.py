@@ -64,7 +64,7 @@ def test_validation_of_batches():
     rv.Track(pad_stiffness=np.array([1e8, 2e8]))
 
 
-@pytest.mark.slow  # heavy for the inner loop (-m "not slow"); runs in CI
+@pytest.mark.slow
 def test_tracing_not_broken():
     """grad through Track construction/replace inside traced code, vmap over batches."""
 

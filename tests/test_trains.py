@@ -39,7 +39,7 @@ def _dense_offset_coefficients(track, omega, offset, n_max, points=4000):
     return (np.exp(2j * np.pi / l * n[:, None] * u[None]) * g[None]).mean(axis=1)
 
 
-@pytest.mark.slow  # heavy for the inner loop (-m "not slow"); runs in CI
+@pytest.mark.slow
 @pytest.mark.parametrize("track", [TABLE1, SOFT], ids=["table1", "soft"])
 def test_transfer_coefficients_against_dense_quadrature(track):
     offsets = np.array([0.0, 0.3, 1.2, 2.5, -2.5, 4 * L, 17.5])
@@ -59,7 +59,7 @@ def test_transfer_at_zero_offset_is_the_point_coefficient():
     assert np.max(np.abs(c - a)) < 1e-12 * np.max(np.abs(a))
 
 
-@pytest.mark.slow  # heavy for the inner loop (-m "not slow"); runs in CI
+@pytest.mark.slow
 def test_transfer_nodes_converged():
     """The default node count against four times as many."""
     omega = 2 * np.pi * np.array([0.0, 150.0, 2000.0])
@@ -71,7 +71,7 @@ def test_transfer_nodes_converged():
             assert np.max(np.abs(c - c4)) < 1e-13 * scale
 
 
-@pytest.mark.slow  # heavy for the inner loop (-m "not slow"); runs in CI
+@pytest.mark.slow
 def test_mirror_symmetry_of_the_train_coefficients():
     """The track is symmetric about a support, so ``g_ij(s) = g_ij(p_i + p_j - s)`` and
     ``a^(ij)_n = exp(i k_n (p_i + p_j)) a^(ij)_-n`` (with reciprocity, an identity the code does
@@ -89,7 +89,7 @@ def test_mirror_symmetry_of_the_train_coefficients():
             assert np.allclose(t[i, j], t[j, i], rtol=0, atol=1e-15 * np.abs(t).max())
 
 
-@pytest.mark.slow  # heavy for the inner loop (-m "not slow"); runs in CI
+@pytest.mark.slow
 @pytest.mark.parametrize("low_velocity", [True, pytest.param(False, marks=pytest.mark.slow)], ids=["low-velocity", "velocity-dependent"])
 def test_far_apart_wheels_are_single_wheels(low_velocity):
     """100 m apart the rail couples nothing (|mu|^154 underflows): each wheel is the lone wheel,
@@ -106,7 +106,7 @@ def test_far_apart_wheels_are_single_wheels(low_velocity):
         assert np.max(np.abs(both.x[1] - phase * one.x)) < tol * np.max(np.abs(one.x))
 
 
-@pytest.mark.slow  # heavy for the inner loop (-m "not slow"); runs in CI
+@pytest.mark.slow
 def test_one_wheel_train_is_the_wheel():
     for v in (20.0, 60.0):
         one = parametric_response(TABLE1, WHEEL, v)
@@ -116,7 +116,7 @@ def test_one_wheel_train_is_the_wheel():
         assert abs(ballast_force(TABLE1, vehicles.single(WHEEL), v) - ballast_force(TABLE1, WHEEL, v)) < 1e-9
 
 
-@pytest.mark.slow  # heavy for the inner loop (-m "not slow"); runs in CI
+@pytest.mark.slow
 def test_whole_number_of_bays_moves_the_wheels_in_step():
     """Axles a whole number of bays apart stand at the same place in their bays at all times:
     identical wheels respond identically (the system is symmetric under exchanging them)."""
@@ -129,7 +129,7 @@ def test_whole_number_of_bays_moves_the_wheels_in_step():
             assert abs(r.rail_amplitude[0, 0] / one.rail_amplitude[0] - 1) > 1e-4  # the coupling is felt
 
 
-@pytest.mark.slow  # heavy for the inner loop (-m "not slow"); runs in CI
+@pytest.mark.slow
 def test_ballast_force_of_far_apart_axles_adds_with_the_bay_phase():
     """Uncoupled axles: ``B = B_1 (1 + exp(i k_1 a))`` exactly (the issue's rule of thumb)."""
     for a in (100.0, 100.3):
@@ -139,7 +139,7 @@ def test_ballast_force_of_far_apart_axles_adds_with_the_bay_phase():
         assert abs(b2 - b1 * (1 + np.exp(2j * np.pi * a / L))) < 1e-10 * abs(b1)
 
 
-@pytest.mark.slow  # heavy for the inner loop (-m "not slow"); runs in CI
+@pytest.mark.slow
 def test_static_ballast_force_of_a_train_is_its_weight():
     from railvib_jax._ballast import ballast_force_harmonics
 
@@ -148,7 +148,7 @@ def test_static_ballast_force_of_a_train_is_its_weight():
     assert abs(b[0] + float(train.total_static_load)) < 1e-9 * float(train.total_static_load)
 
 
-@pytest.mark.slow  # heavy for the inner loop (-m "not slow"); runs in CI
+@pytest.mark.slow
 def test_gradient_with_respect_to_axle_spacing_matches_finite_differences():
     def objective(a):
         return jnp.sum(sleeper_passing_amplitude(SOFT, vehicles.bogie(WHEEL, a), 50.0))
@@ -177,7 +177,7 @@ def test_train_validation():
     assert vehicles.train(WHEEL, 2).positions.shape == (8,)
 
 
-@pytest.mark.slow  # heavy for the inner loop (-m "not slow"); runs in CI
+@pytest.mark.slow
 def test_train_under_vmap_and_jit():
     speeds = jnp.array([30.0, 45.0, 60.0])
     train = vehicles.bogie(WHEEL)
@@ -242,7 +242,7 @@ def test_static_deflection_of_a_train_against_the_lattice_method():
         assert abs(float(static_deflection(track, far)) / one - 1) < 1e-12
 
 
-@pytest.mark.slow  # heavy for the inner loop (-m "not slow"); runs in CI
+@pytest.mark.slow
 @pytest.mark.parametrize("n", [1, 2, 9, 18, 36])
 def test_pivoted_elimination_against_lapack(n):
     """The train's solver (partial pivoting in two loops) against LAPACK's LU (numpy), on random

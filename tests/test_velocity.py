@@ -10,7 +10,7 @@ import railvib_jax as rv
 L = 0.65
 
 
-@pytest.mark.slow  # heavy for the inner loop (-m "not slow"); runs in CI
+@pytest.mark.slow
 @pytest.mark.parametrize("f_hz", [0.0, 300.0, 1200.0])
 @pytest.mark.parametrize("x0", [0.0, 0.2, 0.2 + 3 * L])
 def test_transform_against_numerical_fourier_integral(table1, f_hz, x0):
@@ -32,7 +32,7 @@ def test_transform_against_numerical_fourier_integral(table1, f_hz, x0):
     assert np.all(np.abs(ours - fine) <= 2 * err + 1e-12 * scale)
 
 
-@pytest.mark.slow  # heavy for the inner loop (-m "not slow"); runs in CI
+@pytest.mark.slow
 def test_moving_coefficients_low_velocity_limit(table1):
     """a_n(w0; v) -> a_n(w0) as v -> 0 (w0 != 0; at w0 = 0 hysteretic loss makes the limit the
     static solution with complex stiffnesses).  Quadrature error: the change n_kappa -> 2 n_kappa."""
@@ -45,7 +45,7 @@ def test_moving_coefficients_low_velocity_limit(table1):
     assert np.max(np.abs(b - low)) < 2 * quad + 1e-6 * abs(low[2])
 
 
-@pytest.mark.slow  # heavy for the inner loop (-m "not slow"); runs in CI
+@pytest.mark.slow
 def test_moving_coefficients_viscous_static_limit():
     """With viscous losses only, the moving static load's coefficients tend to a_n(0)."""
     track = rv.Track(rail_loss_factor=0.0, pad_loss_factor=0.0, sleeper_loss_factor=0.0, pad_damping=1e5)
@@ -54,7 +54,7 @@ def test_moving_coefficients_viscous_static_limit():
     assert np.max(np.abs(a - low)) < 1e-5 * abs(low[1])
 
 
-@pytest.mark.slow  # heavy for the inner loop (-m "not slow"); runs in CI
+@pytest.mark.slow
 def test_moving_coefficients_real_signal_symmetry(table1):
     """a_m(-w0; v) = conj(a_-m(w0; v)): a real force gives a real response."""
     w = 2 * np.pi * 80.0
@@ -64,7 +64,7 @@ def test_moving_coefficients_real_signal_symmetry(table1):
     assert abs(plus[1] - plus[3]) > 1e-3 * abs(plus[1])  # the motion breaks a_1 = a_-1
 
 
-@pytest.mark.slow  # heavy for the inner loop (-m "not slow"); runs in CI
+@pytest.mark.slow
 def test_parametric_velocity_option_close_to_low_velocity(table1):
     """The velocity-dependent solution differs from the low-velocity one by < 1 dB up to
     500 km/h for Table 1 (docs/figures.md) and agrees at walking pace."""
@@ -76,7 +76,7 @@ def test_parametric_velocity_option_close_to_low_velocity(table1):
         assert abs(exact / low - 1) < limit
 
 
-@pytest.mark.slow  # heavy for the inner loop (-m "not slow"); runs in CI
+@pytest.mark.slow
 def test_roughness_identity(table1):
     """Seed 3.1: r0 = 2 P |a_1(0)|, alpha_r = a_0, alpha_w = alpha_veh, no contact spring: the
     wheel response equals the three-term parametric one (eq. 17) at f0 = f_s."""
@@ -102,7 +102,7 @@ def test_roughness_contact_spring_lowers_force(table1):
         rv.roughness_response(table1, veh_rigid, 1e-5, -1.0, 40.0)
 
 
-@pytest.mark.slow  # heavy for the inner loop (-m "not slow"); runs in CI
+@pytest.mark.slow
 def test_moving_coefficients_under_jit_and_vmap(table1):
     """Bug fix: the speed check used np.asarray(speed), so jit and vmap over speeds failed."""
     speeds = np.array([10.0, 40.0])
