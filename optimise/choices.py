@@ -14,6 +14,8 @@ __all__ = [
     "ESD_POINTS",
     "NOISE_TOP_HZ",
     "N_HARMONICS",
+    "PLAUSIBLE",
+    "check_plausible",
 ]
 
 DEFAULT_VARIABLES = ("pad_stiffness", "pad_loss_factor", "ballast_stiffness", "ballast_damping", "sleeper_spacing")
@@ -70,3 +72,35 @@ NOISE_MODELS = {
 NOISE_TOP_HZ = 2000.0
 #: Harmonics of the parametric solver kept while optimising (2|x_1| within 3.4e-5 of N = 10).
 N_HARMONICS = 3
+
+
+#: The command line's ranges of Track fields (low, high, unit): wide around anything built (a factor of 10 to
+#: 1000 beyond real tracks), narrow enough that the model's numbers stay representable.  The
+#: library itself accepts any value in the field's mathematical range (railvib_jax.Track).
+PLAUSIBLE = {
+    "rail_youngs_modulus": (1e9, 1e13, "Pa"),
+    "rail_second_moment": (1e-8, 1e-3, "m^4"),
+    "rail_mass_per_length": (1.0, 1e3, "kg/m"),
+    "sleeper_spacing": (0.1, 5.0, "m"),
+    "pad_stiffness": (1e5, 1e11, "N/m"),
+    "pad_damping": (0.0, 1e7, "N s/m"),
+    "sleeper_length": (0.1, 10.0, "m"),
+    "sleeper_mass_per_length": (1.0, 1e4, "kg/m"),
+    "sleeper_bending_stiffness": (1e3, 1e10, "N m^2"),
+    "rail_seat": (-5.0, 5.0, "m"),
+    "ballast_stiffness": (1e4, 1e11, "N/m^2"),
+    "ballast_damping": (0.0, 1e8, "N s/m^2"),
+    "sleeper_bearing_area": (1e-3, 10.0, "m^2"),
+    "usp_compliance": (0.0, 1e-4, "m^2/N"),
+    "ballast_mass_per_length": (0.0, 1e5, "kg/m"),
+    "subgrade_compliance": (0.0, 1e-4, "m^2/N"),
+}
+
+
+def check_plausible(option: str, name: str, value: float) -> None:
+    """``value`` of Track field ``name`` within :data:`PLAUSIBLE` (loss factors and dynamic ratios
+    keep the Track's own ranges); ValueError naming ``option`` otherwise."""
+    if name in PLAUSIBLE:
+        lo, hi, unit = PLAUSIBLE[name]
+        if not (lo <= value <= hi):
+            raise ValueError(f"{option}: {name}={value:g} {unit} is outside the range the command line accepts, [{lo:g}, {hi:g}] {unit}")

@@ -78,14 +78,14 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"railvib: error: {message}\n")
 
 
-def _positive_float(name):
+def _positive_float(name, upper=math.inf, unit=""):
     def parse(text):
         try:
             value = float(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"{name} must be a number, got {text!r}") from None
-        if not value > 0 or value == float("inf"):
-            raise argparse.ArgumentTypeError(f"{name} must be a finite number > 0, got {text!r}")
+        if not value > 0 or value == float("inf") or value > upper:
+            raise argparse.ArgumentTypeError(f"{name} must be a finite number > 0{f' and <= {upper:g} {unit}' if upper < math.inf else ''}, got {text!r}")
         return value
 
     return parse
@@ -100,6 +100,10 @@ def _global_options(parser, default):
     return parser
 
 
+def _one_line(message) -> str:
+    return " ".join(str(message).split())
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _global_options(_Parser(prog="railvib", description="Vertical rail vibration on discrete sleepers (railvib-jax)."), False)
     # The subcommands accept the global options too (after the subcommand name); SUPPRESS
@@ -108,7 +112,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     t = sub.add_parser("targets", help="print the seed paper's validation targets for a track", parents=[common])
     t.add_argument("--track", default="table1", help="preset name or TOML file of Track fields [SI] (default: table1)")
-    t.add_argument("--load", type=_positive_float("--load"), default=100e3, help="static wheel load P [N] (default: 100e3)")
+    t.add_argument("--load", type=_positive_float("--load", 1e6, "N"), default=100e3, help="static wheel load P [N] (default: 100e3)")
     t.add_argument("--json", action="store_true", help="print the result as JSON on stdout")
     from .cli_optimise import add_optimise_parser, add_sweep_parser
     from .figures import add_arguments as add_figures_arguments
@@ -203,23 +207,70 @@ def _ranking_table(report) -> str:
     return "\n".join(lines)
 
 
+def _max_time(args) -> float:
+    if not (math.isfinite(args.max_time) and args.max_time > 0):
+        raise ValueError(f"--max-time {args.max_time:g} min must be a finite number > 0 min")
+    return args.max_time
+
+
+def check_resources(args, vehicle, speeds, inputs=None) -> str:
+    """The run's evaluations, memory and expected time against ``--max-time`` and the machine's
+    memory (ValueError past a limit); returns the estimate as text."""
+    from .resources import check_optimise, check_sweep
+
+    if inputs is None:  # field mode: starts x steps gradient evaluations of every speed
+        fronts = 1 + (args.pareto if args.pareto else 0)
+        n = args.starts * args.steps * speeds.size * fronts
+        return check_optimise(n, args.starts * speeds.size, vehicle, _max_time(args))
+    # construction mode: screening at 5 cm spacings (heaviest wheel), refining 16 combinations
+    # at 1 cm spacings (whole train), every site scenario and unsprung-mass variant
+    variants = len(inputs["vehicles"] or [None])
+    lo, hi = inputs["spacing_bounds"]
+    screen = len(inputs["combos"]) * (1 + int((hi - lo) / 0.05)) * speeds.size
+    refine = 16 * (1 + int((hi - lo) / 0.01)) * speeds.size
+    n = (screen + refine) * len(inputs["site"].scenarios) * variants
+    return check_sweep(n, vehicle, _max_time(args), 8192)
+
+
+def check_report_finite(report) -> None:
+    """No NaN or infinity reaches the user: every number of the report is finite."""
+    def walk(value, where):
+        if isinstance(value, float) and not math.isfinite(value):
+            raise ValueError(f"the model returned a non-finite {where} ({value}): an input is outside what the model can "
+                             "represent (check the contact stiffness, loads and track fields); nothing was written")
+        if isinstance(value, dict):
+            for k, v in value.items():
+                walk(v, k)
+        elif isinstance(value, (list, tuple)):
+            for v in value:
+                walk(v, where)
+
+    walk(report, "result")
+
+
 def _construction(args, vehicle, speeds, weights, load_scale) -> int:
     from .cli_optimise import construction_inputs
     from .recommend import run_recommendation
+
+    from . import interrupt, outputs
 
     t0 = time.perf_counter()
     inputs = construction_inputs(args, vehicle, speeds)
     if args.starts != 4 or args.steps != 150:
         raise ValueError("--starts and --steps apply to field mode (--vary)")
-    out = pathlib.Path(args.out)
+    estimate = check_resources(args, vehicle, speeds, inputs)
+    staged = outputs.stage("--out", args.out)  # last check: nothing is written before it
+    interrupt.set_message(f"nothing was written to --out {args.out!r} (an earlier output there is unchanged)")
     print(f"recommending a construction over {speeds.size} speeds {speeds.min() * 3.6:g}-{speeds.max() * 3.6:g} km/h, "
-          f"{len(inputs['combos'])} catalogue combinations, {len(inputs['site'].scenarios)} site scenarios", file=sys.stderr, flush=True)
-    report = run_recommendation(
-        inputs["catalogue"], inputs["site"], inputs["baseline"], vehicle, speeds, out, limits=inputs["limits"], combos=inputs["combos"],
-        excluded=inputs["excluded"], objective=args.objective, aggregation=args.aggregate, weights=weights, load_scale=load_scale,
-        spacing_bounds=inputs["spacing_bounds"], top_k=inputs["top_k"], vehicles=inputs["vehicles"], pareto=args.pareto > 0,
-        progress=lambda m: print(f"  [{time.perf_counter() - t0:6.1f} s] {m}", file=sys.stderr, flush=True),
-    )
+          f"{len(inputs['combos'])} catalogue combinations, {len(inputs['site'].scenarios)} site scenarios ({estimate})", file=sys.stderr, flush=True)
+    with staged:
+        report = run_recommendation(
+            inputs["catalogue"], inputs["site"], inputs["baseline"], vehicle, speeds, staged.path, limits=inputs["limits"],
+            combos=inputs["combos"], excluded=inputs["excluded"], objective=args.objective, aggregation=args.aggregate, weights=weights,
+            load_scale=load_scale, spacing_bounds=inputs["spacing_bounds"], top_k=inputs["top_k"], vehicles=inputs["vehicles"],
+            pareto=args.pareto > 0, progress=lambda m: print(f"  [{time.perf_counter() - t0:6.1f} s] {m}", file=sys.stderr, flush=True),
+        )
+        check_report_finite(report)
     if args.json:
         print(json.dumps(report, indent=2, default=lambda v: None))
     else:
@@ -253,18 +304,21 @@ def _optimise(args) -> int:
         raise ValueError(f"--pareto {args.pareto}: 0 (off) or 2 to 33 points")
     if not (args.max_deflection > 0 and args.max_deflection < float("inf")):
         raise ValueError(f"--max-deflection must be > 0 mm, got {args.max_deflection:g} mm")
-    out = pathlib.Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"--out {str(out)!r} exists and is not a folder")
     if args.vary is None:
         return _construction(args, vehicle, speeds, weights, load_scale)
+    from . import interrupt, outputs
+
     variables = tuple(v.strip() for v in args.vary.split(",") if v.strip())
+    bounds = parse_bounds(args.bounds)
+    for name in bounds:
+        if name not in variables:
+            raise ValueError(f"--bounds {name}: {name!r} is not a design variable (--vary {args.vary}): bounds apply to varied fields only")
     problem = make_problem(
         base,
         vehicle,
         speeds,
         variables=variables,
-        bounds=parse_bounds(args.bounds),
+        bounds=bounds,
         objective=args.objective,
         aggregation=args.aggregate,
         weights=weights,
@@ -272,9 +326,12 @@ def _optimise(args) -> int:
         max_deflection=args.max_deflection * 1e-3,
         noise=args.noise,
     )
+    estimate = check_resources(args, vehicle, speeds)
+    staged = outputs.stage("--out", args.out)  # last check: nothing is written before it
+    interrupt.set_message(f"nothing was written to --out {args.out!r} (an earlier output there is unchanged)")
     print(
         f"optimising {', '.join(variables)} over {speeds.size} speeds "
-        f"{speeds.min() * 3.6:g}-{speeds.max() * 3.6:g} km/h ({args.starts} starts, <= {args.steps} steps)",
+        f"{speeds.min() * 3.6:g}-{speeds.max() * 3.6:g} km/h ({args.starts} starts, <= {args.steps} steps; {estimate})",
         file=sys.stderr,
         flush=True,
     )
@@ -283,7 +340,9 @@ def _optimise(args) -> int:
         if step == 1 or step % 10 == 0:
             print(f"  step {step:4d}: best objective {value:8.3f} dB", file=sys.stderr, flush=True)
 
-    report = run_optimisation(problem, args.out, n_starts=args.starts, max_steps=args.steps, progress=progress, pareto_points=args.pareto)
+    with staged:
+        report = run_optimisation(problem, staged.path, n_starts=args.starts, max_steps=args.steps, progress=progress, pareto_points=args.pareto)
+        check_report_finite(report)
     if args.json:
         print(json.dumps(report, indent=2))
     else:
@@ -299,7 +358,7 @@ def _sweep(args) -> int:
     import jax
 
     from .cli_optimise import build_vehicle, parse_axis, parse_speeds
-    from .sweep import plot_sweep, run_sweep
+    from .sweep import EVALUATIONS_PER_BATCH, check_sweep_inputs, plot_sweep, run_sweep
     from .tracks_io import load_track
 
     axes = [parse_axis(v) for v in args.vary]
@@ -317,19 +376,53 @@ def _sweep(args) -> int:
         shard = (i, n)
     elif jax.process_count() > 1:  # after jax.distributed.initialize()
         shard = (jax.process_index(), jax.process_count())
-    out = pathlib.Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"--out {str(out)!r} exists and is not a folder")
+    from . import interrupt, outputs
+    from .resources import check_sweep
+
+    out = outputs.check_store_path("--out", args.out)
+    check_sweep_inputs(base, vehicle, axes, speeds, out, objective=args.objective, shard=shard)
     n_points = math.prod(len(a.values) for a in axes) * speeds.size
-    print(f"sweep: {' x '.join(f'{a.name}[{len(a.values)}]' for a in axes)} x {speeds.size} speeds = {n_points} points on {jax.local_device_count()} device(s)", file=sys.stderr, flush=True)
+    estimate = check_sweep(n_points // shard[1], vehicle, _max_time(args), EVALUATIONS_PER_BATCH)
+    print(f"sweep: {' x '.join(f'{a.name}[{len(a.values)}]' for a in axes)} x {speeds.size} speeds = {n_points} points on "
+          f"{jax.local_device_count()} device(s); {estimate}", file=sys.stderr, flush=True)
+    interrupt.set_message(f"the sweep store {args.out!r} keeps every finished unit: run the same command again to resume")
     summary = run_sweep(base, vehicle, axes, speeds, out, objective=args.objective, shard=shard, progress=lambda m: print(m, file=sys.stderr, flush=True))
-    if shard == (0, 1) and plot_sweep(out, out.with_suffix(".png")):
-        print(f"heat map: {out.with_suffix('.png')}")
+    png = out.with_suffix(".png")
+    if shard == (0, 1) and plot_sweep(out, png):
+        print(f"heat map: {png}")
     print(f"sweep store: {out} ({summary['computed']} units computed this run; xarray.open_zarr('{out}'))")
     return 0
 
 
+def _unexpected(exc) -> int:
+    """One line for an error nobody anticipated (the traceback with RAILVIB_DEBUG=1)."""
+    if os.environ.get("RAILVIB_DEBUG", "") not in ("", "0"):
+        raise exc
+    text = str(exc).strip().splitlines()
+    detail = text[0] if text else ""
+    if "RESOURCE_EXHAUSTED" in str(exc) or isinstance(exc, MemoryError):
+        print("railvib: error: out of memory: make the run smaller (fewer speeds, grid points or --starts)", file=sys.stderr)
+        return 2
+    print(f"railvib: error: unexpected {type(exc).__name__}: {detail[:300]} (RAILVIB_DEBUG=1 shows the traceback; please report it)", file=sys.stderr)
+    return 1
+
+
 def main(argv=None) -> int:
+    """The command line.  Called as the program (``argv`` None), Ctrl-C and SIGTERM are answered
+    with one line and exit code 130/143 at once (:mod:`optimise.interrupt`); in-process callers
+    get ``KeyboardInterrupt`` as usual (then one line and 130 too)."""
+    if argv is None:
+        from . import interrupt
+
+        interrupt.install()
+    try:
+        return _main(argv)
+    except KeyboardInterrupt:
+        print("railvib: interrupted (Ctrl-C): nothing more was written", file=sys.stderr)
+        return 130
+
+
+def _main(argv) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     cache = not (getattr(args, "no_cache", False) or os.environ.get("RAILVIB_NO_CACHE", "") not in ("", "0"))
@@ -369,11 +462,18 @@ def main(argv=None) -> int:
                 _print_targets(result)
             return 0
     except ProblemError as exc:
-        print(f"railvib: error: {FLAGS.get(exc.parameter, exc.parameter)}: {exc.detail}", file=sys.stderr)
+        print(f"railvib: error: {FLAGS.get(exc.parameter, exc.parameter)}: {_one_line(exc.detail)}", file=sys.stderr)
         return 2
-    except ValueError as exc:
-        print(f"railvib: error: {exc}", file=sys.stderr)
+    except (ValueError, TypeError) as exc:
+        print(f"railvib: error: {_one_line(exc)}", file=sys.stderr)
         return 2
+    except OSError as exc:
+        print(f"railvib: error: {exc.strerror or exc}{f' ({exc.filename})' if exc.filename else ''}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        raise
+    except Exception as exc:  # noqa: BLE001 - the command line never shows a traceback
+        return _unexpected(exc)
     parser.error(f"unknown command {args.command!r}")
     return 2
 

@@ -10,12 +10,28 @@ import pathlib
 
 import numpy as np
 
-from .choices import AGGREGATIONS, DEFAULT_VARIABLES, NOISE_MODELS, OBJECTIVES
+from .choices import AGGREGATIONS, DEFAULT_VARIABLES, NOISE_MODELS, OBJECTIVES, check_plausible
 
 # No JAX or railvib_jax at import: the parser is built before the library is imported (the
 # command line configures JAX first); parse_axis and build_vehicle import it when called.
 
 __all__ = ["add_optimise_parser", "add_sweep_parser", "parse_speeds", "parse_bounds", "parse_axis", "read_traffic", "build_vehicle", "build_wheel", "WHEEL_PRESETS", "VEHICLE_CONFIGURATIONS"]
+
+
+#: At most this many speeds (``--speeds`` or rows of ``--traffic``), each at most this fast.
+MAX_SPEEDS = 400
+MAX_SPEED_KMH = 1000.0
+#: Physical ranges of the wheel options: (low, high] in the option's unit.
+WHEEL_RANGES = {"--wheel-mass": (0.0, 1e4, "kg"), "--load": (0.0, 1e6, "N"), "--contact-stiffness": (0.0, 1e12, "N/m"),
+                "--axle-spacing": (0.0, 10.0, "m"), "--bogie-spacing": (0.0, 50.0, "m")}
+
+
+def check_wheel_option(option: str, value: float) -> float:
+    """``value`` finite and within :data:`WHEEL_RANGES` of ``option`` (ValueError otherwise)."""
+    lo, hi, unit = WHEEL_RANGES[option]
+    if not (math.isfinite(value) and lo < value <= hi):
+        raise ValueError(f"{option} {value:g} {unit} is outside the allowed range ({lo:g}, {hi:g}] {unit}")
+    return value
 
 
 def parse_speeds(text: str) -> np.ndarray:
@@ -35,15 +51,18 @@ def parse_speeds(text: str) -> np.ndarray:
             raise ValueError(f"--speeds {text!r}: STEP must be > 0 km/h")
         if stop < start:
             raise ValueError(f"--speeds {text!r}: the range is reversed (STOP < START)")
+        count = math.floor((stop - start) / step + 0.5) + 1  # counted before any array is built
+        if count > MAX_SPEEDS:
+            raise ValueError(f"--speeds {text!r}: {count:.3g} speeds; at most {MAX_SPEEDS} (a larger STEP)")
         kmh = np.arange(start, stop + 0.5 * step, step)
     else:
         raise ValueError(f"--speeds {text!r}: expected START:STOP:STEP in km/h, e.g. 70:250:5")
     if kmh.size == 0:
         raise ValueError(f"--speeds {text!r}: the speed range is empty")
-    if np.any(kmh <= 0):
-        raise ValueError(f"--speeds {text!r}: speeds must be > 0 km/h")
-    if kmh.size > 400:
-        raise ValueError(f"--speeds {text!r}: {kmh.size} speeds; at most 400")
+    if not np.all(np.isfinite(kmh)) or np.any(kmh <= 0) or np.any(kmh > MAX_SPEED_KMH):
+        raise ValueError(f"--speeds {text!r}: speeds must be finite and in (0, {MAX_SPEED_KMH:g}] km/h")
+    if kmh.size > MAX_SPEEDS:
+        raise ValueError(f"--speeds {text!r}: {kmh.size} speeds; at most {MAX_SPEEDS}")
     return kmh / 3.6
 
 
@@ -58,7 +77,14 @@ def parse_bounds(items) -> dict:
                 lo, hi = (float(v) for v in rng.split(":"))
             except ValueError:
                 raise ValueError(f"--bounds {part!r}: expected FIELD=LOW:HIGH in SI units, e.g. pad_stiffness=30e6:800e6") from None
-            out[name.strip()] = (lo, hi)
+            name = name.strip()
+            if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo < hi):
+                raise ValueError(f"--bounds {part!r}: need finite 0 < LOW < HIGH (SI units)")
+            if name in out:
+                raise ValueError(f"--bounds {part!r}: {name} is bounded twice")
+            for v in (lo, hi):
+                check_plausible("--bounds", name, v)
+            out[name] = (lo, hi)
     return out
 
 
@@ -90,6 +116,8 @@ def parse_axis(text: str):
         values = np.geomspace(start, stop, count)
     else:
         values = np.linspace(start, stop, count)
+    for v in (start, stop):
+        check_plausible(f"--vary {text!r}", name, v)
     return Axis(name, values)
 
 
@@ -118,10 +146,21 @@ def read_traffic(path: str):
         loads = np.array([float(r["static_load_N"]) for r in rows]) if "static_load_N" in rows[0] and rows[0]["static_load_N"] else None
     except (TypeError, ValueError):
         raise ValueError(f"--traffic {path!r}: every value must be a number") from None
-    if np.any(kmh <= 0) or np.any(share < 0) or not share.sum() > 0:
-        raise ValueError(f"--traffic {path!r}: speeds must be > 0 km/h and shares >= 0, not all zero")
-    if loads is not None and np.any(loads <= 0):
-        raise ValueError(f"--traffic {path!r}: static_load_N must be > 0")
+    if len(rows) > MAX_SPEEDS:
+        raise ValueError(f"--traffic {path!r}: {len(rows)} rows; at most {MAX_SPEEDS} (one row per speed class)")
+    for k, v in enumerate(kmh):
+        if not (math.isfinite(v) and 0 < v <= MAX_SPEED_KMH):
+            raise ValueError(f"--traffic {path!r}: row {k + 1}: speed_km_per_h={v:g} must be finite and in (0, {MAX_SPEED_KMH:g}] km/h")
+    for k, v in enumerate(share):
+        if not (math.isfinite(v) and v >= 0):
+            raise ValueError(f"--traffic {path!r}: row {k + 1}: share={v:g} must be finite and >= 0")
+    if not share.sum() > 0:
+        raise ValueError(f"--traffic {path!r}: the shares are all zero")
+    if loads is not None:
+        lo, hi, _ = WHEEL_RANGES["--load"]
+        for k, v in enumerate(loads):
+            if not (math.isfinite(v) and lo < v <= hi):
+                raise ValueError(f"--traffic {path!r}: row {k + 1}: static_load_N={v:g} must be finite and in ({lo:g}, {hi:g}] N")
     return kmh / 3.6, share, loads
 
 
@@ -138,6 +177,8 @@ def build_wheel(args):
     mass = args.wheel_mass if args.wheel_mass is not None else mass
     load = args.load if args.load is not None else load
     contact = None
+    check_wheel_option("--wheel-mass", mass)
+    check_wheel_option("--load", load)
     if args.contact_stiffness is not None:
         if args.contact_stiffness == "hertz":
             contact = float(vehicles.hertz_contact_stiffness(load))
@@ -146,11 +187,7 @@ def build_wheel(args):
                 contact = float(args.contact_stiffness)
             except ValueError:
                 raise ValueError(f"--contact-stiffness {args.contact_stiffness!r}: a number in N/m or 'hertz'") from None
-            if not (math.isfinite(contact) and contact > 0):
-                raise ValueError(f"--contact-stiffness {args.contact_stiffness!r} must be > 0 N/m")
-    for name, value, unit in (("--wheel-mass", mass, "kg"), ("--load", load, "N")):
-        if not (math.isfinite(value) and value > 0):
-            raise ValueError(f"{name} {value:g} {unit} must be > 0")
+            check_wheel_option("--contact-stiffness", contact)
     return vehicles.rigid_wheel(mass, load, contact)
 
 
@@ -172,8 +209,7 @@ def build_vehicle(args):
                 raise ValueError(f"--{flag.replace('_', '-')} does not apply to --vehicle {spec!r}: the TOML file sets every wheel")
         return load_train(spec)
     for name, value in (("--axle-spacing", args.axle_spacing), ("--bogie-spacing", args.bogie_spacing)):
-        if not (math.isfinite(value) and value > 0):
-            raise ValueError(f"{name} {value:g} m must be > 0")
+        check_wheel_option(name, value)
     if not args.axle_spacing < args.bogie_spacing:
         raise ValueError(f"--axle-spacing {args.axle_spacing:g} m must be less than --bogie-spacing {args.bogie_spacing:g} m")
     wheel = build_wheel(args)
@@ -184,8 +220,10 @@ def build_vehicle(args):
     return vehicles.coach(wheel, args.axle_spacing, args.bogie_spacing)
 
 
-def add_common_arguments(p, speeds_default):
+def add_common_arguments(p, speeds_default, max_time_default):
     p.add_argument("--speeds", default=speeds_default, help=f"train speeds START:STOP:STEP [km/h] (default {speeds_default})")
+    p.add_argument("--max-time", type=float, default=max_time_default, help="refuse to start a run whose expected time on this machine "
+                   f"(estimated before any work from a quick calibration) exceeds this [min] (default {max_time_default:g})")
     p.add_argument(
         "--track",
         default="design",
@@ -210,7 +248,7 @@ def add_common_arguments(p, speeds_default):
 def add_sweep_parser(sub, parents=()):
     p = sub.add_parser("sweep", help="evaluate a grid of track fields x speeds into a Zarr store (resumable)", parents=list(parents))
     p.add_argument("--vary", action="append", required=True, help="FIELD=START:STOP:COUNT[:log] in SI units (repeatable: one grid axis each)")
-    add_common_arguments(p, "50:250:10")
+    add_common_arguments(p, "50:250:10", 60.0)
     p.add_argument("--out", default="sweep.zarr", help="Zarr store (a folder; xarray.open_zarr reads it); resumed if it exists")
     p.add_argument("--shard", default=None, help="INDEX/COUNT: compute every COUNT-th unit starting at INDEX (one process of several)")
     return p
@@ -218,7 +256,7 @@ def add_sweep_parser(sub, parents=()):
 
 def add_optimise_parser(sub, parents=()):
     p = sub.add_parser("optimise", help="recommend a track construction for a line's speeds (the main job)", parents=list(parents))
-    add_common_arguments(p, "50:250:5")
+    add_common_arguments(p, "50:250:5", 30.0)
     g = p.add_argument_group("construction (the default mode): the site, the catalogues, the constraints")
     g.add_argument("--bed-modulus", type=float, default=0.2, help="site: nominal bedding modulus of ballast and subgrade under the sleepers [N/mm^3] (default 0.2: the seed's 60 MN/m^2 under a 0.3 m wide sleeper)")
     g.add_argument("--site-scenarios", default="0.5,1,2", help="site: multipliers of the bed modulus covering its uncertainty (default 0.5,1,2)")

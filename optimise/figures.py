@@ -281,20 +281,23 @@ def add_arguments(parser):
 
 def run(args) -> int:
     """``railvib figures``: write the figures into ``args.out`` (ValueError for a bad folder)."""
-    out = pathlib.Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"--out {str(out)!r} exists and is not a folder")
-    progress = lambda m: print(m, file=sys.stderr, flush=True)  # noqa: E731
-    if args.trains:
-        from .figures_trains import make_train_figures
+    from . import interrupt, outputs
 
-        out.mkdir(parents=True, exist_ok=True)
-        summary = make_train_figures(out, progress=progress)
-        (out / "trains_summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-        print(f"wrote trains.png, axle_spacing.png (and CSV) and trains_summary.json to {out}/")
-        return 0
-    make_figures(out, include_velocity=not args.no_velocity, progress=progress)
-    print(f"wrote figures 4-15 (PNG, CSV) and summary.json to {out}/")
+    staged = outputs.stage("--out", args.out)  # checked before any work; filled whole or not at all
+    interrupt.set_message(f"nothing was written to --out {args.out!r} (earlier figures there are unchanged)")
+    progress = lambda m: print(m, file=sys.stderr, flush=True)  # noqa: E731
+    with staged:
+        if args.trains:
+            from .figures_trains import make_train_figures
+
+            summary = make_train_figures(staged.path, progress=progress)
+            (staged.path / "trains_summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+        else:
+            make_figures(staged.path, include_velocity=not args.no_velocity, progress=progress)
+    if args.trains:
+        print(f"wrote trains.png, axle_spacing.png (and CSV) and trains_summary.json to {args.out}/")
+    else:
+        print(f"wrote figures 4-15 (PNG, CSV) and summary.json to {args.out}/")
     return 0
 
 

@@ -9,12 +9,16 @@ Layout (Zarr format 2 with xarray's ``_ARRAY_DIMENSIONS``; ``xarray.open_zarr(pa
 * ``unit_done`` (units,): which write units are finished (resume skips them).
 
 A *write unit* is one index of all but the last varied field: ``n_last x n_speeds``
-evaluations, stored as one Zarr chunk.  Units are computed in batches sized to a memory
-budget; within a batch the designs are sharded over ``jax.devices()`` with
-``jax.sharding.NamedSharding`` (identical numbers on one or several devices).  Across hosts,
-each process takes every ``count``-th unit (``--shard INDEX/COUNT``, or ``jax.process_index()``
-/ ``jax.process_count()`` after ``jax.distributed.initialize``); they write disjoint chunks of
-the same store.
+evaluations, stored as one Zarr chunk.  The designs (grid points without the speed) are
+computed in batches of a fixed size set by the memory budget (a unit may span batches; it is
+marked done when its last design is written), so one compiled program serves the whole
+sweep; within a batch the designs are sharded over ``jax.devices()`` with
+``jax.sharding.NamedSharding`` (identical numbers on one or several devices).  ``unit_done``
+is stored in blocks of units (one chunk each); across hosts, each process takes every
+``count``-th block (``--shard INDEX/COUNT``, or ``jax.process_index()`` /
+``jax.process_count()`` after ``jax.distributed.initialize``), so processes write disjoint
+chunks of the same store.  The writes of a batch are one critical section
+(:func:`optimise.interrupt.critical`): Ctrl-C at the command line never leaves half a chunk.
 """
 
 from __future__ import annotations
@@ -22,6 +26,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import json
+import os
 import pathlib
 import time
 from typing import NamedTuple
@@ -31,12 +36,13 @@ import numpy as np
 
 import railvib_jax as rv
 
+from . import interrupt
 from .problem import N_HARMONICS, OBJECTIVES, ProblemError, check_frequency_range, level_db
 from .tracks_io import vehicle_to_dict
 
 FLOAT_FIELDS = rv.tracks.FLOAT_FIELDS
 
-__all__ = ["Axis", "run_sweep", "plot_sweep", "EVALUATIONS_PER_BATCH"]
+__all__ = ["Axis", "run_sweep", "check_sweep_inputs", "plot_sweep", "EVALUATIONS_PER_BATCH"]
 
 #: Memory budget: (design, speed) evaluations per device batch (~50 kB of intermediates each).
 EVALUATIONS_PER_BATCH = 8192
@@ -63,18 +69,39 @@ def _evaluate(base, vehicle, speeds, designs, *, names, objective, n_harmonics):
     return jax.vmap(one_design)(designs)
 
 
-def _open_store(path, axes, speeds_kmh, meta, n_units, unit_shape):
+def _stored_meta(path):
+    """The sweep description of an existing store (plain JSON: nothing is opened for writing),
+    ``None`` for a missing or empty folder; ProblemError for anything else."""
+    path = pathlib.Path(path)
+    if not path.exists() or (path.is_dir() and not any(path.iterdir())):
+        return None
+    attrs = path / ".zattrs"
+    try:
+        meta = json.loads(json.loads(attrs.read_text()).get("railvib_sweep", "null"))
+    except (OSError, ValueError, AttributeError, TypeError):
+        meta = None
+    if not isinstance(meta, dict):
+        raise ProblemError("out", f"{str(path)!r} exists and is not a railvib sweep store; choose a new or empty folder", "run_sweep")
+    return meta
+
+
+def _block_size(n_units: int, count: int) -> int:
+    """Units per ``unit_done`` chunk: large enough that reading the flags is quick, small
+    enough that ``count`` processes share the blocks evenly."""
+    return max(1, min(1024, -(-n_units // (16 * count))))
+
+
+def _open_store(path, axes, speeds_kmh, meta, n_units, unit_shape, count=1):
     import zarr
 
     path = pathlib.Path(path)
     shape = tuple(len(a.values) for a in axes)
     dims = [a.name for a in axes]
-    if path.exists():
-        group = zarr.open_group(str(path), mode="a")
-        old = json.loads(group.attrs.get("railvib_sweep", "{}"))
+    old = _stored_meta(path)
+    if old is not None:
         if old != meta:
             raise ProblemError("out", f"{str(path)!r} holds a different sweep; choose another folder or delete it", "run_sweep")
-        return group
+        return zarr.open_group(str(path), mode="a")
     group = zarr.open_group(str(path), mode="w", zarr_format=2)
     group.attrs["railvib_sweep"] = json.dumps(meta)
     group.attrs["description"] = "railvib-jax parameter sweep: level at the sleeper-passing frequency"
@@ -92,21 +119,17 @@ def _open_store(path, axes, speeds_kmh, meta, n_units, unit_shape):
         "static_deflection_m", shape=shape, chunks=chunk[:-1], dtype="f8", fill_value=np.nan,
         attributes={"_ARRAY_DIMENSIONS": dims, "units": "m"},
     )
-    # One chunk per unit: processes writing different units never touch the same chunk.
-    group.create_array("unit_done", shape=(n_units,), chunks=(1,), dtype="bool", fill_value=False, attributes={"_ARRAY_DIMENSIONS": ["unit"]})
+    # One chunk per block of units; each process writes only its own blocks.
+    group.create_array("unit_done", shape=(n_units,), chunks=(_block_size(n_units, count),), dtype="bool", fill_value=False,
+                       attributes={"_ARRAY_DIMENSIONS": ["unit"]})
     group.attrs["ready"] = True  # other processes wait for this before opening the store
     return group
 
 
-def run_sweep(base, vehicle, axes, speeds, out, *, objective="displacement", n_harmonics=N_HARMONICS, shard=(0, 1), progress=print,
-              evaluations_per_batch=EVALUATIONS_PER_BATCH):
-    """Evaluate the grid ``axes`` x ``speeds`` [m/s] into the Zarr store ``out``; returns a summary
-    dict.  ``progress(message)`` is called after every batch of at most ``evaluations_per_batch``
-    (design, speed) evaluations (the memory budget), once its units are written: interrupting
-    there (or anywhere) loses at most the batch in flight; the same call again resumes.
-    Raises ProblemError (naming ``axes``, ``speeds``, ``out``...) before any work."""
-    import zarr
-
+def check_sweep_inputs(base, vehicle, axes, speeds, out, *, objective="displacement", n_harmonics=N_HARMONICS, shard=(0, 1),
+                       evaluations_per_batch=EVALUATIONS_PER_BATCH):
+    """Every check of :func:`run_sweep`, without any work and without writing anything; returns
+    the speeds [m/s] as an array and the sweep's description.  ProblemError otherwise."""
     if len({a.name for a in axes}) != len(axes):
         raise ProblemError("axes", "a field is listed twice", "run_sweep")
     for a in axes:  # validate every value before any work
@@ -124,12 +147,9 @@ def run_sweep(base, vehicle, axes, speeds, out, *, objective="displacement", n_h
         base, vehicle, speeds, n_harmonics, [a.name for a in axes], [float(a.values.min()) for a in axes],
         [float(a.values.max()) for a in axes], function="run_sweep",
     )
-    index, count = shard
-    shape = tuple(len(a.values) for a in axes)
-    unit_shape = shape[:-1]
-    n_units = int(np.prod(unit_shape)) if unit_shape else 1
-    n_last = shape[-1]
-    speeds_kmh = np.asarray(speeds) * 3.6
+    if objective not in OBJECTIVES:
+        raise ProblemError("objective", f"{objective!r} is not one of {', '.join(OBJECTIVES)}", "run_sweep")
+    speeds_kmh = speeds * 3.6
     meta = {
         "fields": [a.name for a in axes],
         "values": [a.values.tolist() for a in axes],
@@ -141,6 +161,31 @@ def run_sweep(base, vehicle, axes, speeds, out, *, objective="displacement", n_h
         "vehicle": vehicle_to_dict(vehicle),
         "n_harmonics": n_harmonics,
     }
+    if shard[0] == 0:
+        old = _stored_meta(out)
+        if old is not None and old != meta:
+            raise ProblemError("out", f"{str(out)!r} holds a different sweep; choose another folder or delete it", "run_sweep")
+    return speeds, meta
+
+
+def run_sweep(base, vehicle, axes, speeds, out, *, objective="displacement", n_harmonics=N_HARMONICS, shard=(0, 1), progress=print,
+              evaluations_per_batch=EVALUATIONS_PER_BATCH):
+    """Evaluate the grid ``axes`` x ``speeds`` [m/s] into the Zarr store ``out``; returns a summary
+    dict.  ``progress(message)`` is called after every batch of at most ``evaluations_per_batch``
+    (design, speed) evaluations (the memory budget), once its results are written: interrupting
+    there (or anywhere) loses at most the batch in flight; the same call again resumes.
+    Raises ProblemError (naming ``axes``, ``speeds``, ``out``...) before any work, and before
+    anything is written: an existing ``out`` must be this sweep's store (or an empty folder)."""
+    import zarr
+
+    speeds, meta = check_sweep_inputs(base, vehicle, axes, speeds, out, objective=objective, n_harmonics=n_harmonics, shard=shard,
+                                      evaluations_per_batch=evaluations_per_batch)
+    index, count = shard
+    shape = tuple(len(a.values) for a in axes)
+    unit_shape = shape[:-1]
+    n_units = int(np.prod(unit_shape)) if unit_shape else 1
+    n_last = shape[-1]
+    speeds_kmh = speeds * 3.6
     if index > 0:  # process 0 creates the store: wait until it says it is ready
         deadline = time.time() + 120.0
         while time.time() < deadline:
@@ -153,39 +198,61 @@ def run_sweep(base, vehicle, axes, speeds, out, *, objective="displacement", n_h
             time.sleep(0.2)
         else:
             raise ProblemError("shard", f"{index}/{count}: the store {str(out)!r} was not created by process 0 within 120 s", "run_sweep")
-    group = _open_store(out, axes, speeds_kmh, meta, n_units, unit_shape)
-    done = np.asarray(group["unit_done"][:])
-    mine = [u for u in range(n_units) if u % count == index and not done[u]]
-    if not mine:
+    group = _open_store(out, axes, speeds_kmh, meta, n_units, unit_shape, count)
+    done_flags = group["unit_done"]
+    block = int(done_flags.chunks[0])
+    done = np.asarray(done_flags[:])
+    units = np.arange(n_units)
+    mine = units[((units // block) % count == index) & ~done]
+    if not mine.size:
         progress(f"sweep complete: {n_units} units in {out} (nothing to compute)")
         return {"units": n_units, "computed": 0, "evaluations_per_s": None}
-    devices = jax.local_devices()  # each process shards its own units over its own devices
-    per_unit = n_last * len(speeds)
-    batch_units = max(1, evaluations_per_batch // per_unit)
+    devices = jax.local_devices()  # each process shards its own designs over its own devices
+    # Fixed-size batches of designs (one compiled program), a multiple of the device count.
+    n_designs = mine.size * n_last
+    per_batch = max(1, evaluations_per_batch // len(speeds))
+    per_batch = min(per_batch, n_designs)
+    per_batch += (-per_batch) % len(devices)
     mesh = jax.sharding.Mesh(np.array(devices), ("designs",))
     sharding = jax.sharding.NamedSharding(mesh, jax.sharding.PartitionSpec("designs"))
     names = tuple(a.name for a in axes)
-    last_values = axes[-1].values
-    computed, t0 = 0, time.perf_counter()
-    for start in range(0, len(mine), batch_units):
-        units = mine[start : start + batch_units]
-        multi = [np.unravel_index(u, unit_shape) if unit_shape else () for u in units]
-        designs = np.array([[axes[d].values[m[d]] for d in range(len(axes) - 1)] + [v] for m in multi for v in last_values])
-        pad = (-designs.shape[0]) % len(devices)
+    columns = [a.values for a in axes]
+    computed, evaluated, t0 = 0, 0, time.perf_counter()
+    for start in range(0, n_designs, per_batch):
+        flat = np.arange(start, min(start + per_batch, n_designs))  # designs of my units, in order
+        unit, last = mine[flat // n_last], flat % n_last
+        multi = np.unravel_index(unit, unit_shape) if unit_shape else ()
+        designs = np.stack([columns[d][multi[d]] for d in range(len(axes) - 1)] + [columns[-1][last]], axis=1)
+        pad = per_batch - designs.shape[0]
         padded = np.concatenate([designs, np.repeat(designs[-1:], pad, axis=0)]) if pad else designs
         levels, defl = _evaluate(base, vehicle, speeds, jax.device_put(padded, sharding), names=names, objective=objective, n_harmonics=n_harmonics)
-        levels = np.asarray(levels)[: designs.shape[0]].reshape(len(units), n_last, len(speeds))
-        defl = np.asarray(defl)[: designs.shape[0]].reshape(len(units), n_last)
-        for k, (u, m) in enumerate(zip(units, multi)):
-            group["level_db"][tuple(m) + (slice(None), slice(None))] = levels[k]
-            group["static_deflection_m"][tuple(m) + (slice(None),)] = defl[k]
-            group["unit_done"][u] = True
-            computed += 1
-        rate = computed * per_unit / (time.perf_counter() - t0)
-        progress(f"  {computed}/{len(mine)} units ({100 * computed / len(mine):.0f} %), {rate:.0f} evaluations/s")
+        levels, defl = np.asarray(levels)[: flat.size], np.asarray(defl)[: flat.size]
+        bad = ~(np.all(np.isfinite(levels), axis=1) & np.isfinite(defl))
+        if np.any(bad):  # no NaN reaches the store: the units written so far stay valid
+            point = ", ".join(f"{n}={v:g}" for n, v in zip(names, designs[int(np.argmax(bad))]))
+            raise ProblemError("axes", f"the model gives a non-finite level at {point}: that design is outside what the model can represent", "run_sweep")
+        with interrupt.critical():  # a batch's writes are never left half-done
+            for u in np.unique(unit):
+                rows = np.flatnonzero(unit == u)
+                j0, j1 = int(last[rows[0]]), int(last[rows[-1]]) + 1
+                m = tuple(int(i) for i in np.unravel_index(u, unit_shape)) if unit_shape else ()
+                group["level_db"][m + (slice(j0, j1), slice(None))] = levels[rows]
+                group["static_deflection_m"][m + (slice(j0, j1),)] = defl[rows]
+                if j1 == n_last:  # the unit's last design: the unit is complete
+                    done_flags[int(u)] = True
+                    computed += 1
+        evaluated += flat.size * len(speeds)
+        now = time.perf_counter()
+        if start == 0:  # the first batch includes the compilation: rates count from its end
+            t1, first = now, evaluated
+            timing = f"first batch (compilation included) in {now - t0:.1f} s"
+        else:
+            rate = (evaluated - first) / (now - t1)
+            timing = f"{rate:.0f} evaluations/s, ~{(n_designs - start - flat.size) * len(speeds) / rate:.0f} s left"
+        progress(f"  {computed}/{mine.size} units ({100 * (start + flat.size) / n_designs:.0f} %), {timing}")
     zarr.consolidate_metadata(str(out))
     elapsed = time.perf_counter() - t0
-    return {"units": n_units, "computed": computed, "evaluations_per_s": computed * per_unit / elapsed, "devices": len(devices)}
+    return {"units": n_units, "computed": computed, "evaluations_per_s": evaluated / elapsed, "devices": len(devices)}
 
 
 def plot_sweep(out, png):
@@ -216,5 +283,8 @@ def plot_sweep(out, png):
         return False
     ax.set_title(meta["objective_description"])
     fig.tight_layout()
-    fig.savefig(png, dpi=120)
+    png = pathlib.Path(png)
+    tmp = png.parent / f".{png.name}.partial-{os.getpid()}"  # the picture appears whole or not at all
+    fig.savefig(tmp, dpi=120, format="png")
+    os.replace(tmp, png)
     return True

@@ -11,9 +11,11 @@ import numpy as np
 
 from railvib_jax import Track, tracks, vehicles
 
+from .choices import PLAUSIBLE, check_plausible
+
 FLOAT_FIELDS = tracks.FLOAT_FIELDS
 
-__all__ = ["PRESETS", "load_track", "track_to_dict", "vehicle_to_dict", "load_train"]
+__all__ = ["PRESETS", "PLAUSIBLE", "check_plausible", "load_track", "track_to_dict", "vehicle_to_dict", "load_train"]
 
 PRESETS = {
     "design": tracks.design,
@@ -34,13 +36,20 @@ def load_track(spec: str) -> Track:
     if not path.suffix == ".toml" and not path.exists():
         raise ValueError(f"--track {spec!r} is neither a preset ({', '.join(PRESETS)}) nor a TOML file")
     try:
-        data = tomllib.loads(path.read_text())
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
     except OSError as exc:
         raise ValueError(f"--track {spec!r}: cannot read the file ({exc.strerror or exc})") from None
+    except UnicodeDecodeError:
+        raise ValueError(f"--track {spec!r}: not a text (UTF-8) TOML file") from None
     except tomllib.TOMLDecodeError as exc:
-        raise ValueError(f"--track {spec!r}: not valid TOML ({exc})") from None
-    data = dict(data.get("track", data))
+        raise ValueError(f"--track {spec!r}: not valid TOML ({' '.join(str(exc).split())})") from None
+    data = data.get("track", data)
+    if not isinstance(data, dict):
+        raise ValueError(f"--track {spec!r}: 'track' must be a table of Track fields ([track] or top-level keys), got {data!r:.40}")
+    data = dict(data)
     preset = data.pop("preset", "table1")
+    if not isinstance(preset, str):
+        raise ValueError(f"--track {spec!r}: preset must be a preset name, got {preset!r:.40}")
     if preset not in PRESETS:
         raise ValueError(f"--track {spec!r}: preset={preset!r} is not one of {', '.join(PRESETS)}")
     allowed = set(FLOAT_FIELDS) | {"sleeper_model", "sleeper_loading"}
@@ -49,8 +58,17 @@ def load_track(spec: str) -> Track:
         raise ValueError(f"--track {spec!r}: unknown field {unknown[0]!r}; Track fields are {', '.join(sorted(allowed))}")
     for key, value in data.items():
         if key in FLOAT_FIELDS and (isinstance(value, bool) or not isinstance(value, (int, float))):
-            raise ValueError(f"--track {spec!r}: {key} must be a number in SI units, got {value!r}")
-    return dataclasses.replace(PRESETS[preset](), **data)
+            raise ValueError(f"--track {spec!r}: {key} must be a number in SI units, got {value!r:.40}")
+        if key not in FLOAT_FIELDS and not isinstance(value, str):
+            raise ValueError(f"--track {spec!r}: {key} must be a string, got {value!r:.40}")
+    try:
+        track = dataclasses.replace(PRESETS[preset](), **data)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"--track {spec!r}: {exc}") from None
+    for key in data:
+        if key in FLOAT_FIELDS:
+            check_plausible(f"--track {spec!r}", key, float(getattr(track, key)))
+    return track
 
 
 def track_to_dict(track: Track) -> dict:
@@ -93,34 +111,45 @@ def load_train(path) -> "vehicles.Train":
     """
     import tomllib
 
+    from .cli_optimise import WHEEL_RANGES
+
     name = f"--vehicle {str(path)!r}"
     try:
         with open(path, "rb") as fh:
             data = tomllib.load(fh)
     except OSError as exc:
         raise ValueError(f"{name}: cannot read the file ({exc.strerror or exc})") from None
+    except UnicodeDecodeError:
+        raise ValueError(f"{name}: not a text (UTF-8) TOML file") from None
     except tomllib.TOMLDecodeError as exc:
-        raise ValueError(f"{name}: not valid TOML ({exc})") from None
+        raise ValueError(f"{name}: not valid TOML ({' '.join(str(exc).split())})") from None
     rows = data.get("wheel")
     unknown = set(data) - {"wheel"}
     if unknown:
         raise ValueError(f"{name}: unknown top-level key(s) {sorted(unknown)}; list wheels as [[wheel]] tables")
-    if not isinstance(rows, list) or not rows:
+    if not isinstance(rows, list) or not rows or not all(isinstance(r, dict) for r in rows):
         raise ValueError(f"{name}: needs one [[wheel]] table per wheel (position [m], mass [kg], static_load [N], contact_stiffness [N/m] optional)")
     wheels, positions = [], []
     for k, row in enumerate(rows):
         extra = set(row) - {"position", "mass", "static_load", "contact_stiffness"}
         if extra:
             raise ValueError(f"{name}: wheel {k + 1}: unknown key(s) {sorted(extra)} (position, mass, static_load, contact_stiffness)")
-        for key, unit in (("position", "m"), ("mass", "kg"), ("static_load", "N")):
+        for key, unit, option in (("position", "m", None), ("mass", "kg", "--wheel-mass"), ("static_load", "N", "--load")):
             value = row.get(key)
             if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise ValueError(f"{name}: wheel {k + 1}: {key} must be a number [{unit}], got {value!r}")
+                raise ValueError(f"{name}: wheel {k + 1}: {key} must be a number [{unit}], got {value!r:.40}")
+            lo, hi, _ = WHEEL_RANGES[option] if option else (-1e3, 1e3, unit)
+            if not (np.isfinite(value) and lo < value <= hi):
+                raise ValueError(f"{name}: wheel {k + 1}: {key}={value:g} {unit} is outside the allowed range ({lo:g}, {hi:g}] {unit}")
         contact = row.get("contact_stiffness")
         if contact == "hertz":
             contact = float(vehicles.hertz_contact_stiffness(float(row["static_load"])))
         elif contact is not None and (isinstance(contact, bool) or not isinstance(contact, (int, float))):
-            raise ValueError(f"{name}: wheel {k + 1}: contact_stiffness must be a number [N/m] or 'hertz', got {contact!r}")
+            raise ValueError(f"{name}: wheel {k + 1}: contact_stiffness must be a number [N/m] or 'hertz', got {contact!r:.40}")
+        elif contact is not None:
+            lo, hi, _ = WHEEL_RANGES["--contact-stiffness"]
+            if not (np.isfinite(contact) and lo < contact <= hi):
+                raise ValueError(f"{name}: wheel {k + 1}: contact_stiffness={contact:g} N/m is outside the allowed range ({lo:g}, {hi:g}] N/m")
         try:
             wheels.append(vehicles.rigid_wheel(float(row["mass"]), float(row["static_load"]), None if contact is None else float(contact)))
         except ValueError as exc:

@@ -218,7 +218,7 @@ def test_cli_end_to_end(tmp_path, capsys):
 @pytest.mark.parametrize(
     "argv, message",
     [
-        (["--bounds", "pad_stiffness=-5e6:800e6"], "--bounds: pad_stiffness=(-5e+06, 8e+08) must satisfy 0 < LOW < HIGH"),
+        (["--bounds", "pad_stiffness=-5e6:800e6"], "--bounds 'pad_stiffness=-5e6:800e6': need finite 0 < LOW < HIGH"),
         (["--speeds", "250:50:5"], "reversed"),
         (["--speeds", "50:250:0"], "STEP must be > 0"),
         (["--speeds", "fast"], "START:STOP:STEP"),
@@ -227,10 +227,10 @@ def test_cli_end_to_end(tmp_path, capsys):
         (["--max-deflection", "-1"], "--max-deflection must be > 0"),
         (["--aggregate", "traffic"], "needs --traffic"),
         (["--traffic", "nofile.csv", "--aggregate", "traffic"], "cannot read"),
-        (["--load", "-3"], "--load -3 N must be > 0"),
-        (["--speeds", "50:12000:50"], "--speeds: the top speed 3333.33 m/s (12000 km/h)"),
+        (["--load", "-3"], "--load -3 N is outside the allowed range (0, 1e+06] N"),
+        (["--speeds", "50:12000:50"], "--speeds '50:12000:50': speeds must be finite and in (0, 1000] km/h"),
         (["--pareto", "1"], "--pareto 1: 0 (off) or 2 to 33 points"),
-        (["--pareto", "3", "--noise", "esd", "--speeds", "50:4000:50"], "--noise: 'esd' needs the track's receptance up to"),
+        (["--vary", "sleeper_spacing", "--bounds", "sleeper_spacing=0.5:2", "--pareto", "3", "--noise", "esd", "--speeds", "50:100:50"], "--noise: 'esd' needs the track's receptance up to"),
     ],
 )
 def test_cli_bad_input(tmp_path, capsys, monkeypatch, argv, message):
