@@ -133,6 +133,8 @@ def _csv_rows(path: str, option: str, required: set, header: str) -> list:
         raise ValueError(f"{option} {path!r}: cannot read the file ({exc.strerror or exc})") from None
     except UnicodeDecodeError:
         raise ValueError(f"{option} {path!r}: not a text (UTF-8) CSV file") from None
+    except csv.Error as exc:
+        raise ValueError(f"{option} {path!r}: not a readable CSV file ({exc})") from None
 
 
 def read_traffic(path: str):

@@ -21,6 +21,7 @@ import railvib_jax as rv
 
 from . import aot
 from .optimizer import optimise
+from .choices import DEFAULT_BOUNDS
 from .problem import BOUND_REASONS, NOISE_MODELS, OBJECTIVES, DesignProblem
 from .tracks_io import vehicle_to_dict
 
@@ -78,6 +79,13 @@ def _pareto(problem, n_points, out, unit):
     fig.tight_layout()
     fig.savefig(out / "pareto.png", dpi=120)
     return {"noise_model": problem.noise, "baseline": {"vibration_db": base["vibration_db"], "noise_db": base["noise_db"]}, "points": rows}
+
+
+def _bound_reason(name, lo, hi) -> str:
+    """Why the bounds are what they are: the default's reasoning, or that the user gave them."""
+    if name in DEFAULT_BOUNDS and np.allclose(DEFAULT_BOUNDS[name], (lo, hi), rtol=1e-12, atol=0.0):
+        return BOUND_REASONS.get(name, "default")
+    return "user-given (--bounds or make_problem(bounds=...))"
 
 
 @jax.jit
@@ -146,7 +154,7 @@ def run_optimisation(problem: DesignProblem, out, *, n_starts=4, max_steps=150, 
             "reduction_db": base_agg - rec_agg,
         },
         "variables": list(problem.variables),
-        "bounds": {n: {"low": float(lo), "high": float(hi), "reason": BOUND_REASONS.get(n, "user-given")} for n, lo, hi in zip(problem.variables, problem.lower, problem.upper)},
+        "bounds": {n: {"low": float(lo), "high": float(hi), "reason": _bound_reason(n, lo, hi)} for n, lo, hi in zip(problem.variables, problem.lower, problem.upper)},
         "constraints": constraints,
         "sensitivities_db_per_doubling": sens,
         "noise_db": {

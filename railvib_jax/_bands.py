@@ -157,6 +157,7 @@ def check_band_level_inputs(track, vehicle, roughness, x0, speed, bands_hz=None,
         omega_edges = 2 * np.pi * np.array([bands.min(), bands.max()])
         n_max, n_panels = check_contact_inputs(name, track, vehicle, omega_edges, speed=speed, n_max=n_max, n_panels=n_panels, x0=x0)
         check_roughness_range(name, roughness, omega_edges, speed)
+    track = _checks.traced_track(name, track)
     return BandLevelOptions(bands, n_max, n_panels, n_nodes, int(points_per_band))
 
 

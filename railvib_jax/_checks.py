@@ -51,6 +51,7 @@ __all__ = [
     "traced_finite",
     "traced_frequency",
     "traced_roughness_range",
+    "traced_track",
     "max_frequency",
     "max_omega",
     "concrete_max_frequency",
@@ -149,6 +150,7 @@ def check_track(function_name: str, track, *, unbatched: bool = True) -> None:
     if not isinstance(track, Track):
         raise TypeError(f"{function_name}: track must be a railvib_jax.Track, got {type(track).__name__}")
     reject_low_precision(function_name, track=track)
+    _check_concrete_fields(function_name, track)
     if unbatched:
         shapes = {np.shape(leaf) for leaf in jax.tree_util.tree_leaves(track)}
         if shapes != {()}:
@@ -156,6 +158,25 @@ def check_track(function_name: str, track, *, unbatched: bool = True) -> None:
                 f"{function_name}: track has array fields (shape {max(shapes, key=len)}), e.g. from tracks.stack: "
                 "use jax.vmap over the tracks"
             )
+
+
+def _check_concrete_fields(function_name: str, track) -> None:
+    """Every concrete float field in its range (also for a Track rebuilt by ``jax.tree_util``
+    functions, which bypass ``Track.__init__``)."""
+    rules = _track_rules()
+    values = {}
+    for name, (unit, lo, lo_inc, hi, hi_inc) in rules.items():
+        value = getattr(track, name)
+        if not is_concrete(value):
+            continue
+        arr = real(function_name, f"track.{name}", value, unit)
+        values[name] = arr
+        bad = ((arr < lo) if lo_inc else (arr <= lo)) | ((arr > hi) if hi_inc else (arr >= hi))
+        if np.any(bad):
+            raise ValueError(f"{function_name}: track.{name}={_first_bad(arr, bad):g} {unit} is outside the allowed range "
+                             f"{interval(lo, lo_inc, hi, hi_inc)} {unit}")
+    if "rail_seat" in values and "sleeper_length" in values and np.any(np.abs(values["rail_seat"]) > 0.5 * values["sleeper_length"]):
+        raise ValueError(f"{function_name}: track.rail_seat lies outside the sleeper: |rail_seat| <= sleeper_length/2")
 
 
 def check_vehicle(function_name: str, vehicle) -> None:
@@ -230,7 +251,7 @@ _UNITS = {"speed": "m/s", "kappa": "1/m", "amplitude": "m", "wavelength": "m"}
 def check_inputs(function_name: str, track, omega=None, **positions) -> None:
     """The common eager checks: x64 on, an unbatched float64 Track, real finite positions
     (units by name: ``speed`` m/s, ``kappa`` 1/m, else m) and ``omega`` [rad/s] in range."""
-    check_track(function_name, track, unbatched=False)
+    check_track(function_name, track)
     check_positions(function_name, **{k: (v, _UNITS.get(k, "m")) for k, v in positions.items()})
     if omega is not None:
         check_frequency(function_name, track, omega)
@@ -358,3 +379,37 @@ def traced_roughness_range(function_name, roughness, omega0, speed):
     ok = jnp.all((omega0 > 0) & (k >= lo * (1 - 1e-12)) & (k <= hi * (1 + 1e-12)))
     message = f"{function_name}: omega0 must be > 0 and omega0 / speed within the roughness spectrum's wavenumber_range()"
     return traced(omega0, ok, message)
+
+
+def _track_rules():
+    from .tracks import _RULES
+
+    return _RULES
+
+
+def traced_track(function_name: str, track):
+    """``track``, its float fields checked against their allowed ranges (``railvib_jax.Track``).
+
+    Traced fields (``jit``, ``vmap``, ``grad``) are checked at run time with one
+    ``equinox.branched_error_if`` whose message names the first field out of range; a track of
+    concrete fields is returned as it is (:func:`check_track` checks those eagerly).  Thread the
+    returned track into the computation.
+    """
+    rules = _track_rules()
+    leaves = {name: getattr(track, name) for name in rules}
+    if all(is_concrete(v) for v in leaves.values()):
+        return track  # checked by check_track
+    bad, messages = [], []
+    for name, (unit, lo, lo_inc, hi, hi_inc) in rules.items():
+        v = jnp.asarray(leaves[name])
+        out = ~jnp.isfinite(v) | ((v < lo) if lo_inc else (v <= lo)) | ((v > hi) if hi_inc else (v >= hi))
+        bad.append(jnp.any(out))
+        messages.append(f"{function_name}: track.{name} is not finite or outside its allowed range {interval(lo, lo_inc, hi, hi_inc)} {unit}")
+    bad.append(jnp.any(jnp.abs(jnp.asarray(track.rail_seat)) > 0.5 * jnp.asarray(track.sleeper_length)))
+    messages.append(f"{function_name}: track.rail_seat lies outside the sleeper: |rail_seat| <= sleeper_length/2")
+    bad = jnp.stack(bad)
+    index = jnp.argmax(bad)
+    arrays = [leaf for leaf in jax.tree_util.tree_leaves(track) if isinstance(leaf, jax.Array)]
+    checked = eqx.branched_error_if(arrays, jnp.any(bad), index, tuple(messages))
+    it = iter(checked)
+    return jax.tree_util.tree_map(lambda leaf: next(it) if isinstance(leaf, jax.Array) else leaf, track)

@@ -172,7 +172,8 @@ def receptance_coefficients(track, omega, n_max: int, *, method: str = "closed",
     n_max = _checks.integer(name, "n_max", n_max, 0, 1000)
     _checks.one_of(name, "method", method, METHODS)
     n_nodes = default_nodes(n_max) if n_nodes is None else _checks.integer(name, "n_nodes", n_nodes, 1, 4096)
-    _checks.check_track(name, track, unbatched=False)
+    _checks.check_track(name, track)
+    track = _checks.traced_track(name, track)
     _checks.check_frequency(name, track, omega)
     return _coefficients(track, omega, n_max, method, n_nodes if method == "quadrature" else 0)
 

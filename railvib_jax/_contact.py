@@ -223,6 +223,7 @@ def contact_force_coefficients(track, vehicle, omega0, amplitude=1.0, *, n_max: 
     with jax.ensure_compile_time_eval():  # eager checks, also inside an outer jit
         n_max, n_panels = check_contact_inputs("contact_force_coefficients", track, vehicle, omega0, amplitude=amplitude,
                                                n_max=n_max, n_panels=n_panels)
+    track = _checks.traced_track("contact_force_coefficients", track)
     return _contact(track, vehicle, omega0, amplitude, n_max, n_panels)
 
 
@@ -255,6 +256,7 @@ def contact_force(track, vehicle, x, omega0, amplitude=1.0):
     """
     with jax.ensure_compile_time_eval():  # eager checks, also inside an outer jit
         check_contact_inputs("contact_force", track, vehicle, omega0, amplitude=amplitude, x=x)
+    track = _checks.traced_track("contact_force", track)
     return _contact_force(track, vehicle, x, omega0, amplitude)
 
 
@@ -325,4 +327,5 @@ def roughness_response(track, vehicle, amplitude, wavelength, speed) -> Roughnes
         if all(_checks.real(name, a, v, u) is not None for a, v, u in (("wavelength", wavelength, "m"), ("speed", speed, "m/s"))):
             omega = 2 * np.pi * np.asarray(speed, dtype=np.float64) / np.asarray(wavelength, dtype=np.float64)
             _checks.check_frequency(name, track, omega, name="2 pi speed / wavelength", limit_hz=vehicle_limit_hz(vehicle))
+    track = _checks.traced_track(name, track)
     return _roughness(track, vehicle, amplitude, wavelength, speed)

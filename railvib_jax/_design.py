@@ -171,6 +171,7 @@ def static_response(track, train) -> StaticResponse:
     """
     name = "static_response"
     _checks.check_track(name, track)
+    track = _checks.traced_track(name, track)
     _checks.check_vehicle(name, train)
     if not isinstance(train, Train):
         train = Train((train,), np.zeros(1))
@@ -215,6 +216,7 @@ def static_deflection(track, load):
     """
     name = "static_deflection"
     _checks.check_track(name, track)
+    track = _checks.traced_track(name, track)
     if isinstance(load, Train):
         _checks.check_vehicle(name, load)
         return _train_static_deflection(track, load)
@@ -256,5 +258,6 @@ def rolling_noise_proxy(track):
     """
     name = "rolling_noise_proxy"
     _checks.check_track(name, track)
+    track = _checks.traced_track(name, track)
     _checks.check_frequency(name, track, 2.0 * np.pi * NOISE_BANDS_HZ[-1], name="omega (top noise band, 2000 Hz)")
     return _rolling_noise_proxy(track)

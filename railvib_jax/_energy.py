@@ -111,4 +111,5 @@ def green_energy(track, x0, omega, *, n_nodes: int | None = None):
         n_nodes = _checks.integer("green_energy", "n_nodes", DEFAULT_ENERGY_NODES if n_nodes is None else n_nodes, 2, MAX_NODES)
         _checks.check_positions("green_energy", x0=x0)
         _checks.check_frequency("green_energy", track, omega)
+    track = _checks.traced_track("green_energy", track)
     return _green_energy(track, x0, omega, n_nodes)

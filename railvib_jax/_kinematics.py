@@ -64,6 +64,7 @@ def bending_wavenumber(track, omega):
     with jax.ensure_compile_time_eval():  # eager checks, also inside an outer jit
         _checks.check_track("bending_wavenumber", track)
         _checks.check_frequency("bending_wavenumber", track, omega)
+    track = _checks.traced_track("bending_wavenumber", track)
     return _bending_wavenumber(track, omega)
 
 
@@ -80,6 +81,7 @@ def bending_wave_speed(track, omega):
     with jax.ensure_compile_time_eval():  # eager checks, also inside an outer jit
         _checks.check_track("bending_wave_speed", track)
         _checks.check_frequency("bending_wave_speed", track, omega)
+    track = _checks.traced_track("bending_wave_speed", track)
     return _bending_wave_speed(track, omega)
 
 
@@ -135,4 +137,5 @@ def critical_speed(track, *, n_frequencies: int = 4000) -> CriticalSpeed:
     with jax.ensure_compile_time_eval():  # eager checks, also inside an outer jit
         _checks.check_track("critical_speed", track)
         n_frequencies = _checks.integer("critical_speed", "n_frequencies", n_frequencies, 16, 10**6)
+    track = _checks.traced_track("critical_speed", track)
     return _critical_speed(track, n_frequencies)

@@ -212,6 +212,7 @@ def solve(track, vehicle, speed, n_harmonics, solver="direct", low_velocity=True
           max_iterations=200, tolerance=1e-12, n_kappa=0) -> ParametricResponse:
     """The kernel of :func:`parametric_response` for one speed (pure; no eager checks)."""
     n = n_harmonics
+    track = _checks.traced_track("parametric_response", track)
     speed = _traced_checks(track, vehicle, speed, n)
     if isinstance(vehicle, Train):
         return _solve_train(track, vehicle, speed, n, solver, low_velocity, diagnostics, max_iterations, tolerance, n_kappa)

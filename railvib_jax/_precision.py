@@ -57,7 +57,7 @@ def reject_low_precision(function_name: str, **arrays) -> None:
 
 
 def is_concrete(value) -> bool:
-    """True for Python numbers, NumPy arrays and concrete JAX arrays (not tracers)."""
+    """True for Python numbers (complex included), NumPy arrays and concrete JAX arrays (not tracers)."""
     if isinstance(value, jax.core.Tracer):
         return False
-    return isinstance(value, (int, float, np.ndarray, np.generic, jax.Array))
+    return isinstance(value, (int, float, complex, np.ndarray, np.generic, jax.Array))

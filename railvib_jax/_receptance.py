@@ -66,6 +66,7 @@ def support_receptance(track, omega):
         17.04
     """
     check_inputs("support_receptance", track, omega)
+    track = _checks.traced_track("support_receptance", track)
     return _support_receptance(track, omega)
 
 
@@ -101,6 +102,7 @@ def receptance(track, x, x0, omega):
         [8.876, 9.2091]
     """
     check_inputs("receptance", track, omega, x=x, x0=x0)
+    track = _checks.traced_track("receptance", track)
     return _receptance(track, x, x0, omega)
 
 
@@ -132,6 +134,7 @@ def point_receptance(track, x, omega):
         complex128 array of the broadcast shape [m/N].
     """
     check_inputs("point_receptance", track, omega, x=x)
+    track = _checks.traced_track("point_receptance", track)
     return _point_receptance(track, x, omega)
 
 
@@ -154,6 +157,7 @@ def floquet_waves(track, omega) -> _green.FloquetWaves:
         decaying towards +x (Re gamma < 0), least decaying first.
     """
     check_inputs("floquet_waves", track, omega)
+    track = _checks.traced_track("floquet_waves", track)
     return _floquet(track, omega)
 
 
@@ -170,6 +174,7 @@ def decay_rate(track, omega):
     the track) at ``omega`` [rad/s], any shape.
     """
     check_inputs("decay_rate", track, omega)
+    track = _checks.traced_track("decay_rate", track)
     return _decay(track, omega)
 
 
@@ -181,5 +186,6 @@ def pinned_pinned_frequency(track):
     A JAX scalar (jit/vmap/grad-able).
     """
     check_inputs("pinned_pinned_frequency", track)
+    track = _checks.traced_track("pinned_pinned_frequency", track)
     l = track.sleeper_spacing
     return jnp.pi / (2.0 * l**2) * jnp.sqrt(track.rail_bending_stiffness / track.rail_mass_per_length)

@@ -154,6 +154,7 @@ def moving_force_spectrum(track, x0, omega, omega0, speed):
         _checks.positive(name, "speed", speed, "m/s")
         _checks.check_frequency(name, track, omega)
         _checks.check_frequency(name, track, omega0, name="omega0")
+    track = _checks.traced_track(name, track)
     return _moving_force_spectrum(track, x0, omega, omega0, speed)
 
 
@@ -203,6 +204,7 @@ def modulation_spectrum(track, vehicle, x0, omega, omega0, speed, amplitude=1.0,
         _checks.reject_low_precision(name, speed=speed)
         _checks.positive(name, "speed", speed, "m/s")
         _checks.check_frequency(name, track, omega)
+    track = _checks.traced_track(name, track)
     return _modulation_spectrum(track, vehicle, x0, omega, omega0, speed, amplitude, n_max, n_panels)
 
 
@@ -263,6 +265,7 @@ def passage_energy(track, vehicle, x0, omega0, speed, amplitude=1.0, *, n_max: i
             n_max = 0
         n_max, n_panels = check_contact_inputs(name, track, vehicle, omega0, speed=speed, amplitude=amplitude, n_max=n_max,
                                                n_panels=n_panels, x0=x0)
+    track = _checks.traced_track(name, track)
     return _passage_energy(track, vehicle, x0, omega0, speed, amplitude, n_max, n_panels, n_nodes, cross_terms)
 
 
@@ -303,6 +306,7 @@ def rail_esd(track, vehicle, roughness, x0, omega0, speed, *, n_max: int | None 
         n_nodes = _check_nodes(name, n_nodes)
         n_max, n_panels = check_contact_inputs(name, track, vehicle, omega0, speed=speed, n_max=n_max, n_panels=n_panels, x0=x0)
         check_roughness_range(name, roughness, omega0, speed)
+    track = _checks.traced_track(name, track)
     return _rail_esd(track, vehicle, roughness, x0, omega0, speed, n_max, n_panels, n_nodes)
 
 
@@ -355,4 +359,5 @@ def contact_psd(track, vehicle, roughness, omega0, speed, *, n_panels: int | Non
         name = "contact_psd"
         _, n_panels = check_contact_inputs(name, track, vehicle, omega0, speed=speed, n_max=0, n_panels=n_panels)
         check_roughness_range(name, roughness, omega0, speed)
+    track = _checks.traced_track(name, track)
     return _contact_psd(track, vehicle, roughness, omega0, speed, n_panels)

@@ -127,7 +127,8 @@ def transfer_coefficients(track, omega, offset, n_max: int, *, n_nodes: int | No
     name = "transfer_coefficients"
     n_max = _checks.integer(name, "n_max", n_max, 0, 1000)
     n_nodes = default_transfer_nodes(n_max) if n_nodes is None else _checks.integer(name, "n_nodes", n_nodes, 1, 4096)
-    _checks.check_track(name, track, unbatched=False)
+    _checks.check_track(name, track)
+    track = _checks.traced_track(name, track)
     _checks.check_frequency(name, track, omega)
     _checks.check_positions(name, offset=(offset, "m"))
     return _transfer(track, omega, offset, n_max, n_nodes)

@@ -211,6 +211,7 @@ def receptance_transform(track, kappa, x0, omega):
     any position, ``omega`` [rad/s]; all broadcast.
     """
     _checks.check_inputs("receptance_transform", track, omega, kappa=kappa, x0=x0)
+    track = _checks.traced_track("receptance_transform", track)
     return _transform(track, kappa, x0, omega)
 
 
@@ -234,6 +235,7 @@ def moving_receptance_coefficients(track, omega, speed, n_max: int, *, n_kappa: 
     n_max = _checks.integer(name, "n_max", n_max, 0, 1000)
     n_kappa = default_kappa_nodes() if n_kappa is None else _checks.integer(name, "n_kappa", n_kappa, 16, 1 << 16)
     _checks.check_inputs(name, track, omega, speed=speed)
+    track = _checks.traced_track(name, track)
     _checks.positive(name, "speed", speed, "m/s")  # eager on concrete speeds; traced ones are checked in _moving
     return _moving(track, omega, speed, n_max, n_kappa)
 
@@ -270,6 +272,7 @@ def moving_transfer_coefficients(track, omega, speed, offsets, n_max: int):
     name = "moving_transfer_coefficients"
     n_max = _checks.integer(name, "n_max", n_max, 0, 1000)
     _checks.check_inputs(name, track, omega, speed=speed, offsets=offsets)
+    track = _checks.traced_track(name, track)
     _checks.scalar(name, "omega", omega)
     _checks.scalar(name, "speed", speed)
     _checks.positive(name, "speed", speed, "m/s")

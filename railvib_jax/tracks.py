@@ -8,10 +8,12 @@ The float fields are pytree leaves (so ``jax.grad`` and ``jax.vmap`` see them);
 structure).  ``dataclasses.replace(track, pad_stiffness=60e6)`` works and
 re-validates.
 
-Validation runs on construction for concrete values only (Python numbers,
-NumPy arrays, concrete JAX arrays, batched arrays element-wise).  Traced values
-inside ``jit``/``grad``/``vmap`` are not checked, and JAX's own unflattening
-bypasses ``__init__``, so transformations never trigger it.
+Validation runs on construction for every value that is not a tracer (Python numbers,
+NumPy arrays, concrete JAX arrays, batched arrays element-wise): ``None``, ``bool``, strings
+and complex numbers are refused with a ``ValueError`` naming the field.  Traced values inside
+``jit``/``grad``/``vmap`` are checked at run time by the functions that use them
+(``equinox.branched_error_if``), and JAX's own unflattening bypasses ``__init__``, so
+transformations never trigger the construction check.
 """
 
 from __future__ import annotations
@@ -191,11 +193,17 @@ def _validate(track: Track) -> None:
     values = {}
     for name, (unit, lo, lo_inc, hi, hi_inc) in _RULES.items():
         value = getattr(track, name)
-        if not is_concrete(value):
-            continue
-        arr = np.asarray(value)
-        if arr.dtype.kind not in "biuf":
-            raise ValueError(f"{name}={value!r} must be a real number [{unit}]")
+        if isinstance(value, jax.core.Tracer):
+            continue  # traced: checked at run time by the functions (railvib_jax._checks.traced_track)
+        if value is None or isinstance(value, (bool, np.bool_, str, bytes)):
+            raise ValueError(f"{name}={value!r:.40} must be a real number [{unit}]")
+        try:
+            arr = np.asarray(value)
+        except Exception:  # noqa: BLE001 - anything that is not an array of numbers
+            raise ValueError(f"{name}={value!r:.40} must be a real number [{unit}]") from None
+        if arr.dtype.kind not in "iuf":
+            kind = "a complex number" if arr.dtype.kind == "c" else f"dtype {arr.dtype}"
+            raise ValueError(f"{name}={value!r:.40} must be a real number [{unit}], got {kind}")
         arr = arr.astype(np.float64)
         values[name] = arr
         bad = ~np.isfinite(arr)
