@@ -158,8 +158,8 @@ def _item(kind, name, table, where):
     return cls(name=name, **values)
 
 
-def _read(path: pathlib.Path, kind: str) -> dict:
-    where = f"catalogue {str(path)!r}"
+def _read(path: pathlib.Path, kind: str, option: str = "catalogue") -> dict:
+    where = f"{option} {str(path)!r}"
     try:
         data = tomllib.loads(path.read_bytes().decode("utf-8"))
     except OSError as exc:
@@ -167,7 +167,7 @@ def _read(path: pathlib.Path, kind: str) -> dict:
     except UnicodeDecodeError:
         raise ValueError(f"{where}: not a text (UTF-8) TOML file") from None
     except tomllib.TOMLDecodeError as exc:
-        raise ValueError(f"{where}: not valid TOML ({exc})") from None
+        raise ValueError(f"{where}: not valid TOML ({' '.join(str(exc).split())})") from None
     if not data:
         raise ValueError(f"{where}: no items")
     if kind == "usps" and NO_USP in data:
@@ -187,7 +187,7 @@ def load_catalogue(folder=None) -> Catalogue:
         path = SHIPPED / f"{kind}.toml"
         if user is not None and (user / f"{kind}.toml").exists():
             path = user / f"{kind}.toml"
-        parts[kind] = _read(path, kind)
+        parts[kind] = _read(path, kind, "catalogue" if path.parent == SHIPPED else "--catalogue")
     return Catalogue(**parts)
 
 

@@ -78,14 +78,15 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"railvib: error: {message}\n")
 
 
-def _positive_float(name, upper=math.inf, unit=""):
+def _positive_float(name, upper=math.inf, unit="", lower=0.0):
     def parse(text):
         try:
             value = float(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"{name} must be a number, got {text!r}") from None
-        if not value > 0 or value == float("inf") or value > upper:
-            raise argparse.ArgumentTypeError(f"{name} must be a finite number > 0{f' and <= {upper:g} {unit}' if upper < math.inf else ''}, got {text!r}")
+        if not value > 0 or value == float("inf") or value > upper or value < lower:
+            rng = f" in [{lower:g}, {upper:g}] {unit}" if upper < math.inf else ""
+            raise argparse.ArgumentTypeError(f"{name} must be a finite number > 0{rng}, got {text!r}")
         return value
 
     return parse
@@ -112,7 +113,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     t = sub.add_parser("targets", help="print the seed paper's validation targets for a track", parents=[common])
     t.add_argument("--track", default="table1", help="preset name or TOML file of Track fields [SI] (default: table1)")
-    t.add_argument("--load", type=_positive_float("--load", 1e6, "N"), default=100e3, help="static wheel load P [N] (default: 100e3)")
+    t.add_argument("--load", type=_positive_float("--load", 1e6, "N", 100.0), default=100e3, help="static wheel load P [N] (default: 100e3)")
     t.add_argument("--json", action="store_true", help="print the result as JSON on stdout")
     from .cli_optimise import add_optimise_parser, add_sweep_parser
     from .figures import add_arguments as add_figures_arguments
@@ -302,8 +303,8 @@ def _optimise(args) -> int:
         raise ValueError(f"--steps {args.steps} must be in [1, 5000]")
     if not 0 <= args.pareto <= 33 or args.pareto == 1:
         raise ValueError(f"--pareto {args.pareto}: 0 (off) or 2 to 33 points")
-    if not (args.max_deflection > 0 and args.max_deflection < float("inf")):
-        raise ValueError(f"--max-deflection must be > 0 mm, got {args.max_deflection:g} mm")
+    if not (math.isfinite(args.max_deflection) and 0.01 <= args.max_deflection <= 100.0):
+        raise ValueError(f"--max-deflection {args.max_deflection:g} mm must be in [0.01, 100] mm")
     if args.vary is None:
         return _construction(args, vehicle, speeds, weights, load_scale)
     from . import interrupt, outputs

@@ -20,17 +20,18 @@ __all__ = ["add_optimise_parser", "add_sweep_parser", "parse_speeds", "parse_bou
 
 #: At most this many speeds (``--speeds`` or rows of ``--traffic``), each at most this fast.
 MAX_SPEEDS = 400
-MAX_SPEED_KMH = 1000.0
-#: Physical ranges of the wheel options: (low, high] in the option's unit.
-WHEEL_RANGES = {"--wheel-mass": (0.0, 1e4, "kg"), "--load": (0.0, 1e6, "N"), "--contact-stiffness": (0.0, 1e12, "N/m"),
-                "--axle-spacing": (0.0, 10.0, "m"), "--bogie-spacing": (0.0, 50.0, "m")}
+MIN_SPEED_KMH, MAX_SPEED_KMH = 1.0, 1000.0
+#: Physical ranges of the wheel options: [low, high] in the option's unit (wide around real
+#: vehicles; outside them the model's numbers are not meaningful or not representable).
+WHEEL_RANGES = {"--wheel-mass": (10.0, 1e4, "kg"), "--load": (100.0, 1e6, "N"), "--contact-stiffness": (1e6, 1e12, "N/m"),
+                "--axle-spacing": (0.5, 10.0, "m"), "--bogie-spacing": (1.0, 50.0, "m")}
 
 
 def check_wheel_option(option: str, value: float) -> float:
     """``value`` finite and within :data:`WHEEL_RANGES` of ``option`` (ValueError otherwise)."""
     lo, hi, unit = WHEEL_RANGES[option]
-    if not (math.isfinite(value) and lo < value <= hi):
-        raise ValueError(f"{option} {value:g} {unit} is outside the allowed range ({lo:g}, {hi:g}] {unit}")
+    if not (math.isfinite(value) and lo <= value <= hi):
+        raise ValueError(f"{option} {value:g} {unit} is outside the allowed range [{lo:g}, {hi:g}] {unit}")
     return value
 
 
@@ -59,8 +60,8 @@ def parse_speeds(text: str) -> np.ndarray:
         raise ValueError(f"--speeds {text!r}: expected START:STOP:STEP in km/h, e.g. 70:250:5")
     if kmh.size == 0:
         raise ValueError(f"--speeds {text!r}: the speed range is empty")
-    if not np.all(np.isfinite(kmh)) or np.any(kmh <= 0) or np.any(kmh > MAX_SPEED_KMH):
-        raise ValueError(f"--speeds {text!r}: speeds must be finite and in (0, {MAX_SPEED_KMH:g}] km/h")
+    if not np.all(np.isfinite(kmh)) or np.any(kmh < MIN_SPEED_KMH) or np.any(kmh > MAX_SPEED_KMH):
+        raise ValueError(f"--speeds {text!r}: speeds must be in [{MIN_SPEED_KMH:g}, {MAX_SPEED_KMH:g}] km/h")
     if kmh.size > MAX_SPEEDS:
         raise ValueError(f"--speeds {text!r}: {kmh.size} speeds; at most {MAX_SPEEDS}")
     return kmh / 3.6
@@ -151,8 +152,8 @@ def read_traffic(path: str):
     if len(rows) > MAX_SPEEDS:
         raise ValueError(f"--traffic {path!r}: {len(rows)} rows; at most {MAX_SPEEDS} (one row per speed class)")
     for k, v in enumerate(kmh):
-        if not (math.isfinite(v) and 0 < v <= MAX_SPEED_KMH):
-            raise ValueError(f"--traffic {path!r}: row {k + 1}: speed_km_per_h={v:g} must be finite and in (0, {MAX_SPEED_KMH:g}] km/h")
+        if not (math.isfinite(v) and MIN_SPEED_KMH <= v <= MAX_SPEED_KMH):
+            raise ValueError(f"--traffic {path!r}: row {k + 1}: speed_km_per_h={v:g} must be in [{MIN_SPEED_KMH:g}, {MAX_SPEED_KMH:g}] km/h")
     for k, v in enumerate(share):
         if not (math.isfinite(v) and v >= 0):
             raise ValueError(f"--traffic {path!r}: row {k + 1}: share={v:g} must be finite and >= 0")
@@ -161,8 +162,8 @@ def read_traffic(path: str):
     if loads is not None:
         lo, hi, _ = WHEEL_RANGES["--load"]
         for k, v in enumerate(loads):
-            if not (math.isfinite(v) and lo < v <= hi):
-                raise ValueError(f"--traffic {path!r}: row {k + 1}: static_load_N={v:g} must be finite and in ({lo:g}, {hi:g}] N")
+            if not (math.isfinite(v) and lo <= v <= hi):
+                raise ValueError(f"--traffic {path!r}: row {k + 1}: static_load_N={v:g} must be in [{lo:g}, {hi:g}] N")
     return kmh / 3.6, share, loads
 
 
@@ -314,11 +315,13 @@ def _number_list(text, option, unit):
     return values
 
 
-def _positive(option, value, unit, upper=math.inf):
+def _positive(option, value, unit, upper=math.inf, lower=0.0):
+    """``value`` finite in ``(0, upper]`` (``[lower, upper]`` with a ``lower`` > 0); None passes."""
     if value is None:
         return None
-    if not (math.isfinite(value) and 0 < value <= upper):
-        raise ValueError(f"{option} {value:g} {unit} must be in (0, {upper:g}] {unit}")
+    ok = math.isfinite(value) and (lower <= value if lower > 0 else 0 < value) and value <= upper
+    if not ok:
+        raise ValueError(f"{option} {value:g} {unit} must be in {'[' if lower > 0 else '('}{lower:g}, {upper:g}] {unit}")
     return value
 
 
@@ -330,8 +333,9 @@ def read_min_decay(path: str):
         minima = np.array([float(r["min_decay_db_per_m"]) for r in rows])
     except (TypeError, ValueError):
         raise ValueError(f"--min-decay {path!r}: every value must be a number") from None
-    if not rows or not np.all(np.isfinite(bands) & (bands > 0)) or not np.all(np.isfinite(minima) & (minima >= 0)) or bands.size > 64:
-        raise ValueError(f"--min-decay {path!r}: 1 to 64 rows with band_hz > 0 and min_decay_db_per_m >= 0, all finite")
+    if (not rows or not np.all(np.isfinite(bands) & (bands >= 10) & (bands <= 5000)) or not np.all(np.isfinite(minima) & (minima >= 0) & (minima <= 100))
+            or bands.size > 64):
+        raise ValueError(f"--min-decay {path!r}: 1 to 64 rows with band_hz in [10, 5000] Hz and min_decay_db_per_m in [0, 100] dB/m")
     return bands, minima
 
 
@@ -352,8 +356,10 @@ def construction_inputs(args, vehicle, speeds):
     scenarios = tuple(_number_list(args.site_scenarios, "--site-scenarios", "-"))
     if len(scenarios) > 8:
         raise ValueError(f"--site-scenarios {args.site_scenarios!r}: at most 8 scenarios")
-    bed = _positive("--bed-modulus", args.bed_modulus, "N/mm^3", 100.0)
-    damping = _positive("--bed-damping-time", args.bed_damping_time, "ms", 1e3)
+    for e in scenarios:
+        _positive("--site-scenarios", e, "(multiplier)", 20.0, 0.05)
+    bed = _positive("--bed-modulus", args.bed_modulus, "N/mm^3", 100.0, 0.005)
+    damping = _positive("--bed-damping-time", args.bed_damping_time, "ms", 1e3, 0.01)
     mass, subgrade = 0.0, 0.0
     if args.ballast_mass_layer is not None:
         try:
@@ -399,11 +405,11 @@ def construction_inputs(args, vehicle, speeds):
         raise ValueError(f"--noise-margin {args.noise_margin:g} dB must be in [-20, 20] dB")
     max_cost = _positive("--max-cost", args.max_cost, "(relative per km)", 1e12)
     limits = Limits(
-        max_deflection=_positive("--max-deflection", args.max_deflection, "mm", 100.0) * 1e-3,
-        max_rail_seat_load=None if args.max_rail_seat_load is None else _positive("--max-rail-seat-load", args.max_rail_seat_load, "kN", 1e4) * 1e3,
-        max_pad_compression=None if args.max_pad_compression is None else _positive("--max-pad-compression", args.max_pad_compression, "mm", 100.0) * 1e-3,
-        max_ballast_pressure=_positive("--max-ballast-pressure", args.max_ballast_pressure, "kPa", 1e5) * 1e3,
-        max_rail_stress=_positive("--max-rail-stress", args.max_rail_stress, "MPa", 2e3) * 1e6,
+        max_deflection=_positive("--max-deflection", args.max_deflection, "mm", 100.0, 0.01) * 1e-3,
+        max_rail_seat_load=None if args.max_rail_seat_load is None else _positive("--max-rail-seat-load", args.max_rail_seat_load, "kN", 1e4, 1.0) * 1e3,
+        max_pad_compression=None if args.max_pad_compression is None else _positive("--max-pad-compression", args.max_pad_compression, "mm", 100.0, 0.01) * 1e-3,
+        max_ballast_pressure=_positive("--max-ballast-pressure", args.max_ballast_pressure, "kPa", 1e5, 1.0) * 1e3,
+        max_rail_stress=_positive("--max-rail-stress", args.max_rail_stress, "MPa", 2e3, 1.0) * 1e6,
         noise_margin_db=float(args.noise_margin),
         max_cost=1.25 * cost_per_km(catalogue, baseline) if max_cost is None else max_cost,
         dynamic_factor=float(phi),

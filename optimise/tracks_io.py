@@ -43,6 +43,8 @@ def load_track(spec: str) -> Track:
         raise ValueError(f"--track {spec!r}: not a text (UTF-8) TOML file") from None
     except tomllib.TOMLDecodeError as exc:
         raise ValueError(f"--track {spec!r}: not valid TOML ({' '.join(str(exc).split())})") from None
+    if not data:
+        raise ValueError(f"--track {spec!r}: the file is empty (give Track fields, or a preset name instead of a file)")
     data = data.get("track", data)
     if not isinstance(data, dict):
         raise ValueError(f"--track {spec!r}: 'track' must be a table of Track fields ([track] or top-level keys), got {data!r:.40}")
@@ -138,9 +140,9 @@ def load_train(path) -> "vehicles.Train":
             value = row.get(key)
             if isinstance(value, bool) or not isinstance(value, (int, float)):
                 raise ValueError(f"{name}: wheel {k + 1}: {key} must be a number [{unit}], got {value!r:.40}")
-            lo, hi, _ = WHEEL_RANGES[option] if option else (-1e3, 1e3, unit)
-            if not (np.isfinite(value) and lo < value <= hi):
-                raise ValueError(f"{name}: wheel {k + 1}: {key}={value:g} {unit} is outside the allowed range ({lo:g}, {hi:g}] {unit}")
+            lo, hi, _ = WHEEL_RANGES[option] if option else (0.0, 1e3, unit)
+            if not (np.isfinite(value) and lo <= value <= hi):
+                raise ValueError(f"{name}: wheel {k + 1}: {key}={value:g} {unit} is outside the allowed range [{lo:g}, {hi:g}] {unit}")
         contact = row.get("contact_stiffness")
         if contact == "hertz":
             contact = float(vehicles.hertz_contact_stiffness(float(row["static_load"])))
@@ -148,8 +150,8 @@ def load_train(path) -> "vehicles.Train":
             raise ValueError(f"{name}: wheel {k + 1}: contact_stiffness must be a number [N/m] or 'hertz', got {contact!r:.40}")
         elif contact is not None:
             lo, hi, _ = WHEEL_RANGES["--contact-stiffness"]
-            if not (np.isfinite(contact) and lo < contact <= hi):
-                raise ValueError(f"{name}: wheel {k + 1}: contact_stiffness={contact:g} N/m is outside the allowed range ({lo:g}, {hi:g}] N/m")
+            if not (np.isfinite(contact) and lo <= contact <= hi):
+                raise ValueError(f"{name}: wheel {k + 1}: contact_stiffness={contact:g} N/m is outside the allowed range [{lo:g}, {hi:g}] N/m")
         try:
             wheels.append(vehicles.rigid_wheel(float(row["mass"]), float(row["static_load"]), None if contact is None else float(contact)))
         except ValueError as exc:

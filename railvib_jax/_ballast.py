@@ -29,7 +29,7 @@ import numpy as np
 
 from . import _green
 from ._parametric import DEFAULT_HARMONICS, check_parametric, solve
-from ._supports import bed_impedance, support_receptance_scalar
+from ._supports import _bed_impedance, support_receptance_scalar
 from ._velocity import transform_scalar
 from .vehicles import Train
 
@@ -63,7 +63,7 @@ def ballast_force_harmonics(track, vehicle, speed, n_harmonics: int = DEFAULT_HA
         ops = _green.bay_operators(track, omega)
         g_hat = jax.vmap(lambda kap: transform_scalar(track, ops, kap, 0.0))(k_n - 2.0 * jnp.pi * q / l)
         delay = jnp.exp(1j * (2.0 * jnp.pi * q / l - k_n)[None, :] * p[:, None])  # e^{i (k_q - k_n) p_j}
-        bed = bed_impedance(track, omega)  # the ballast, under-sleeper pad and ballast mass (T20)
+        bed = _bed_impedance(track, omega)  # the ballast, under-sleeper pad and ballast mass (T20)
         transmissibility = bed / (bed - track.sleeper_mass_per_length * omega**2)
         return transmissibility / (l * support_receptance_scalar(track, omega)) * jnp.sum(forces * delay * g_hat[None, :])
 

@@ -67,6 +67,11 @@ def third_octave_bands(f_low_hz, f_high_hz):
         >>> bands.shape, round(float(np.sqrt(bands[-1, 0] * bands[-1, 1])), 1)
         ((16, 2), 3162.3)
     """
+    for name, value in (("f_low_hz", f_low_hz), ("f_high_hz", f_high_hz)):
+        _checks.scalar("third_octave_bands", name, value)
+        _checks.positive("third_octave_bands", name, value, "Hz")
+    if not float(f_low_hz) <= float(f_high_hz):
+        raise ValueError(f"third_octave_bands: f_low_hz={float(f_low_hz):g} Hz must be <= f_high_hz={float(f_high_hz):g} Hz")
     centres = base10_third_octaves(f_low_hz, f_high_hz)
     return np.stack([centres / THIRD_OCTAVE_HALF_BAND, centres * THIRD_OCTAVE_HALF_BAND], axis=1)
 

@@ -76,19 +76,28 @@ def _first_bad(arr, bad):
 
 
 def real(function_name: str, name: str, value, unit: str):
-    """A real number or array (not bool, None, str or complex), finite where concrete.
+    """A real number or array (not bool, None, str, complex or other objects), finite where
+    concrete.  Lists and tuples of numbers count as arrays.
 
     Returns the value as a float64 NumPy array when concrete, else ``None``.
     """
     if value is None or isinstance(value, (bool, np.bool_, str, bytes)):
-        raise ValueError(f"{function_name}: {name}={value!r} must be a real number [{unit}]")
-    if not is_concrete(value):
-        if not jnp.issubdtype(jnp.result_type(value), jnp.number) or jnp.iscomplexobj(value):
-            raise ValueError(f"{function_name}: {name} must be real [{unit}], got dtype {jnp.result_type(value)}")
+        raise ValueError(f"{function_name}: {name}={value!r:.60} must be a real number [{unit}]")
+    leaves = jax.tree_util.tree_leaves(value) if isinstance(value, (list, tuple)) else [value]
+    if any(isinstance(leaf, jax.core.Tracer) for leaf in leaves):
+        try:
+            dtype = jnp.result_type(*leaves)
+        except (TypeError, ValueError):
+            raise ValueError(f"{function_name}: {name} must be a real number or array [{unit}]") from None
+        if not jnp.issubdtype(dtype, jnp.number) or jnp.issubdtype(dtype, jnp.complexfloating):
+            raise ValueError(f"{function_name}: {name} must be real [{unit}], got dtype {dtype}")
         return None
-    arr = np.asarray(value)
+    try:
+        arr = np.asarray(value)
+    except Exception:  # noqa: BLE001 - ragged lists, objects that are no numbers
+        raise ValueError(f"{function_name}: {name}={value!r:.60} must be a real number or array [{unit}]") from None
     if arr.dtype.kind not in "iuf":
-        kind = "complex" if arr.dtype.kind == "c" else f"dtype {arr.dtype}"
+        kind = "complex" if arr.dtype.kind == "c" else "bool" if arr.dtype.kind == "b" else f"dtype {arr.dtype}"
         raise ValueError(f"{function_name}: {name} must be a real number [{unit}], got {kind} ({value!r:.60})")
     arr = arr.astype(np.float64)
     finite = np.isfinite(arr)
@@ -208,6 +217,10 @@ def max_frequency(track):
 
     ``(K_X_MAX / l)^2 sqrt(E I / m) / (2 pi)``; a float64 JAX array (traceable, differentiable).
     """
+    from .tracks import Track
+
+    if not isinstance(track, Track):
+        raise TypeError(f"max_frequency: track must be a railvib_jax.Track, got {type(track).__name__}")
     return (K_X_MAX / track.sleeper_spacing) ** 2 * jnp.sqrt(track.rail_bending_stiffness / track.rail_mass_per_length) / (2.0 * jnp.pi)
 
 
@@ -248,12 +261,15 @@ def check_frequency(function_name: str, track, omega, *, name: str = "omega", li
 _UNITS = {"speed": "m/s", "kappa": "1/m", "amplitude": "m", "wavelength": "m"}
 
 
-def check_inputs(function_name: str, track, omega=None, **positions) -> None:
+_NO_OMEGA = object()
+
+
+def check_inputs(function_name: str, track, omega=_NO_OMEGA, **positions) -> None:
     """The common eager checks: x64 on, an unbatched float64 Track, real finite positions
     (units by name: ``speed`` m/s, ``kappa`` 1/m, else m) and ``omega`` [rad/s] in range."""
     check_track(function_name, track)
     check_positions(function_name, **{k: (v, _UNITS.get(k, "m")) for k, v in positions.items()})
-    if omega is not None:
+    if omega is not _NO_OMEGA:
         check_frequency(function_name, track, omega)
 
 

@@ -112,4 +112,4 @@ def green_energy(track, x0, omega, *, n_nodes: int | None = None):
         _checks.check_positions("green_energy", x0=x0)
         _checks.check_frequency("green_energy", track, omega)
     track = _checks.traced_track("green_energy", track)
-    return _green_energy(track, x0, omega, n_nodes)
+    return _green_energy(track, _checks.traced_finite("green_energy", "x0", x0, "m"), omega, n_nodes)

@@ -103,6 +103,7 @@ def receptance(track, x, x0, omega):
     """
     check_inputs("receptance", track, omega, x=x, x0=x0)
     track = _checks.traced_track("receptance", track)
+    x, x0 = (_checks.traced_finite("receptance", n, v, "m") for n, v in (("x", x), ("x0", x0)))
     return _receptance(track, x, x0, omega)
 
 
@@ -135,7 +136,7 @@ def point_receptance(track, x, omega):
     """
     check_inputs("point_receptance", track, omega, x=x)
     track = _checks.traced_track("point_receptance", track)
-    return _point_receptance(track, x, omega)
+    return _point_receptance(track, _checks.traced_finite("point_receptance", "x", x, "m"), omega)
 
 
 @jax.jit

@@ -28,11 +28,7 @@ def hysteretic(stiffness, loss_factor, omega):
 ELASTOMER_TRANSITION_HZ = 1.0
 
 
-def zener_factor(ratio, omega):
-    """``K(w) / K_static`` of a standard linear solid whose stiffness rises from 1 (w = 0) to
-    ``ratio`` (w -> inf): ``1 + (ratio - 1) z / (1 + z)``, ``z = -i w tau`` (exp(-i w t)
-    convention: the loss is the negative imaginary part), ``tau = 1 / (2 pi f_t)`` (T19).
-    Exactly 1 for ``ratio = 1``."""
+def _zener(ratio, omega):
     z = -1j * omega / (2.0 * jnp.pi * ELASTOMER_TRANSITION_HZ)
     return 1.0 + (ratio - 1.0) * z / (1.0 + z)
 
@@ -41,7 +37,22 @@ def pad_dynamic_stiffness(track, omega):
     """Rail pad ``K_s Z(w) (1 - i eta_p sign w) - i w c_p`` [N/m] (T19): static stiffness
     ``K_s = K_p / r_p`` rising to ``K_p`` (``Z`` the Zener factor); ``K_p`` itself for r_p = 1."""
     static = track.pad_stiffness / track.pad_dynamic_ratio
-    return hysteretic(static * zener_factor(track.pad_dynamic_ratio, omega), track.pad_loss_factor, omega) - 1j * omega * track.pad_damping
+    return hysteretic(static * _zener(track.pad_dynamic_ratio, omega), track.pad_loss_factor, omega) - 1j * omega * track.pad_damping
+
+
+def zener_factor(ratio, omega):
+    """``K(w) / K_static`` of a standard linear solid whose stiffness rises from 1 (w = 0) to
+    ``ratio`` (w -> inf): ``1 + (ratio - 1) z / (1 + z)``, ``z = -i w tau`` (exp(-i w t)
+    convention: the loss is the negative imaginary part), ``tau = 1 / (2 pi f_t)`` (T19).
+    Exactly 1 for ``ratio = 1``.  ``ratio`` [-] in [1, 10] and ``omega`` [rad/s] real and finite
+    (checked eagerly, and at run time when traced)."""
+    from . import _checks
+
+    _checks.in_range("zener_factor", "ratio", ratio, "-", 1.0, 10.0)
+    _checks.real("zener_factor", "omega", omega, "rad/s")
+    ratio = _checks.traced(ratio, jnp.all((jnp.asarray(ratio) >= 1.0) & (jnp.asarray(ratio) <= 10.0)), "zener_factor: ratio must be in [1, 10]")
+    omega = _checks.traced_finite("zener_factor", "omega", omega, "rad/s")
+    return _zener(ratio, omega)
 
 
 def bed_impedance(track, omega):
@@ -55,17 +66,25 @@ def bed_impedance(track, omega):
         C_u = c_u / (Z_u (1 - i eta_u sign w)),   C_f = c_f / (1 - i eta_f sign w).
 
     Written as ``k / (1 + k (C_u + C_below))``, so with ``c_u = c_f = 0`` it is the ballast
-    alone, exactly.
+    alone, exactly.  ``omega`` [rad/s] real and finite (checked like every public function).
     """
+    from . import _checks
+
+    _checks.check_track("bed_impedance", track)
+    _checks.real("bed_impedance", "omega", omega, "rad/s")
+    track = _checks.traced_track("bed_impedance", track)
+    return _bed_impedance(track, _checks.traced_finite("bed_impedance", "omega", omega, "rad/s"))
+
+
+def _bed_impedance(track, omega):
     ballast = track.ballast_stiffness - 1j * omega * track.ballast_damping
     sign = jnp.sign(omega)
-    usp = track.usp_compliance / (zener_factor(track.usp_dynamic_ratio, omega) * (1.0 - 1j * track.usp_loss_factor * sign))
+    usp = track.usp_compliance / (_zener(track.usp_dynamic_ratio, omega) * (1.0 - 1j * track.usp_loss_factor * sign))
     ground = track.subgrade_compliance / (1.0 - 1j * track.subgrade_loss_factor * sign)
     below = ground / (1.0 - track.ballast_mass_per_length * omega**2 * ground)
     return ballast / (1.0 + ballast * (usp + below))
 
 
-_bed_impedance = bed_impedance
 
 
 def _beam_sleeper(track, omega):

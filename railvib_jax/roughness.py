@@ -122,10 +122,8 @@ class PowerLaw(RoughnessSpectrum):
 
     def __post_init__(self):
         for name, value, unit in (("level", self.level, "m^3"), ("reference_wavenumber", self.reference_wavenumber, "rad/m")):
-            if is_concrete(value) and not (np.isfinite(value) and float(value) > 0):
-                raise ValueError(f"PowerLaw: {name}={float(value):g} {unit} must be finite and > 0")
-        if is_concrete(self.exponent) and not np.isfinite(self.exponent):
-            raise ValueError(f"PowerLaw: exponent={float(self.exponent):g} must be finite")
+            _checks.positive("PowerLaw", name, value, unit)
+        _checks.real("PowerLaw", "exponent", self.exponent, "-")
 
     def psd(self, wavenumber):
         """``Phi(k)`` [m^3] at ``wavenumber`` k [rad/m] > 0."""
@@ -156,13 +154,11 @@ class ThirdOctaveSpectrum(RoughnessSpectrum):
     levels_db: Any
 
     def __post_init__(self):
-        if is_concrete(self.wavelengths) and is_concrete(self.levels_db):
-            lam = np.asarray(self.wavelengths, dtype=np.float64)
-            lev = np.asarray(self.levels_db, dtype=np.float64)
+        lam = _checks.real("ThirdOctaveSpectrum", "wavelengths", self.wavelengths, "m")
+        lev = _checks.real("ThirdOctaveSpectrum", "levels_db", self.levels_db, "dB re 1 um")
+        if lam is not None and lev is not None:
             if lam.ndim != 1 or lam.size < 2 or lev.shape != lam.shape:
                 raise ValueError("ThirdOctaveSpectrum: need at least 2 bands, wavelengths and levels_db of equal length")
-            if not (np.all(np.isfinite(lam)) and np.all(np.isfinite(lev))):
-                raise ValueError("ThirdOctaveSpectrum: every wavelength and level must be finite")
             if np.any(lam <= 0) or np.unique(lam).size != lam.size:
                 raise ValueError(f"ThirdOctaveSpectrum: wavelengths must be > 0 m and distinct, got {lam}")
 
@@ -203,6 +199,11 @@ def third_octave_wavelengths(longest=0.5, shortest=0.005):
         >>> lam.size, round(float(lam[0]), 4), round(float(lam[-1]), 5)  # 500 mm ... 5 mm
         (21, 0.5012, 0.00501)
     """
+    for name, value in (("longest", longest), ("shortest", shortest)):
+        _checks.scalar("third_octave_wavelengths", name, value)
+        _checks.positive("third_octave_wavelengths", name, value, "m")
+    if not float(shortest) <= float(longest):
+        raise ValueError(f"third_octave_wavelengths: shortest={float(shortest):g} m must be <= longest={float(longest):g} m")
     return base10_third_octaves(shortest, longest)[::-1]
 
 
@@ -225,6 +226,12 @@ def seed_spectrum(amplitude=10e-6, wavelength=0.066, exponent=-1.83) -> PowerLaw
     mean square ``amplitude^2 / 2`` of the Fig. 14 sinusoid (peak ``amplitude`` [m]): 10 um at
     66 mm, a band level of 17.0 dB re 1 um.
     """
+    for name, value, unit in (("amplitude", amplitude, "m"), ("wavelength", wavelength, "m")):
+        _checks.scalar("seed_spectrum", name, value)
+        _checks.positive("seed_spectrum", name, value, "m")
+    _checks.scalar("seed_spectrum", "exponent", exponent)
+    _checks.in_range("seed_spectrum", "exponent", exponent, "-", -10.0, 10.0)
+    amplitude, wavelength, exponent = float(amplitude), float(wavelength), float(exponent)
     k_c = 2.0 * np.pi / wavelength
     q = exponent + 1.0  # NumPy here: the constants must stay concrete inside jit
     band = 2.0 * np.log(_HALF_BAND) if abs(q) < 1e-12 else 2.0 * np.sinh(q * np.log(_HALF_BAND)) / q

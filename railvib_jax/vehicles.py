@@ -196,18 +196,16 @@ class TabulatedVehicle(Vehicle):
         _check_positive("static_load", self.static_load, "N")
         if not self.rigid_contact:
             _check_positive("contact_stiffness", self.contact_stiffness, "N/m")
-        if all(is_concrete(v) for v in (self.frequencies_hz, self.receptance_real, self.receptance_imag)):
-            f = np.asarray(self.frequencies_hz, dtype=np.float64)
-            re = np.asarray(self.receptance_real, dtype=np.float64)
-            im = np.asarray(self.receptance_imag, dtype=np.float64)
+        f = _checks.real(_OWNER, "frequencies_hz", self.frequencies_hz, "Hz")
+        re = _checks.real(_OWNER, "receptance (real part)", self.receptance_real, "m/N")
+        im = _checks.real(_OWNER, "receptance (imaginary part)", self.receptance_imag, "m/N")
+        if f is not None and re is not None and im is not None:
             if f.ndim != 1 or f.size < 2 or re.shape != f.shape or im.shape != f.shape:
-                raise ValueError("tabulated receptance: need at least 2 rows of frequency_hz, real, imag (equal lengths)")
-            if not (np.all(np.isfinite(f)) and np.all(np.isfinite(re)) and np.all(np.isfinite(im))):
-                raise ValueError("tabulated receptance: every frequency and receptance value must be finite")
+                raise ValueError(f"{_OWNER}: tabulated receptance: need at least 2 frequencies_hz and a receptance of the same length")
             if f[0] <= 0 or np.any(np.diff(f) <= 0):
-                raise ValueError(f"tabulated receptance: frequency_hz must be > 0 and strictly increasing, got {f[:4]}...")
+                raise ValueError(f"{_OWNER}: tabulated receptance: frequencies_hz must be > 0 and strictly increasing, got {f[:4]}...")
             if np.any(re**2 + im**2 == 0):
-                raise ValueError("tabulated receptance: a receptance of exactly 0 m/N cannot be inverted")
+                raise ValueError(f"{_OWNER}: tabulated receptance: a receptance of exactly 0 m/N cannot be inverted")
 
     def wheel_dynamic_stiffness(self, omega):
         f_tab = jnp.asarray(self.frequencies_hz)
@@ -276,9 +274,19 @@ def wheel_with_bogie(
 
 def tabulated(frequencies_hz, receptance, static_load, contact_stiffness=None) -> TabulatedVehicle:
     """A vehicle from a table of complex contact-point receptances [m/N] at frequencies [Hz]."""
-    rec = np.asarray(receptance)
+    f = _checks.real(_OWNER, "frequencies_hz", frequencies_hz, "Hz")
+    if f is None:
+        raise ValueError(f"{_OWNER}.tabulated: frequencies_hz must be concrete numbers [Hz] (a table, not traced)")
+    if receptance is None or isinstance(receptance, (bool, str, bytes)):
+        raise ValueError(f"{_OWNER}.tabulated: receptance={receptance!r:.40} must be an array of (complex) numbers [m/N]")
+    try:
+        rec = np.asarray(receptance)
+    except Exception:  # noqa: BLE001
+        raise ValueError(f"{_OWNER}.tabulated: receptance must be an array of (complex) numbers [m/N]") from None
+    if rec.dtype.kind not in "iufc" or not np.all(np.isfinite(rec)):
+        raise ValueError(f"{_OWNER}.tabulated: receptance must be an array of finite (complex) numbers [m/N]")
     return TabulatedVehicle(
-        frequencies_hz=np.asarray(frequencies_hz, dtype=np.float64),
+        frequencies_hz=f,
         receptance_real=np.ascontiguousarray(rec.real, dtype=np.float64),
         receptance_imag=np.ascontiguousarray(rec.imag, dtype=np.float64),
         static_load=static_load,
@@ -329,6 +337,7 @@ def hertz_contact_stiffness(static_load, wheel_radius=0.46, rail_head_radius=0.3
         ("youngs_modulus", youngs_modulus, "Pa"),
     ):
         _check_positive(name, value, unit)
+    _checks.in_range(_OWNER, "poisson_ratio", poisson_ratio, "-", 0.0, 0.5, hi_inclusive=False)
     e_star = youngs_modulus / (2.0 * (1.0 - poisson_ratio**2))
     r_e = jnp.sqrt(wheel_radius * rail_head_radius)
     delta = (9.0 * static_load**2 / (16.0 * e_star**2 * r_e)) ** (1.0 / 3.0)
@@ -377,12 +386,10 @@ class Train:
         object.__setattr__(self, "wheels", wheels)
         if not wheels or not all(isinstance(w, Vehicle) for w in wheels):
             raise ValueError("vehicles.Train: wheels must be a non-empty sequence of railvib_jax.vehicles wheel models")
-        if is_concrete(self.positions):
-            p = np.asarray(self.positions, dtype=np.float64)
+        p = _checks.real("vehicles.Train", "positions", self.positions, "m")
+        if p is not None:
             if p.shape != (len(wheels),):
                 raise ValueError(f"vehicles.Train: positions must be a 1-d array of {len(wheels)} distances [m] (one per wheel), got shape {p.shape}")
-            if not np.all(np.isfinite(p)):
-                raise ValueError(f"vehicles.Train: positions={p.tolist()} must be finite [m]")
             if p[0] != 0.0 or np.any(np.diff(p) <= 0.0):
                 raise ValueError(f"vehicles.Train: positions={p.tolist()} must start at 0 m (the leading wheel) and increase strictly [m]")
             object.__setattr__(self, "positions", p)
