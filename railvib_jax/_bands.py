@@ -151,7 +151,13 @@ def check_band_level_inputs(track, vehicle, roughness, x0, speed, bands_hz=None,
         if bands.ndim != 2 or bands.shape[1] != 2 or bands.shape[0] < 1:
             raise ValueError(f"{name}: bands_hz must have shape (bands, 2) [Hz], got {bands.shape}")
         if np.any(bands[:, 0] <= 0) or np.any(bands[:, 1] <= bands[:, 0]):
-            raise ValueError(f"{name}: every band needs 0 < lower < upper [Hz], got {bands.tolist()}")
+            raise ValueError(f"{name}: bands_hz: every band needs 0 < lower < upper [Hz], got {bands.tolist()}")
+        _checks.check_track(name, track)
+        if all(_checks.is_concrete(v) for v in jax.tree_util.tree_leaves(track)):
+            f_max = _checks.concrete_max_frequency(track)
+            if float(bands.max()) > f_max:
+                raise ValueError(f"{name}: bands_hz reach {float(bands.max()):.6g} Hz, above the validated range of this track, "
+                                 f"{f_max:.6g} Hz (railvib_jax.max_frequency)")
         if points_per_band is None:
             widest = float(np.max(bands[:, 1] - bands[:, 0]))
             points_per_band = max(16, PANEL_POINTS * int(np.ceil(widest / PANEL_POINTS)))  # one per Hz
@@ -162,7 +168,6 @@ def check_band_level_inputs(track, vehicle, roughness, x0, speed, bands_hz=None,
         omega_edges = 2 * np.pi * np.array([bands.min(), bands.max()])
         n_max, n_panels = check_contact_inputs(name, track, vehicle, omega_edges, speed=speed, n_max=n_max, n_panels=n_panels, x0=x0)
         check_roughness_range(name, roughness, omega_edges, speed)
-    track = _checks.traced_track(name, track)
     return BandLevelOptions(bands, n_max, n_panels, n_nodes, int(points_per_band))
 
 
@@ -170,6 +175,7 @@ def check_band_level_inputs(track, vehicle, roughness, x0, speed, bands_hz=None,
 def _band_levels(track, vehicle, roughness, x0, speed, edges_hz, n_max, n_panels, n_nodes, points_per_band):
     name = "band_levels"
     u, w = band_rule(points_per_band)
+    track = _checks.traced_track(name, track)
     speed = traced_speed(name, speed)
     x0 = traced_finite(name, "x0", x0, "m")
     log_lo, log_hi = jnp.log(edges_hz[:, 0]), jnp.log(edges_hz[:, 1])

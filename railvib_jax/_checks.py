@@ -188,12 +188,12 @@ def _check_concrete_fields(function_name: str, track) -> None:
         raise ValueError(f"{function_name}: track.rail_seat lies outside the sleeper: |rail_seat| <= sleeper_length/2")
 
 
-def check_vehicle(function_name: str, vehicle) -> None:
+def check_vehicle(function_name: str, vehicle, name: str = "vehicle") -> None:
     from .vehicles import Train, Vehicle
 
     if not isinstance(vehicle, (Vehicle, Train)):
-        raise TypeError(f"{function_name}: vehicle must be a railvib_jax.vehicles model or Train, got {type(vehicle).__name__}")
-    reject_low_precision(function_name, vehicle=vehicle)
+        raise TypeError(f"{function_name}: {name} must be a railvib_jax.vehicles model or Train, got {type(vehicle).__name__}")
+    reject_low_precision(function_name, **{name: vehicle})
 
 
 def check_roughness(function_name: str, spectrum) -> None:
@@ -284,11 +284,15 @@ def vehicle_limit_hz(vehicle):
 def check_amplitude(function_name, amplitude, unit="m") -> None:
     """A finite real or complex number or array (not bool, str or None), float64."""
     if amplitude is None or isinstance(amplitude, (bool, np.bool_, str, bytes)):
-        raise ValueError(f"{function_name}: amplitude={amplitude!r} must be a (complex) number [{unit}]")
+        raise ValueError(f"{function_name}: amplitude={amplitude!r:.60} must be a (complex) number [{unit}]")
     reject_low_precision(function_name, amplitude=amplitude)
-    if not is_concrete(amplitude):
+    leaves = jax.tree_util.tree_leaves(amplitude) if isinstance(amplitude, (list, tuple)) else [amplitude]
+    if any(isinstance(leaf, jax.core.Tracer) for leaf in leaves):
         return
-    arr = np.asarray(amplitude)
+    try:
+        arr = np.asarray(amplitude)
+    except Exception:  # noqa: BLE001
+        raise ValueError(f"{function_name}: amplitude={amplitude!r:.60} must be a (complex) number or array [{unit}]") from None
     if arr.dtype.kind not in "iufc":
         raise ValueError(f"{function_name}: amplitude must be a (complex) number [{unit}], got dtype {arr.dtype}")
     if not np.all(np.isfinite(arr)):
@@ -376,7 +380,8 @@ def traced_frequency(function_name, track, omega, *, name="omega", shift=None, v
     reach = jnp.abs(omega)
     if shift is not None:
         reach = reach + shift
-        what += " with its n_max sleeper-passing harmonics"
+        what += (f" with its n_max sleeper-passing harmonics (|{name}| + 2 pi n_max speed / sleeper_spacing): lower the speed, "
+                 "n_max or the frequency")
     ok = jnp.all(reach <= max_omega(track))  # False for NaN
     if vehicle is not None:
         limit = vehicle.max_frequency_hz()
@@ -429,3 +434,40 @@ def traced_track(function_name: str, track):
     checked = eqx.branched_error_if(arrays, jnp.any(bad), index, tuple(messages))
     it = iter(checked)
     return jax.tree_util.tree_map(lambda leaf: next(it) if isinstance(leaf, jax.Array) else leaf, track)
+
+
+_OVERFLOW = ("the result is not finite (NaN or inf): the inputs are beyond what the model can represent in float64 "
+             "(a track field, load or frequency many orders of magnitude from any real track)")
+
+
+def finite_output(function_name: str, out):
+    """``out`` (any pytree), its floating and complex leaves checked finite: at once when they are
+    concrete (``ValueError``), at run time when traced (``equinox.error_if``).  The last line of
+    defence of every public function: no NaN or infinity reaches a user silently."""
+    leaves, treedef = jax.tree_util.tree_flatten(out)
+    picked = [i for i, leaf in enumerate(leaves) if hasattr(leaf, "dtype") and jnp.issubdtype(leaf.dtype, jnp.inexact)]
+    if not picked:
+        return out
+    if all(is_concrete(leaves[i]) for i in picked):
+        if not all(np.all(np.isfinite(np.asarray(leaves[i]))) for i in picked):
+            raise ValueError(f"{function_name}: {_OVERFLOW}")
+        return out
+    arrays = [leaves[i] for i in picked]
+    ok = jnp.all(jnp.stack([jnp.all(jnp.isfinite(a)) for a in arrays]))
+    checked = eqx.error_if(arrays, ~ok, f"{function_name}: {_OVERFLOW}")
+    for i, a in zip(picked, checked):
+        leaves[i] = a
+    return jax.tree_util.tree_unflatten(treedef, leaves)
+
+
+def checked_output(fn):
+    """``fn`` with :func:`finite_output` applied to its result (the public functions of the package)."""
+    import functools
+
+    name = fn.__name__
+
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        return finite_output(name, fn(*args, **kwargs))
+
+    return wrapper

@@ -143,7 +143,10 @@ def contact_scalar(track, vehicle, omega0, n_max: int, n_panels: int) -> Contact
     return ContactCoefficients(b, c, d, f_ms, ms(rail), ms(wheel), truncation)
 
 
-def check_contact_inputs(function_name, track, vehicle, omega0, *, speed=None, amplitude=None, n_max=0, n_panels=None,
+_ABSENT = object()  # speed / amplitude not taken by the calling function (None is a bad value)
+
+
+def check_contact_inputs(function_name, track, vehicle, omega0, *, speed=_ABSENT, amplitude=_ABSENT, n_max=0, n_panels=None,
                          **positions):
     """The eager checks shared by the contact-force and spectrum entry points.
 
@@ -159,10 +162,10 @@ def check_contact_inputs(function_name, track, vehicle, omega0, *, speed=None, a
     n_max = _checks.integer(function_name, "n_max", DEFAULT_MODULATION_HARMONICS if n_max is None else n_max, 0, MAX_HARMONICS)
     n_panels = _checks.integer(function_name, "n_panels", DEFAULT_BAY_PANELS if n_panels is None else n_panels, 1, MAX_PANELS)
     _checks.check_positions(function_name, **positions)
-    if amplitude is not None:
+    if amplitude is not _ABSENT:
         check_amplitude(function_name, amplitude)
     _checks.check_frequency(function_name, track, omega0, name="omega0", limit_hz=vehicle_limit_hz(vehicle))
-    if speed is not None:
+    if speed is not _ABSENT:
         _checks.reject_low_precision(function_name, speed=speed)
         _checks.positive(function_name, "speed", speed, "m/s")
         check_harmonics(function_name, track, omega0, speed, n_max)
@@ -257,7 +260,7 @@ def contact_force(track, vehicle, x, omega0, amplitude=1.0):
     with jax.ensure_compile_time_eval():  # eager checks, also inside an outer jit
         check_contact_inputs("contact_force", track, vehicle, omega0, amplitude=amplitude, x=x)
     track = _checks.traced_track("contact_force", track)
-    return _contact_force(track, vehicle, x, omega0, amplitude)
+    return _contact_force(track, vehicle, _checks.traced_finite("contact_force", "x", x, "m"), omega0, amplitude)
 
 
 # --- the averaged rail (seed 3.1) -----------------------------------------------------------
@@ -287,7 +290,7 @@ def _roughness(track, vehicle, amplitude, wavelength, speed):
     name = "roughness_response"
     speed = traced_speed(name, speed)
     wavelength = _checks.traced(wavelength, jnp.isfinite(wavelength) & (wavelength > 0), f"{name}: wavelength must be finite and > 0 m")
-    amplitude = traced_finite(name, "amplitude", amplitude, "m")
+    amplitude = _checks.traced(amplitude, jnp.isfinite(amplitude) & (amplitude > 0), f"{name}: amplitude must be finite and > 0 m")
     omega = traced_frequency(name, track, 2 * jnp.pi * speed / wavelength, name="2 pi speed / wavelength", vehicle=vehicle)
     a0 = _coefficients.coefficients_scalar(track, omega, 0)[0]  # bay-averaged rail receptance [m/N]
     force, rail, wheel = contact_factors(vehicle, a0, omega)
@@ -325,7 +328,8 @@ def roughness_response(track, vehicle, amplitude, wavelength, speed) -> Roughnes
             _checks.reject_low_precision(name, **{arg: value})
             _checks.positive(name, arg, value, unit)
         if all(_checks.real(name, a, v, u) is not None for a, v, u in (("wavelength", wavelength, "m"), ("speed", speed, "m/s"))):
-            omega = 2 * np.pi * np.asarray(speed, dtype=np.float64) / np.asarray(wavelength, dtype=np.float64)
+            with np.errstate(over="ignore"):  # a tiny wavelength: an infinite frequency, refused below
+                omega = 2 * np.pi * np.asarray(speed, dtype=np.float64) / np.asarray(wavelength, dtype=np.float64)
             _checks.check_frequency(name, track, omega, name="2 pi speed / wavelength", limit_hz=vehicle_limit_hz(vehicle))
     track = _checks.traced_track(name, track)
     return _roughness(track, vehicle, amplitude, wavelength, speed)

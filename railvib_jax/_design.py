@@ -172,7 +172,7 @@ def static_response(track, train) -> StaticResponse:
     name = "static_response"
     _checks.check_track(name, track)
     track = _checks.traced_track(name, track)
-    _checks.check_vehicle(name, train)
+    _checks.check_vehicle(name, train, "train")
     if not isinstance(train, Train):
         train = Train((train,), np.zeros(1))
     return _train_static_response(track, train)
@@ -222,6 +222,7 @@ def static_deflection(track, load):
         return _train_static_deflection(track, load)
     _checks.reject_low_precision(name, load=load)
     _checks.positive(name, "load", load, "N")
+    load = _checks.traced(load, jnp.all(jnp.isfinite(jnp.asarray(load)) & (jnp.asarray(load) > 0)), f"{name}: load must be finite and > 0 N")
     return _static_deflection(track, load)
 
 

@@ -211,6 +211,9 @@ def third_octave_levels(spectrum, wavelengths, n_nodes: int = 16):
     """Band levels [dB re 1 um] of ``spectrum`` in the third-octave bands centred on
     ``wavelengths`` [m] (Gauss-Legendre in ``log k`` over each band)."""
     _checks.check_roughness("third_octave_levels", spectrum)
+    _checks.positive("third_octave_levels", "wavelengths", wavelengths, "m")
+    wavelengths = _checks.traced(jnp.asarray(wavelengths), jnp.all(jnp.isfinite(jnp.asarray(wavelengths)) & (jnp.asarray(wavelengths) > 0)),
+                                 "third_octave_levels: wavelengths must be finite and > 0 m")
     u, w = gauss_legendre(_checks.integer("third_octave_levels", "n_nodes", n_nodes, 1, MAX_NODES))
     k_c = 2.0 * jnp.pi / jnp.atleast_1d(jnp.asarray(wavelengths))
     log_half = np.log(_HALF_BAND)

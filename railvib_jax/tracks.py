@@ -45,30 +45,33 @@ __all__ = [
 SLEEPER_MODELS = tuple(_SLEEPER_MODELS)  # "beam", "rigid", "mass" (railvib_jax._supports)
 SLEEPER_LOADINGS = ("one-rail", "both-rails")
 
-# (field, unit, lower, lower inclusive?, upper, upper inclusive?)
+# (field, unit, lower, lower inclusive?, upper, upper inclusive?).  The finite upper limits lie
+# orders of magnitude beyond any real track; they keep every float64 result finite (beyond them
+# cosh(k L) of the sleeper or the bay, or the bed's stiffness, overflow): checked in
+# tests/test_fuzz_api.py.
 _RULES: dict[str, tuple[str, float, bool, float, bool]] = {
-    "rail_youngs_modulus": ("Pa", 0.0, False, math.inf, False),
+    "rail_youngs_modulus": ("Pa", 0.0, False, 1e15, True),
     "rail_loss_factor": ("-", 0.0, True, 1.0, True),
-    "rail_second_moment": ("m^4", 0.0, False, math.inf, False),
+    "rail_second_moment": ("m^4", 0.0, False, 1.0, True),
     "rail_mass_per_length": ("kg/m", 0.0, False, math.inf, False),
-    "sleeper_spacing": ("m", 0.0, False, math.inf, False),
+    "sleeper_spacing": ("m", 0.0, False, 100.0, True),
     "pad_stiffness": ("N/m", 0.0, False, math.inf, False),
     "pad_loss_factor": ("-", 0.0, True, 1.0, True),
     "pad_damping": ("N s/m", 0.0, True, math.inf, False),
-    "sleeper_length": ("m", 0.0, False, math.inf, False),
-    "sleeper_mass_per_length": ("kg/m", 0.0, False, math.inf, False),
-    "sleeper_bending_stiffness": ("N m^2", 0.0, False, math.inf, False),
+    "sleeper_length": ("m", 0.0, False, 50.0, True),
+    "sleeper_mass_per_length": ("kg/m", 0.0, False, 1e6, True),
+    "sleeper_bending_stiffness": ("N m^2", 0.0, False, 1e15, True),
     "sleeper_loss_factor": ("-", 0.0, True, 1.0, True),
     "rail_seat": ("m", -math.inf, False, math.inf, False),  # checked against sleeper_length below
-    "ballast_stiffness": ("N/m^2", 0.0, False, math.inf, False),
-    "ballast_damping": ("N s/m^2", 0.0, True, math.inf, False),
+    "ballast_stiffness": ("N/m^2", 0.0, False, 1e15, True),
+    "ballast_damping": ("N s/m^2", 0.0, True, 1e12, True),
     "pad_dynamic_ratio": ("-", 1.0, True, 10.0, True),
     "sleeper_bearing_area": ("m^2", 0.0, False, math.inf, False),
-    "usp_compliance": ("m^2/N", 0.0, True, math.inf, False),
+    "usp_compliance": ("m^2/N", 0.0, True, 1.0, True),
     "usp_loss_factor": ("-", 0.0, True, 1.0, True),
     "usp_dynamic_ratio": ("-", 1.0, True, 10.0, True),
     "ballast_mass_per_length": ("kg/m", 0.0, True, math.inf, False),
-    "subgrade_compliance": ("m^2/N", 0.0, True, math.inf, False),
+    "subgrade_compliance": ("m^2/N", 0.0, True, 1.0, True),
     "subgrade_loss_factor": ("-", 0.0, True, 1.0, True),
 }
 

@@ -44,7 +44,7 @@ def test_replace_and_fields_contract():
         ("ballast_stiffness", float("nan"), "ballast_stiffness=nan"),
         ("rail_mass_per_length", float("inf"), "rail_mass_per_length=inf"),
         ("sleeper_spacing", -0.6, "sleeper_spacing"),
-        ("ballast_damping", -1.0, r"ballast_damping=-1 N s/m\^2 is outside the allowed range \[0, inf\)"),
+        ("ballast_damping", -1.0, r"ballast_damping=-1 N s/m\^2 is outside the allowed range \[0, 1e\+12\]"),
         ("pad_loss_factor", -0.1, "pad_loss_factor"),
         ("rail_seat", 1.3, "rail_seat=1.3 m lies outside the sleeper"),
         ("sleeper_model", "plate", "sleeper_model='plate'"),

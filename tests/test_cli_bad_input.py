@@ -1,0 +1,645 @@
+"""Every bad input refused in a second, every interrupted run clean: ``railvib`` as a user runs it.
+
+Each bad-input case runs ``python -m optimise.cli ...`` as a subprocess in a fresh working
+directory (``RAILVIB_NO_CACHE=1``) and must answer with
+
+* exit code 2 and exactly one line on stderr, starting with ``railvib: error:`` (naming the
+  option at fault where the case says so);
+* no ``Traceback`` on stdout or stderr;
+* nothing written: the working directory holds exactly the input files the case created
+  (unchanged), and an ``--out`` outside it does not exist afterwards;
+* within ``LIMIT_S`` seconds (a case still running then is killed and fails).
+
+A case is ``(argv, files, expected)``: ``files`` maps paths relative to the working directory to
+their content (str, bytes, or ``DIR`` for a folder), ``expected`` is a substring of the error
+line (mostly the option's name) or None.  The tables run in a thread pool and report every
+failing case together.  ``RAILVIB_TEST_OUTCOMES=FILE`` appends one JSON line per case (argv,
+exit code, seconds, stderr's first and last line, problems) to FILE.
+
+The interruption tests send SIGINT to a working ``railvib optimise`` / ``railvib sweep``: exit
+code 130, one line (no traceback), the ``--out`` folder absent or holding the earlier complete
+output unchanged, and a sweep store that the same command resumes to completion.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import hashlib
+import json
+import math
+import os
+import pathlib
+import re
+import signal
+import subprocess
+import sys
+import threading
+import time
+
+import pytest
+
+REPO = pathlib.Path(__file__).resolve().parents[1]
+#: Wall-clock limit [s] of one refusal (generous: a refusal needs the interpreter, JAX's import
+#: and plain arithmetic, ~3 s alone, up to ~2x that with four cases sharing two cores).
+LIMIT_S = 20.0
+WORKERS = 4
+DIR = object()  # in a case's files: create a folder
+
+
+# ------------------------------------------------------------------------------ running railvib
+def _env() -> dict:
+    env = dict(os.environ)
+    env["RAILVIB_NO_CACHE"] = "1"  # never the user's cache; every case starts cold alike
+    # The checkout this file belongs to, whatever is installed.
+    env["PYTHONPATH"] = os.pathsep.join(p for p in (str(REPO), env.get("PYTHONPATH", "")) if p)
+    return env
+
+
+def _command(argv) -> list:
+    return [sys.executable, "-m", "optimise.cli", *argv]
+
+
+def _text(data) -> str:
+    if data is None:
+        return ""
+    return data.decode("utf-8", errors="replace") if isinstance(data, bytes) else data
+
+
+def railvib(argv, cwd, timeout=LIMIT_S):
+    """Run ``railvib ARGV`` in ``cwd``: (exit code or None if killed at ``timeout``, stdout, stderr, seconds)."""
+    t0 = time.perf_counter()
+    try:
+        p = subprocess.run(_command(argv), cwd=cwd, env=_env(), capture_output=True, timeout=timeout, stdin=subprocess.DEVNULL)
+        rc, out, err = p.returncode, p.stdout, p.stderr
+    except subprocess.TimeoutExpired as exc:
+        rc, out, err = None, exc.stdout, exc.stderr
+    return rc, _text(out), _text(err), time.perf_counter() - t0
+
+
+def _make_files(root: pathlib.Path, files: dict) -> None:
+    for name, content in files.items():
+        path = root / name
+        if content is DIR:
+            path.mkdir(parents=True, exist_ok=True)
+            continue
+        path.parent.mkdir(parents=True, exist_ok=True)
+        if isinstance(content, bytes):
+            path.write_bytes(content)
+        else:
+            path.write_text(content)
+
+
+def _snapshot(root: pathlib.Path) -> dict:
+    """Every path under ``root`` (hidden ones too) -> 'dir' or the sha256 of the file."""
+    out = {}
+    for p in sorted(root.rglob("*")):
+        rel = str(p.relative_to(root))
+        if p.is_symlink():
+            out[rel] = "link"
+        elif p.is_dir():
+            out[rel] = "dir"
+        else:
+            try:
+                out[rel] = hashlib.sha256(p.read_bytes()).hexdigest()
+            except OSError:
+                out[rel] = "unreadable"
+    return out
+
+
+def _changes(before: dict, after: dict) -> list:
+    new = sorted(set(after) - set(before))
+    gone = sorted(set(before) - set(after))
+    changed = sorted(k for k in set(before) & set(after) if before[k] != after[k])
+    out = []
+    for what, names in (("new", new), ("removed", gone), ("changed", changed)):
+        if names:
+            out.append(f"{what}: {', '.join(names[:6])}{' ...' if len(names) > 6 else ''}")
+    return out
+
+
+def _outs(argv) -> list:
+    """The ``--out`` values of ``argv``."""
+    return [argv[i + 1] for i, a in enumerate(argv[:-1]) if a == "--out"]
+
+
+def _lines(text: str) -> list:
+    return text.splitlines()
+
+
+def _brief(text: str, n: int = 160) -> str:
+    text = text.strip()
+    return text if len(text) <= n else text[: n - 3] + "..."
+
+
+# ------------------------------------------------------------------------------ one refusal
+def refusal_problems(argv, files, expected, root: pathlib.Path) -> dict:
+    """Run one bad-input case in the empty folder ``root``; returns the outcome and its problems."""
+    _make_files(root, files)
+    before = _snapshot(root)
+    outside = {o: os.path.lexists(o) for o in _outs(argv) if os.path.isabs(o)}
+    rc, out, err, seconds = railvib(argv, root)
+    problems = []
+    if rc is None:
+        problems.append(f"still running after {LIMIT_S:g} s (killed)")
+    elif rc != 2:
+        problems.append(f"exit code {rc}, not 2")
+    lines = _lines(err)
+    if len(lines) != 1 or not lines[0].startswith("railvib: error:"):
+        problems.append(f"stderr has {len(lines)} lines, not one 'railvib: error: ...' line")
+    if "Traceback" in out or "Traceback" in err:
+        problems.append("a Traceback")
+    if expected is not None and expected not in err:
+        problems.append(f"{expected!r} not in stderr")
+    if rc is not None and seconds >= LIMIT_S:
+        problems.append(f"took {seconds:.1f} s (limit {LIMIT_S:g} s)")
+    changes = _changes(before, _snapshot(root))
+    if changes:
+        problems.append("wrote into the working directory: " + "; ".join(changes))
+    for o, existed in outside.items():
+        if not existed and os.path.lexists(o):
+            problems.append(f"created {o}")
+    return {
+        "argv": list(argv), "files": {k: "<folder>" if v is DIR else _brief(repr(v), 60) for k, v in files.items()}, "exit_code": rc, "seconds": round(seconds, 2),
+        "stderr_first": _brief(lines[0]) if lines else "", "stderr_last": _brief(lines[-1]) if lines else "", "problems": problems,
+    }
+
+
+def _report(outcomes) -> None:
+    path = os.environ.get("RAILVIB_TEST_OUTCOMES")
+    if path:
+        with open(path, "a") as fh:
+            for o in outcomes:
+                fh.write(json.dumps(o) + "\n")
+
+
+def check_table(cases, tmp_path, record_property=None) -> None:
+    """Run every case (``WORKERS`` at a time), then fail once listing every case that failed."""
+    def one(i, case):
+        argv, files, expected = case
+        root = tmp_path / f"case{i:03d}"
+        root.mkdir()
+        return refusal_problems(argv, files, expected, root)
+
+    with concurrent.futures.ThreadPoolExecutor(WORKERS) as pool:
+        outcomes = list(pool.map(lambda ic: one(*ic), enumerate(cases)))
+    _report(outcomes)
+    times = sorted(o["seconds"] for o in outcomes)
+    if record_property is not None:
+        record_property("case_seconds", {" ".join(o["argv"]): o["seconds"] for o in outcomes})
+    print(f"{len(outcomes)} cases: median {times[len(times) // 2]:.1f} s, slowest {times[-1]:.1f} s")
+    failed = [o for o in outcomes if o["problems"]]
+    if failed:
+        rows = [
+            f"- railvib {' '.join(map(repr, o['argv']))}" + (f"  [files: {', '.join(f'{k}={v}' for k, v in o['files'].items())}]" if o["files"] else "")
+            + f"\n    exit {o['exit_code']}, {o['seconds']:.1f} s; {'; '.join(o['problems'])}"
+            + f"\n    stderr first: {o['stderr_first']!r}" + (f"\n    stderr last:  {o['stderr_last']!r}" if o["stderr_last"] != o["stderr_first"] else "")
+            for o in failed
+        ]
+        pytest.fail(f"{len(failed)} of {len(outcomes)} bad inputs not refused cleanly:\n" + "\n".join(rows), pytrace=False)
+
+
+# ------------------------------------------------------------------------------ the cases
+# Base command lines the cases extend.  A bad value that slips through runs for real (and is
+# then killed at LIMIT_S): field mode and the sweep are kept small so that it finishes sooner.
+OPT = ["optimise"]  # construction mode (the default)
+FIELD = ["optimise", "--vary", "pad_stiffness,ballast_stiffness", "--starts", "1", "--steps", "5"]
+SWEEP = ["sweep", "--vary", "pad_stiffness=1e8:2e8:2", "--speeds", "100:120:10"]
+TARGETS = ["targets"]
+
+def _numbers(base, option, values):
+    """``base option VALUE`` for each bad value; the error line must name the option."""
+    return [(base + [option, v], {}, option) for v in values]
+
+
+# Numbers ----------------------------------------------------------------------------------
+# Speeds: a step so small that the range would need terabytes, reversed, zero, NaN, too fast
+# for the model's valid frequency range, malformed, tiny.
+SPEEDS = (
+    _numbers(OPT, "--speeds", ("50:250:1e-9", "250:50:5", "0:100:5", "nan:100:5", "1e6:1e6:1", "abc", "1e-300"))
+    + _numbers(FIELD, "--speeds", ("1e6:1e6:1",))
+    + _numbers(SWEEP[:-2], "--speeds", ("50:250:1e-9", "inf"))
+)
+
+# The vehicle's numbers (construction mode, field mode, sweep).
+VEHICLE_NUMBERS = (
+    _numbers(OPT, "--load", ("nan", "0", "1e300", "1e-300", "abc"))
+    + _numbers(OPT, "--wheel-mass", ("nan", "1e300"))
+    + _numbers(OPT, "--contact-stiffness", ("1e300", "nan", "abc"))
+    + _numbers(OPT, "--axle-spacing", ("nan", "1e-9"))
+    + _numbers(OPT + ["--vehicle", "coach"], "--bogie-spacing", ("nan", "1e300"))
+    + _numbers(FIELD, "--load", ("1e300",))
+    + _numbers(SWEEP, "--load", ("1e-300",))
+    + _numbers(SWEEP, "--contact-stiffness", ("1e300",))
+)
+
+# Construction mode: the site, the limits, the catalogue choices.
+CONSTRUCTION_NUMBERS = (
+    _numbers(OPT, "--bed-modulus", ("nan", "1e300", "1e-300"))
+    + _numbers(OPT, "--site-scenarios", ("nan", "1e300", "1,1,1,1,1,1,1,1,1"))
+    + _numbers(OPT, "--bed-damping-time", ("nan", "1e-300"))
+    + _numbers(OPT, "--ballast-mass-layer", ("nan:0.4", "1e300:0.4"))
+    + _numbers(OPT, "--spacing", ("0.70:0.55", "nan:0.7"))  # LOW > HIGH, NaN
+    + _numbers(OPT, "--top", ("0",))
+    + _numbers(OPT, "--wheel-mass-range", ("1200:500", "nan:1000"))
+    + _numbers(OPT, "--max-cost", ("nan", "1e300"))
+    + _numbers(OPT, "--max-rail-seat-load", ("nan",))
+    + _numbers(OPT, "--max-pad-compression", ("-1",))
+    + _numbers(OPT, "--max-ballast-pressure", ("1e300",))
+    + _numbers(OPT, "--max-rail-stress", ("nan",))
+    + _numbers(OPT, "--dynamic-factor", ("nan", "0.5"))
+    + _numbers(OPT, "--noise-margin", ("nan", "1e300"))
+    + _numbers(OPT, "--custom-pad", ("300:40", "40:1e300"))
+    + _numbers(OPT, "--max-deflection", ("1e300",))
+    + [
+        (OPT + ["--custom-pad", "40:300", "--custom-pad-like", "no-such-pad"], {}, "--custom-pad-like"),  # unknown pad
+        (OPT + ["--starts", "2"], {}, "--starts"),  # a field-mode option in construction mode
+        (OPT + ["--baseline", "54E1,stiff-eva,B70,none,nan"], {}, "--baseline"),  # NaN spacing
+    ]
+)
+
+# Field mode (--vary): the optimiser's settings, bounds, variables.
+FIELD_NUMBERS = (
+    _numbers(FIELD, "--starts", ("0", "abc"))
+    + _numbers(FIELD, "--steps", ("10000000",))
+    + _numbers(FIELD, "--pareto", ("1", "1000000"))
+    + _numbers(FIELD, "--max-deflection", ("nan", "1e300", "1e-300"))
+    + _numbers(FIELD, "--bounds", (
+        "pad_stiffness=800e6:30e6",  # LOW > HIGH
+        "pad_stiffness",  # no range
+        "pad_stiffness=nan:800e6",  # NaN
+        "pad_stiffness=30e6:1e300",  # huge
+        "no_such_field=1:2",  # unknown field
+        "sleeper_spacing=0.5:0.7",  # a field not in --vary: refused, not ignored
+    ))
+    + [
+        (["optimise", "--vary", "no_such_field"], {}, "--vary"),  # unknown field
+        (["optimise", "--vary", "pad_stiffness,pad_stiffness"], {}, "--vary"),  # repeated field
+        (["optimise", "--vary", ""], {}, "--vary"),  # no field
+        (FIELD + ["--aggregate", "traffic"], {}, "--traffic"),  # traffic aggregation without --traffic
+    ]
+)
+
+# Sweep axes and shards.
+SWEEP_AXES = _numbers(["sweep", "--speeds", "100:120:10"], "--vary", (
+    "pad_stiffness=1e8:2e8:0",  # COUNT 0
+    "pad_stiffness=1e8:2e8:5000",  # COUNT too large
+    "pad_stiffness=nan:2e8:2",  # NaN
+    "pad_stiffness=-1e8:2e8:2:log",  # a log axis through zero
+    "pad_stiffness=1e8:1e300:2:log",  # huge
+    "no_such_field=1:2:2",  # unknown field
+)) + [
+    (["sweep", "--vary", "pad_stiffness=1e8:2e8:2", "--vary", "pad_stiffness=3e8:4e8:2", "--speeds", "100:120:10"], {}, "--vary"),  # a field twice
+    # far outside the model's valid frequency range (a 30 m sleeper spacing at 400 km/h)
+    (["sweep", "--vary", "sleeper_spacing=0.5:30:4", "--speeds", "50:400:50"], {}, None),
+    # a grid far too large to compute (16.7 million designs x 21 speeds): refused at once
+    (["sweep", "--vary", "pad_stiffness=1e8:2e8:4096", "--vary", "ballast_stiffness=2e7:2e8:4096"], {}, None),
+] + _numbers(SWEEP, "--shard", ("2/2", "a/b"))
+
+TARGETS_NUMBERS = _numbers(TARGETS, "--load", ("nan", "abc"))
+
+# Files ------------------------------------------------------------------------------------
+BINARY = b"\xff\xfe\x00"
+TRACK_FILES = [
+    (TARGETS + ["--track", "t.toml"], {"t.toml": content}, "--track")
+    for content in (
+        BINARY,  # binary bytes
+        "",  # empty: sets no field at all
+        "track = 5\n",  # a number where the [track] table belongs
+        "[track]\npad_stiffness = 'soft'\n",  # a string value
+        "pad_stiffness = nan\n",  # NaN
+        "pad_stiffness = 1e300\n",  # huge
+        "pad_stifness = 3e8\n",  # unknown key (a typo)
+        "preset = []\n",  # a preset that is no name
+        "sleeper_model = 5\n",  # a number where a name belongs
+        "pad_stiffness = [1, 2]\n",  # an array
+    )
+] + [
+    (TARGETS + ["--track", "t.toml"], {"t.toml": DIR}, "--track"),  # a folder, not a file
+    (TARGETS + ["--track", "missing.toml"], {}, "--track"),  # no such file
+    (OPT + ["--track", "t.toml"], {"t.toml": "pad_stiffness = nan\n"}, "--track"),  # NaN, construction mode
+    (SWEEP + ["--track", "t.toml"], {"t.toml": "track = 5\n"}, "--track"),
+]
+
+_WHEEL = "[[wheel]]\nposition = {p}\nmass = {m}\nstatic_load = {s}\n"
+
+
+def _train(*wheels) -> str:
+    """A --vehicle TOML file of wheels (position, mass, static_load)."""
+    return "".join(_WHEEL.format(p=p, m=m, s=s) for p, m, s in wheels)
+
+
+VEHICLE_FILES = [
+    (SWEEP + ["--vehicle", "v.toml"], {"v.toml": content}, "--vehicle")
+    for content in (
+        BINARY,  # binary bytes
+        "",  # empty
+        "wheel = 5\n",  # a number where the wheel tables belong
+        "wheel = [5]\n",  # a wheel that is no table
+        _train((0.0, "nan", 100e3)),  # NaN mass
+        _train(("nan", 600.0, 100e3)),  # NaN position
+        _train((0.0, 1e300, 100e3)),  # huge mass
+        _train((0.0, 600.0, 1e300)),  # huge load
+        _train((0.0, 600.0, 100e3), (0.0, 600.0, 100e3)),  # two wheels at one position
+        _train((0.0, 600.0, 100e3), (-2.5, 600.0, 100e3)),  # decreasing positions
+        _train((0.0, 600.0, 100e3)) + "contact_stiffness = nan\n",
+    )
+] + [
+    (SWEEP + ["--vehicle", "v.toml"], {"v.toml": DIR}, "--vehicle"),  # a folder
+    (SWEEP + ["--vehicle", "missing.toml"], {}, "--vehicle"),  # no such file
+    (OPT + ["--vehicle", "v.toml"], {"v.toml": _train((0.0, "nan", 100e3))}, "--vehicle"),  # NaN mass, construction mode
+]
+
+TRAFFIC_HEADER = "speed_km_per_h,share,static_load_N\n"
+TRAFFIC = ["--aggregate", "traffic", "--traffic", "traffic.csv"]
+TRAFFIC_FILES = [
+    (OPT + TRAFFIC, {"traffic.csv": content}, "--traffic")
+    for content in (
+        BINARY,  # binary bytes
+        "",  # empty
+        TRAFFIC_HEADER,  # header only
+        TRAFFIC_HEADER + "inf,0.5,100e3\n160,0.5,100e3\n",  # infinite speed
+        TRAFFIC_HEADER + "100,inf,100e3\n160,0.5,100e3\n",  # infinite share
+        TRAFFIC_HEADER + "100,0.5,nan\n160,0.5,100e3\n",  # NaN load
+        TRAFFIC_HEADER + "100,0,100e3\n160,0,100e3\n",  # every share zero
+        TRAFFIC_HEADER + "100,0.5,100e3\n1e6,0.5,100e3\n",  # too fast for the model
+        TRAFFIC_HEADER + "fast,0.5,100e3\n160,0.5,100e3\n",  # text in a number
+        "speed_km_per_h,share\n" + "".join(f"{50 + i * 0.002:.3f},1\n" for i in range(100_000)),  # 100,000 rows: a cap, at once
+    )
+] + [
+    (OPT + TRAFFIC, {"traffic.csv": DIR}, "--traffic"),  # a folder
+    (FIELD + TRAFFIC, {"traffic.csv": TRAFFIC_HEADER + "nan,0.5,100e3\n160,0.5,100e3\n"}, "--traffic"),  # NaN speed, field mode
+    (FIELD + TRAFFIC, {"traffic.csv": TRAFFIC_HEADER + "100,0.5,nan\n160,0.5,100e3\n"}, "--traffic"),  # NaN load, field mode
+]
+
+DECAY_HEADER = "band_hz,min_decay_db_per_m\n"
+MIN_DECAY_FILES = [
+    (OPT + ["--min-decay", "decay.csv"], {"decay.csv": content}, "--min-decay")
+    for content in (
+        BINARY,  # binary bytes
+        DECAY_HEADER + "nan,1.0\n",  # NaN band
+        DECAY_HEADER + "500,inf\n",  # infinite minimum
+        DECAY_HEADER + "1e300,1.0\n",  # a band far outside the model's range
+        DECAY_HEADER + "".join(f"{100 + i * 0.01:.2f},0.5\n" for i in range(100_000)),  # 100,000 rows
+    )
+]
+
+_PAD = "[soft]\nstatic_stiffness = {k}\ndynamic_ratio = 1.5\nloss_factor = 0.2\ncost = 0.05\n"
+CATALOGUE_FILES = [
+    (OPT + ["--catalogue", "cat"], files, "--catalogue")
+    for files in (
+        {},  # no such folder
+        {"cat": "rails = 1\n"},  # a file, not a folder
+        {"cat": DIR},  # an empty folder
+        {"cat/pads.toml": "[soft\nstatic_stiffness = 1e8\n"},  # broken TOML
+        {"cat/pads.toml": BINARY},  # binary bytes
+        {"cat/pads.toml": _PAD.format(k="nan")},  # a NaN value
+    )
+]
+
+# Outputs ----------------------------------------------------------------------------------
+_OUT_BASES = {"optimise": OPT, "field": FIELD, "sweep": SWEEP, "figures": ["figures", "--no-velocity"]}
+OUTPUTS = []
+for _kind, _base in _OUT_BASES.items():
+    _store = ".zarr" if _kind == "sweep" else ""
+    OUTPUTS += [
+        (_base + ["--out", ""], {}, "--out"),  # empty: would write into the working directory
+        (_base + ["--out", f"/proc/railvib-test-{_kind}{_store}"], {}, "--out"),  # where nothing can be created
+    ]
+    if _kind != "field":
+        OUTPUTS += [
+            (_base + ["--out", f"file.txt/sub{_store}"], {"file.txt": "a file\n"}, "--out"),  # below a regular file
+            (_base + ["--out", f"file{_store}"], {f"file{_store}": "a file\n"}, "--out"),  # an existing regular file
+            # someone else's folder: nothing may be written into it (no zarr.json, no report)
+            (_base + ["--out", f"mine{_store}"], {f"mine{_store}/notes.txt": "keep me\n", f"mine{_store}/data/x.csv": "1,2\n"}, "--out"),
+        ]
+
+# Quick representatives, kept in the inner loop (each ~3 s).
+QUICK = [
+    (OPT + ["--speeds", "50:250:1e-9"], {}, "--speeds"),  # would allocate terabytes
+    (OPT + ["--load", "nan"], {}, "--load"),  # NaN number
+    (TARGETS + ["--track", "t.toml"], {"t.toml": BINARY}, "--track"),  # binary file
+    (OPT + TRAFFIC, {"traffic.csv": TRAFFIC_HEADER + "nan,0.5,100e3\n160,0.5,100e3\n"}, "--traffic"),  # NaN in a CSV
+    (FIELD + ["--out", "file.txt/sub"], {"file.txt": "a file\n"}, "--out"),  # output below a regular file
+    (OPT + ["--contact-stiffness", "1e300"], {}, "--contact-stiffness"),  # huge number
+]
+
+
+# ------------------------------------------------------------------------------ the tests
+def test_cli_module_runs():
+    """``python -m optimise.cli`` is the ``railvib`` console script (optimise.cli:main)."""
+    p = subprocess.run(_command(["--help"]), env=_env(), capture_output=True, text=True, timeout=60)
+    assert p.returncode == 0 and "optimise" in p.stdout and "sweep" in p.stdout
+
+
+def test_bad_input_quick(tmp_path, record_property):
+    check_table(QUICK, tmp_path, record_property)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    "table",
+    ["SPEEDS", "VEHICLE_NUMBERS", "CONSTRUCTION_NUMBERS", "FIELD_NUMBERS", "SWEEP_AXES", "TARGETS_NUMBERS",
+     "TRACK_FILES", "VEHICLE_FILES", "TRAFFIC_FILES", "MIN_DECAY_FILES", "CATALOGUE_FILES", "OUTPUTS"],
+)
+def test_bad_input_refused(table, tmp_path, record_property):
+    check_table(globals()[table], tmp_path, record_property)
+
+
+# Finite output ----------------------------------------------------------------------------
+_NONFINITE = re.compile(r"\b(nan|inf|infinity)\b", re.IGNORECASE)
+
+
+def _strict_json(text: str):
+    """json.loads that refuses NaN/Infinity and numbers that overflow to inf."""
+    def constant(name):
+        raise ValueError(f"non-finite JSON constant {name}")
+
+    def number(text):
+        value = float(text)
+        if not math.isfinite(value):
+            raise ValueError(f"number {text} overflows")
+        return value
+
+    return json.loads(text, parse_constant=constant, parse_float=number)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("load", ["1e308", "1.7e308", "1e-320"])
+def test_targets_extreme_load_json_is_finite(load, tmp_path):
+    """Refused (exit 2, one line) or finite JSON, never Infinity/NaN."""
+    rc, out, err, _ = railvib(["targets", "--load", load, "--json"], tmp_path)
+    assert "Traceback" not in out + err
+    if rc == 2:
+        lines = _lines(err)
+        assert len(lines) == 1 and lines[0].startswith("railvib: error:") and "--load" in lines[0], err
+        return
+    assert rc == 0, err
+    _strict_json(out)
+
+
+EDGE_CASES = [
+    (["targets", "--json"], "json"),
+    (["targets", "--load", "100", "--json"], "json"),  # a 100 N wheel: the lower end of --load
+    (["targets", "--track", "uic60", "--json"], "json"),
+    (["sweep", "--vary", "pad_stiffness=1e8:2e8:2", "--speeds", "100:120:10", "--out", "s.zarr"], "text"),  # tiny sweep
+    (["sweep", "--vary", "pad_stiffness=1e8:1e8:1", "--speeds", "100", "--out", "one.zarr"], "text"),  # one point
+    (["optimise", "--vary", "pad_stiffness", "--starts", "1", "--steps", "3", "--speeds", "100:140:20", "--out", "o", "--json"], "json"),
+]
+
+
+@pytest.mark.slow
+def test_valid_edge_inputs_succeed_with_finite_numbers(tmp_path):
+    def one(i, case):
+        argv, kind = case
+        root = tmp_path / f"edge{i}"
+        root.mkdir()
+        rc, out, err, seconds = railvib(argv, root, timeout=300)
+        problems = []
+        if rc != 0:
+            problems.append(f"exit code {rc}: {_brief(err[-400:], 400)}")
+        if "Traceback" in out + err:
+            problems.append("a Traceback")
+        try:
+            if kind == "json" and rc == 0:
+                _strict_json(out)
+            elif _NONFINITE.search(out):
+                problems.append(f"a non-finite number on stdout: {_brief(out, 300)}")
+        except ValueError as exc:
+            problems.append(f"stdout is not finite JSON ({exc})")
+        for o in _outs(argv):
+            if o.endswith(".zarr") and rc == 0:
+                import numpy as np
+                import zarr
+
+                group = zarr.open_group(str(root / o), mode="r")
+                if not np.all(np.isfinite(group["level_db"][:])):
+                    problems.append(f"{o}: non-finite level_db")
+        return argv, problems
+
+    with concurrent.futures.ThreadPoolExecutor(WORKERS) as pool:
+        results = list(pool.map(lambda ic: one(*ic), enumerate(EDGE_CASES)))
+    failed = [f"railvib {' '.join(argv)}: {'; '.join(p)}" for argv, p in results if p]
+    assert not failed, "\n".join(failed)
+
+
+# Stale files ------------------------------------------------------------------------------
+@pytest.mark.slow
+def test_second_run_leaves_no_stale_pareto_files(tmp_path):
+    """An output folder holds one run's files: a run without --pareto after one with it leaves no
+    pareto.csv/pareto.png behind."""
+    field = ["optimise", "--vary", "pad_stiffness,ballast_stiffness", "--steps", "5", "--starts", "1", "--out", "D"]
+    rc, out, err, _ = railvib(field[:1] + ["--pareto", "3"] + field[1:], tmp_path, timeout=300)
+    assert rc == 0, err
+    assert (tmp_path / "D" / "pareto.csv").is_file() and (tmp_path / "D" / "pareto.png").is_file()
+    rc, out, err, _ = railvib(field, tmp_path, timeout=300)
+    assert rc == 0, err
+    left = sorted(p.name for p in (tmp_path / "D").iterdir() if p.name.startswith("pareto"))
+    assert not left, f"stale files of the first run: {left}"
+    assert "pareto_front" not in json.loads((tmp_path / "D" / "report.json").read_text())
+
+
+# Interruption -----------------------------------------------------------------------------
+class Running:
+    """``railvib ARGV`` started in the background, stdout and stderr read line by line."""
+
+    def __init__(self, argv, cwd):
+        self.proc = subprocess.Popen(_command(argv), cwd=cwd, env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                     stdin=subprocess.DEVNULL)
+        self.out, self.err = [], []
+        self._readers = [threading.Thread(target=self._read, args=(s, dst), daemon=True)
+                         for s, dst in ((self.proc.stdout, self.out), (self.proc.stderr, self.err))]
+        for t in self._readers:
+            t.start()
+
+    @staticmethod
+    def _read(stream, dst):
+        for line in iter(stream.readline, b""):
+            dst.append(_text(line).rstrip("\n"))
+
+    def wait_for(self, predicate, timeout=120.0) -> bool:
+        """Wait until a stderr line satisfies ``predicate`` (True) or the process ends (False)."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if any(predicate(line) for line in list(self.err)):
+                return True
+            if self.proc.poll() is not None:
+                return False
+            time.sleep(0.05)
+        return False
+
+    def interrupt(self, timeout=60.0):
+        """SIGINT; returns (exit code or None if it did not end in ``timeout``, stderr lines after the signal)."""
+        assert self.proc.poll() is None, f"the run ended before the signal: {self.err}"
+        seen = len(self.err)
+        self.proc.send_signal(signal.SIGINT)
+        try:
+            rc = self.proc.wait(timeout)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            self.proc.wait()
+            rc = None
+        for t in self._readers:
+            t.join(10)
+        self.close()
+        return rc, self.err[seen:]
+
+    def close(self):
+        for stream in (self.proc.stdout, self.proc.stderr):
+            stream.close()
+
+
+def _check_interrupted(rc, after, run: Running):
+    everything = "\n".join(run.out + run.err)
+    assert "Traceback" not in everything, everything[-3000:]
+    assert rc == 130, f"exit code {rc}, not 130; stderr after the signal: {after}"
+    final = [line for line in after if not line.startswith(" ")]  # indented lines: progress in flight
+    assert len(final) == 1 and run.err[-1] == final[0], f"not one final line after the signal: {after}"
+    assert final[0].startswith("railvib:") and "interrupt" in final[0].lower(), final[0]
+
+
+_CONSTRUCTION_WORKING = lambda line: line.startswith("  [")  # noqa: E731  (a search progress line)
+
+
+@pytest.mark.slow
+def test_interrupted_optimise_writes_nothing(tmp_path):
+    before = _snapshot(tmp_path)
+    run = Running(["optimise", "--out", "X"], tmp_path)
+    assert run.wait_for(_CONSTRUCTION_WORKING), f"no progress line: {run.err}"
+    time.sleep(1.0)
+    rc, after = run.interrupt()
+    _check_interrupted(rc, after, run)
+    assert not (tmp_path / "X").exists()
+    assert not _changes(before, _snapshot(tmp_path)), _changes(before, _snapshot(tmp_path))
+
+
+@pytest.mark.slow
+def test_interrupted_optimise_keeps_the_previous_output(tmp_path):
+    earlier = ["optimise", "--vary", "pad_stiffness", "--starts", "1", "--steps", "3", "--speeds", "100:140:20", "--out", "X"]
+    rc, _, err, _ = railvib(earlier, tmp_path, timeout=300)
+    assert rc == 0, err
+    report = (tmp_path / "X" / "report.json").read_bytes()
+    before = _snapshot(tmp_path)
+    run = Running(["optimise", "--out", "X"], tmp_path)
+    assert run.wait_for(_CONSTRUCTION_WORKING), f"no progress line: {run.err}"
+    time.sleep(1.0)
+    rc, after = run.interrupt()
+    _check_interrupted(rc, after, run)
+    assert (tmp_path / "X" / "report.json").read_bytes() == report
+    assert not _changes(before, _snapshot(tmp_path)), _changes(before, _snapshot(tmp_path))
+
+
+@pytest.mark.slow
+def test_interrupted_sweep_resumes(tmp_path):
+    import numpy as np
+    import zarr
+
+    argv = ["sweep", "--vary", "pad_stiffness=50e6:800e6:64:log", "--out", "X.zarr"]
+    run = Running(argv, tmp_path)
+    assert run.wait_for(lambda line: line.startswith("sweep:")), f"no sweep line: {run.err}"
+    time.sleep(2.0)
+    rc, after = run.interrupt()
+    _check_interrupted(rc, after, run)
+    rc, out, err, _ = railvib(argv, tmp_path, timeout=300)
+    assert rc == 0 and "Traceback" not in out + err, err
+    group = zarr.open_group(str(tmp_path / "X.zarr"), mode="r")
+    assert np.all(group["unit_done"][:]) and np.all(np.isfinite(group["level_db"][:]))
