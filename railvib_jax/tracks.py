@@ -90,6 +90,13 @@ class Track:
     Each support is a rail pad in series with a sleeper on a ballast bed
     (docs/theory.md sections 1-2; Nordborg, Table 1).  Defaults are Table 1.
 
+    Every float field is checked against its range on construction (``ValueError`` naming the
+    field; ranges in ``railvib_jax.tracks._RULES``): moduli, masses, lengths and stiffnesses > 0,
+    loss factors in [0, 1], dynamic ratios in [1, 10], and finite upper limits far beyond real
+    tracks where float64 results stay finite (E <= 1e15 Pa, I <= 1 m^4, l <= 100 m,
+    L_s <= 50 m, m_s <= 1e6 kg/m, B_s <= 1e15 N m^2, k_b <= 1e15 N/m^2, c_b <= 1e12 N s/m^2,
+    compliances <= 1 m^2/N).
+
     Attributes (SI units):
         rail_youngs_modulus: E [Pa].
         rail_loss_factor: eta_r [-], bending stiffness E I (1 - i eta_r sign w).
