@@ -80,6 +80,10 @@ def ballast_force(track, vehicle, speed, *, n_harmonics: int = DEFAULT_HARMONICS
     amplitude ``B_1``; peak ``2|B_1|``] (docs/theory.md T13).  ``speed`` [m/s], a scalar;
     jit/vmap/grad-safe like :func:`parametric_response`.  With a
     :class:`railvib_jax.vehicles.Train` it is the coherent sum over all wheels and sleepers
-    (T18): the axles' contributions add or cancel with the phase ``k_1 p_j`` of each wheel."""
+    (T18): the axles' contributions add or cancel with the phase ``k_1 p_j`` of each wheel.
+
+    Valid range: ``speed`` [m/s] finite and > 0 with ``n_harmonics speed / sleeper_spacing <=
+    max_frequency(track)`` (and within a tabulated vehicle's range).
+    """
     check_parametric("ballast_force", track, vehicle, speed, n_harmonics)
     return _ballast_force(track, vehicle, speed, int(n_harmonics))

@@ -60,6 +60,8 @@ def third_octave_bands(f_low_hz, f_high_hz):
     """Edges [Hz] of the base-10 third-octave bands (centres ``10^(n/10)`` Hz) from ``f_low_hz``
     to ``f_high_hz``, both read as nominal centres; shape (bands, 2), float64 NumPy.
 
+    Valid range: ``0 < f_low_hz <= f_high_hz`` [Hz], finite.
+
     The same series as :func:`railvib_jax.roughness.third_octave_wavelengths`.
 
     Example:
@@ -128,6 +130,8 @@ class BandLevelOptions(NamedTuple):
 def check_band_level_inputs(track, vehicle, roughness, x0, speed, bands_hz=None, *, n_max=None, n_panels=None, n_nodes=None,
                             points_per_band=None, function_name: str = "band_levels") -> BandLevelOptions:
     """The eager checks of :func:`band_levels` and :func:`band_level`, without any computation.
+
+    Valid range: as :func:`band_levels` (these are its checks).
 
     Raises ``ValueError``/``TypeError`` (messages prefixed by ``function_name``) for what is
     wrong with the inputs as far as they are concrete (traced values are checked at run time by
@@ -204,6 +208,10 @@ def band_levels(track, vehicle, roughness, x0, speed, bands_hz=None, *, n_max: i
     """Rail ESD at ``x0`` and contact-point PSDs integrated over frequency bands (seed eqs. 24-26;
     docs/theory.md section 9).
 
+    Valid range: ``speed`` [m/s] finite and > 0; the band edges ``bands_hz`` > 0 with ``2 pi f +
+    n_max 2 pi speed / sleeper_spacing <= 2 pi max_frequency(track)`` at the top edge; the
+    roughness wavenumbers ``2 pi f / speed`` within ``roughness.wavenumber_range()``.
+
     Args:
         track, vehicle: the track and the vehicle (wheel receptance, contact spring).
         roughness: a :class:`~railvib_jax.roughness.RoughnessSpectrum`.
@@ -236,7 +244,10 @@ def band_level(track, vehicle, roughness, x0, speed, band_hz=(700.0, 1400.0), *,
                n_panels: int | None = None, n_nodes: int | None = None, points_per_band: int | None = None):
     """A single number: the rail energy at ``x0`` for one passage over ``band_hz`` ``(lo, hi)``
     [Hz] of ``f0``, in dB re 1 nm^2 s (:func:`band_levels` with one band; same options;
-    differentiable, jit- and vmap-able).  Returns a float64 JAX scalar [dB]."""
+    differentiable, jit- and vmap-able).  Returns a float64 JAX scalar [dB].
+
+    Valid range: as :func:`band_levels`.
+    """
     with jax.ensure_compile_time_eval():  # eager checks, also inside an outer jit
         opts = check_band_level_inputs(track, vehicle, roughness, x0, speed, band_hz, n_max=n_max, n_panels=n_panels,
                                        n_nodes=n_nodes, points_per_band=points_per_band, function_name="band_level")

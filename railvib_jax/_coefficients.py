@@ -147,6 +147,9 @@ _RANGE_MESSAGE = "receptance_coefficients: |omega| is above the validated range 
 def receptance_coefficients(track, omega, n_max: int, *, method: str = "closed", n_nodes: int | None = None):
     """Fourier coefficients ``a_{-n_max..n_max}(omega)`` of the point receptance [m/N].
 
+    Valid range: ``omega`` [rad/s] real, finite, ``|omega| <= 2 pi max_frequency(track)`` (the
+    rail wavenumber ``|k| l <= 12``; 13.5 kHz for Table 1).
+
     ``G_w(x|x) = sum_n a_n exp(-i k_n x)`` (Nordborg eq. 4, low-velocity limit),
     ``a_n = a_{-n}``.  Index ``n_max + n`` holds ``a_n``.
 

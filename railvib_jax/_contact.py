@@ -194,6 +194,10 @@ def contact_force_coefficients(track, vehicle, omega0, amplitude=1.0, *, n_max: 
     """Bay Fourier coefficients of the contact force and contact-point displacements (seed
     eqs. 20-21; docs/theory.md section 9).
 
+    Valid range: ``omega0`` [rad/s] real, finite, ``|omega| <= 2 pi max_frequency(track)`` (the
+    rail wavenumber ``|k| l <= 12``; 13.5 kHz for Table 1) (and within a tabulated vehicle's
+    range); ``amplitude`` [m] finite (complex allowed).
+
     For a rail roughness ``amplitude exp(i k0 x)`` met at ``omega0 = v k0``, the compressive
     contact force through the bay is (eq. 19, low-velocity limit)
 
@@ -247,6 +251,10 @@ def _contact_force(track, vehicle, x, omega0, amplitude):
 def contact_force(track, vehicle, x, omega0, amplitude=1.0):
     """The compressive contact force ``F0(x, w0)`` [N] with the wheel at ``x`` [m] (seed eq. 19,
     low-velocity limit: ``alpha_r = G(x|x)``; docs/theory.md section 9).
+
+    Valid range: ``omega0`` [rad/s] real, finite, ``|omega| <= 2 pi max_frequency(track)`` (the
+    rail wavenumber ``|k| l <= 12``; 13.5 kHz for Table 1) (and within a tabulated vehicle's
+    range); ``x`` [m] finite; ``amplitude`` [m] finite (complex allowed).
 
     Args:
         track, vehicle: the track and the vehicle.
@@ -302,6 +310,9 @@ def _roughness(track, vehicle, amplitude, wavelength, speed):
 def roughness_response(track, vehicle, amplitude, wavelength, speed) -> RoughnessResponse:
     """Wheel and rail response to a sinusoidal roughness on the averaged rail (seed eq. 19,
     section 3.1; docs/theory.md section 7).
+
+    Valid range: ``amplitude`` [m], ``wavelength`` [m], ``speed`` [m/s] finite and > 0 with
+    ``speed / wavelength <= max_frequency(track)`` (and within a tabulated vehicle's range).
 
     ``F0 = r0 / (a_0(w0) + alpha_w(w0) + 1/k_H)`` at ``w0 = 2 pi v / lambda0`` with the
     bay-averaged rail receptance ``a_0`` (closed form, docs/theory.md T10b).

@@ -149,6 +149,8 @@ def static_response(track, train) -> StaticResponse:
     """Static deflection, rail-seat load, pad compression, ballast pressure and rail bending
     moment under a train (or one wheel) [SI; :class:`StaticResponse`].
 
+    Valid range: any valid Track and vehicle or Train.
+
     All from the static Green's function of the periodic track (``omega = 0``: static pad
     and under-sleeper-pad stiffnesses, T19-T21) by superposition over the wheels, each wheel
     at 8 positions in its bay (:data:`TRAIN_DEFLECTION_POINTS`): the rail deflection and
@@ -180,6 +182,8 @@ def static_response(track, train) -> StaticResponse:
 
 def static_deflection(track, load):
     """Largest static rail deflection in the bay under a wheel load [m].
+
+    Valid range: ``load`` [N] finite and > 0 (or a Train).
 
     ``w = P max(G_0(0|0), G_0(l/2|l/2))``: the static point receptance ``G_0(x|x)`` is even
     about the support (``x = 0``) and about mid-span (``x = l/2``), so those are its extrema

@@ -77,7 +77,11 @@ def _bending_wave_speed(track, omega):
 def bending_wave_speed(track, omega):
     """Phase speed ``c_B = omega / kappa_B`` [m/s] of the least-decaying free wave
     (:func:`bending_wavenumber`) at ``omega`` [rad/s] (any shape, ``!= 0``): the Doppler peaks
-    of a moving harmonic force lie near ``f0 (1 -+ v / c_B)^-1`` (seed 2.1.2)."""
+    of a moving harmonic force lie near ``f0 (1 -+ v / c_B)^-1`` (seed 2.1.2).
+
+    Valid range: ``omega`` [rad/s] real, finite, ``!= 0``, ``|omega| <= 2 pi
+    max_frequency(track)`` (the rail wavenumber ``|k| l <= 12``; 13.5 kHz for Table 1).
+    """
     with jax.ensure_compile_time_eval():  # eager checks, also inside an outer jit
         _checks.check_track("bending_wave_speed", track)
         _checks.check_frequency("bending_wave_speed", track, omega)

@@ -343,6 +343,9 @@ def parametric_response(
 def sleeper_passing_amplitude(track, vehicle, speed, *, n_harmonics: int = DEFAULT_HARMONICS):
     """``2 |x_1|`` [m]: peak rail (= wheel, for a rigid contact) displacement at ``f_s = v/l``.
 
+    Valid range: ``speed`` [m/s] finite and > 0 with ``n_harmonics speed / sleeper_spacing <=
+    max_frequency(track)`` (and within a tabulated vehicle's range).
+
     :func:`parametric_response` at its defaults (direct solve, no diagnostics); ``speed``
     [m/s].  Transformation-safe like it: ``jax.jit(jax.vmap(jax.vmap(...)))`` over tracks and
     speeds is the intended use for sweeps.

@@ -48,6 +48,9 @@ def _support_receptance(track, omega):
 def support_receptance(track, omega):
     """Receptance of one rail support (pad in series with the sleeper) [m/N].
 
+    Valid range: ``omega`` [rad/s] real, finite, ``|omega| <= 2 pi max_frequency(track)`` (the
+    rail wavenumber ``|k| l <= 12``; 13.5 kHz for Table 1).
+
     ``alpha_s = 1 / (K_p (1 - i eta_p sign w) - i w c_p) + alpha_sleeper(w)``, the
     sleeper term from ``track.sleeper_model`` and ``track.sleeper_loading``
     (docs/theory.md section 1).
@@ -77,6 +80,9 @@ def _receptance(track, x, x0, omega):
 
 def receptance(track, x, x0, omega):
     """Green's function ``G_w(x|x0)`` of the infinite periodically supported rail [m/N].
+
+    Valid range: ``omega`` [rad/s] real, finite, ``|omega| <= 2 pi max_frequency(track)`` (the
+    rail wavenumber ``|k| l <= 12``; 13.5 kHz for Table 1); ``x``, ``x0`` [m] real and finite.
 
     Displacement at ``x`` per unit force at ``x0`` (both upwards), supports at
     ``x = n l``; exact closed form (Floquet waves, docs/theory.md section 2).
@@ -120,6 +126,9 @@ def _point_receptance(track, x, omega):
 def point_receptance(track, x, omega):
     """Point receptance ``alpha_r(x, w) = G_w(x|x)`` [m/N], periodic in ``x`` with period ``l``.
 
+    Valid range: ``omega`` [rad/s] real, finite, ``|omega| <= 2 pi max_frequency(track)`` (the
+    rail wavenumber ``|k| l <= 12``; 13.5 kHz for Table 1); ``x`` [m] real and finite.
+
     The same value as ``receptance(track, x, x, omega)``, from the bilinear form
     ``phi0(x) . E_d . phi3(-x) / EI*`` (docs/theory.md, eq. T9), about twice as fast.
 
@@ -148,6 +157,9 @@ def _floquet(track, omega):
 def floquet_waves(track, omega) -> _green.FloquetWaves:
     """The two free (Floquet) waves: ``y(x + l) = exp(gamma) y(x)``.
 
+    Valid range: ``omega`` [rad/s] real, finite, ``|omega| <= 2 pi max_frequency(track)`` (the
+    rail wavenumber ``|k| l <= 12``; 13.5 kHz for Table 1).
+
     Args:
         track: the track.
         omega: angular frequency [rad/s], any shape.
@@ -171,6 +183,9 @@ def _decay(track, omega):
 def decay_rate(track, omega):
     """Track decay rate [dB/m] of the least-decaying free wave: ``-20 log10|mu| / l``.
 
+    Valid range: ``omega`` [rad/s] real, finite, ``|omega| <= 2 pi max_frequency(track)`` (the
+    rail wavenumber ``|k| l <= 12``; 13.5 kHz for Table 1).
+
     The rolling-noise track decay rate (the attenuation of rail vibration along
     the track) at ``omega`` [rad/s], any shape.
     """
@@ -181,6 +196,8 @@ def decay_rate(track, omega):
 
 def pinned_pinned_frequency(track):
     """Pinned-pinned frequency ``f_pp = (pi / (2 l^2)) sqrt(EI / m)`` [Hz].
+
+    Valid range: any valid Track.
 
     The first bending mode of one bay with its ends pinned: a Floquet wave with
     nodes at every support (``k l = pi``), so the supports do not restrain it.

@@ -177,6 +177,10 @@ def modulation_spectrum(track, vehicle, x0, omega, omega0, speed, amplitude=1.0,
     """Exact fixed-point spectrum with Doppler of the modulated contact force (seed eq. 23;
     docs/theory.md section 9).
 
+    Valid range: ``speed`` [m/s] finite and > 0; ``omega`` and ``omega0`` [rad/s] real, finite,
+    ``|omega| <= 2 pi max_frequency(track)`` (the rail wavenumber ``|k| l <= 12``; 13.5 kHz for
+    Table 1); ``amplitude`` [m] finite.
+
         Y(x0, w) = (1/(2 pi v)) sum_n b_n(w0) G^_w((w0 - w)/v - k_n; x0)     [m s]
 
     ``y(t) = int Y exp(-i w t) dw`` is the rail displacement at ``x0`` [m] while a wheel passes
@@ -342,6 +346,10 @@ def _contact_psd(track, vehicle, roughness, omega0, speed, n_panels):
 def contact_psd(track, vehicle, roughness, omega0, speed, *, n_panels: int | None = None) -> ContactPSD:
     """One-sided PSDs at the moving contact point [per rad/s of ``omega0``] (seed eqs. 25-26;
     docs/theory.md section 9).
+
+    Valid range: ``speed`` [m/s] finite and > 0; ``omega0`` [rad/s] > 0 within the track's range
+    (and a tabulated vehicle's); the roughness wavenumbers ``omega0 / speed`` within
+    ``roughness.wavenumber_range()``.
 
     ``PSD(w0) = (bay mean square per unit roughness) * Phi(w0/v) / v``: the bay means are
     ``sum_n |c_n|^2`` (rail), ``sum_n |d_n|^2`` (wheel) and ``sum_n |b_n|^2`` (force) over all

@@ -45,7 +45,10 @@ def zener_factor(ratio, omega):
     ``ratio`` (w -> inf): ``1 + (ratio - 1) z / (1 + z)``, ``z = -i w tau`` (exp(-i w t)
     convention: the loss is the negative imaginary part), ``tau = 1 / (2 pi f_t)`` (T19).
     Exactly 1 for ``ratio = 1``.  ``ratio`` [-] in [1, 10] and ``omega`` [rad/s] real and finite
-    (checked eagerly, and at run time when traced)."""
+    (checked eagerly, and at run time when traced).
+
+    Valid range: ``ratio`` in [1, 10], ``omega`` [rad/s] real and finite.
+    """
     from . import _checks
 
     _checks.in_range("zener_factor", "ratio", ratio, "-", 1.0, 10.0)
@@ -57,6 +60,8 @@ def zener_factor(ratio, omega):
 
 def bed_impedance(track, omega):
     """Dynamic stiffness of everything under the sleeper, per metre of sleeper [N/m^2] (T20).
+
+    Valid range: ``omega`` [rad/s] real and finite (a support model: no upper limit).
 
     The ballast ``k_b - i w c_b`` in series with the under-sleeper pad above it (static
     compliance ``c_u``, Zener ratio ``r_u``, loss ``eta_u``) and, below it, the ballast mass

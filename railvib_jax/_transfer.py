@@ -99,6 +99,9 @@ def _transfer(track, omega, offset, n_max, n_nodes):
 def transfer_coefficients(track, omega, offset, n_max: int, *, n_nodes: int | None = None):
     """Bay Fourier coefficients ``c_{-n_max..n_max}(omega; offset)`` of the transfer receptance [m/N].
 
+    Valid range: ``omega`` [rad/s] real, finite, ``|omega| <= 2 pi max_frequency(track)`` (the
+    rail wavenumber ``|k| l <= 12``; 13.5 kHz for Table 1); ``offset`` [m] real and finite.
+
     ``c_n = (1/l) int_0^l G_w(u + offset | u) exp(+i k_n u) du`` (docs/theory.md T15): the
     receptance at ``offset`` [m] from a unit force, both points moving together through the bay.
     For wheels ``i, j`` at distances ``p_i, p_j`` behind the leading wheel the coefficients of

@@ -207,6 +207,10 @@ def _transform(track, kappa, x0, omega):
 def receptance_transform(track, kappa, x0, omega):
     """Spatial Fourier transform ``G^_w(kappa; x0) = int G_w(x|x0) exp(-i kappa x) dx`` [m^2/N].
 
+    Valid range: ``omega`` [rad/s] real, finite, ``|omega| <= 2 pi max_frequency(track)`` (the
+    rail wavenumber ``|k| l <= 12``; 13.5 kHz for Table 1); ``kappa`` [1/m] and ``x0`` [m] real
+    and finite.
+
     Closed form (seed Appendix A1; docs/theory.md T11).  ``kappa`` [1/m] real, ``x0`` [m]
     any position, ``omega`` [rad/s]; all broadcast.
     """
@@ -225,6 +229,9 @@ def _moving(track, omega, speed, n_max, n_kappa):
 
 def moving_receptance_coefficients(track, omega, speed, n_max: int, *, n_kappa: int | None = None):
     """Velocity-dependent moving-point coefficients ``a_{-n_max..n_max}(omega; v)`` [m/N].
+
+    Valid range: ``speed`` [m/s] finite and > 0; ``omega`` [rad/s] real, finite, ``|omega| <= 2
+    pi max_frequency(track)`` (the rail wavenumber ``|k| l <= 12``; 13.5 kHz for Table 1).
 
     ``y_v(t) = sum_n a_n(w0; v) exp(-i (w0 + W_n) t)`` is the rail displacement under a unit
     force ``exp(-i w0 t)`` moving at ``speed`` v [m/s] (seed eqs. 4, 6; docs/theory.md T12);
@@ -249,6 +256,10 @@ def _moving_transfer(track, omega, speed, offsets, n_max, n_nodes):
 
 def moving_transfer_coefficients(track, omega, speed, offsets, n_max: int):
     """Velocity-dependent transfer coefficients ``c_{-n_max..n_max}(omega; v; d)`` [m/N] (T16).
+
+    Valid range: ``speed`` [m/s] finite and > 0; ``omega`` [rad/s] real, finite, ``|omega| <= 2
+    pi max_frequency(track)`` (the rail wavenumber ``|k| l <= 12``; 13.5 kHz for Table 1);
+    ``offsets`` [m] finite.
 
     The moving-source counterpart of :func:`railvib_jax.transfer_coefficients`: a unit force
     ``exp(-i omega t)`` at ``vt - p_j`` moving at ``speed`` v [m/s] and a receiver moving with it
