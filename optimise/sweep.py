@@ -232,6 +232,7 @@ def run_sweep(base, vehicle, axes, speeds, out, *, objective="displacement", n_h
             point = ", ".join(f"{n}={v:g}" for n, v in zip(names, designs[int(np.argmax(bad))]))
             raise ProblemError("axes", f"the model gives a non-finite level at {point}: that design is outside what the model can represent", "run_sweep")
         with interrupt.critical():  # a batch's writes are never left half-done
+            finished = []
             for u in np.unique(unit):
                 rows = np.flatnonzero(unit == u)
                 j0, j1 = int(last[rows[0]]), int(last[rows[-1]]) + 1
@@ -239,8 +240,11 @@ def run_sweep(base, vehicle, axes, speeds, out, *, objective="displacement", n_h
                 group["level_db"][m + (slice(j0, j1), slice(None))] = levels[rows]
                 group["static_deflection_m"][m + (slice(j0, j1),)] = defl[rows]
                 if j1 == n_last:  # the unit's last design: the unit is complete
-                    done_flags[int(u)] = True
-                    computed += 1
+                    finished.append(int(u))
+            # the flags after the values, one write per contiguous run of finished units
+            for run in np.split(np.asarray(finished), np.flatnonzero(np.diff(finished) != 1) + 1) if finished else ():
+                done_flags[int(run[0]) : int(run[-1]) + 1] = True
+            computed += len(finished)
         evaluated += flat.size * len(speeds)
         now = time.perf_counter()
         if start == 0:  # the first batch includes the compilation: rates count from its end

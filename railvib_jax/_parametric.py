@@ -254,6 +254,7 @@ def check_parametric(function_name, track, vehicle, speed, n_harmonics, solver="
     _checks.check_vehicle(function_name, vehicle)
     if isinstance(vehicle, Train) and solver == "three-term":
         raise ValueError(f"{function_name}: solver='three-term' (seed eq. 17) is for one wheel; a Train with {vehicle.n_wheels} wheels needs solver='direct' or 'iteration'")
+    _checks.scalar(function_name, "speed", speed)
     _checks.check_positions(function_name, speed=(speed, "m/s"))
     _checks.positive(function_name, "speed", speed, "m/s")
     concrete = all(_checks.is_concrete(v) for v in jax.tree_util.tree_leaves((track, vehicle, speed)))
