@@ -97,3 +97,13 @@ def _name_compiles(request):
     if _COMPILES is not None:
         _COMPILES["test"] = request.node.nodeid
     yield
+
+
+def at_lower_bound(name: str, value: float) -> bool:
+    """Whether a Track field sits at the inclusive lower end of its range (a zero damping, a
+    dynamic ratio of 1): the library's run-time checks refuse values below it, so finite
+    differences there must be one-sided."""
+    from railvib_jax.tracks import _RULES
+
+    rule = _RULES.get(name)
+    return rule is not None and rule[2] and value == rule[1]

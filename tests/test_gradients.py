@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import railvib_jax as rv
-from conftest import ZERO_FIELD_SCALES
+from conftest import ZERO_FIELD_SCALES, at_lower_bound
 from railvib_jax.tracks import FLOAT_FIELDS
 
 L = 0.65
@@ -28,8 +28,9 @@ _jac = jax.jit(jax.jacrev(_quantities))
 
 
 def _with(track, name, value):
-    """Track with one field changed, bypassing validation (finite differences step across
-    the physical bound p >= 0 of a zero damping; the model is analytic there)."""
+    """Track with one field changed, bypassing the constructor's validation (the library's
+    run-time checks still refuse values outside a field's range, so a field at its bound, e.g.
+    a zero damping, is differentiated one-sided)."""
     leaves, treedef = jax.tree_util.tree_flatten(track)
     leaves[FLOAT_FIELDS.index(name)] = value
     return jax.tree_util.tree_unflatten(treedef, leaves)
@@ -61,13 +62,18 @@ def test_grad_every_field_against_finite_differences(f_hz, track_name):
         s = _scale(track, name)
         p = float(getattr(track, name))
 
+        at_bound = at_lower_bound(name, p)  # e.g. a zero damping, a dynamic ratio of 1: one-sided
+
         def fd(step):
             plus = np.asarray(_q(_with(track, name, p + step * s), omega))
+            if at_bound:  # second order, as the central difference: (-3 f0 + 4 f(h) - f(2h)) / 2h
+                plus2 = np.asarray(_q(_with(track, name, p + 2 * step * s), omega))
+                return (-3 * f0 + 4 * plus - plus2) / (2 * step)
             minus = np.asarray(_q(_with(track, name, p - step * s), omega))
             return (plus - minus) / (2 * step)
 
         noise = max(
-            np.max(np.abs(np.asarray(_q(_with(track, name, p + k * 1e-14 * s), omega)) - f0)) for k in (-2, -1, 1, 2)
+            np.max(np.abs(np.asarray(_q(_with(track, name, p + k * 1e-14 * s), omega)) - f0)) for k in ((1, 2) if at_bound else (-2, -1, 1, 2))
         )
         noise = max(noise, 1e-16 * fscale)
         candidates = []

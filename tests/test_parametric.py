@@ -6,7 +6,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from conftest import ZERO_FIELD_SCALES, assert_close
+from conftest import ZERO_FIELD_SCALES, assert_close, at_lower_bound
 
 import railvib_jax as rv
 from railvib_jax import vehicles
@@ -230,12 +230,13 @@ def test_gradients_track_and_vehicle_against_finite_differences(table1, speed):
                 args = (_with_leaf(tree, i, p + step * s), veh) if tree is table1 else (table1, _with_leaf(tree, i, p + step * s))
                 return np.asarray(_qj(*args, speed))
 
-            noise = max(np.max(np.abs(ev(k * 1e-14) - f0)) for k in (-1, 1))
+            at_bound = tree is table1 and at_lower_bound(name, p)  # the library refuses values below: one-sided
+            diff = (lambda h: (-3 * f0 + 4 * ev(h) - ev(2 * h)) / (2 * h)) if at_bound else (lambda h: (ev(h) - ev(-h)) / (2 * h))
+            noise = max(np.max(np.abs(ev(k * 1e-14) - f0)) for k in ((1, 2) if at_bound else (-1, 1)))
             noise = max(noise, 1e-16 * fscale)
             best = None
             for h in (1e-3, 1e-4, 1e-5):
-                d1 = (ev(h) - ev(-h)) / (2 * h)
-                d2 = (ev(2 * h) - ev(-2 * h)) / (4 * h)
+                d1, d2 = diff(h), diff(2 * h)
                 # |d2 - d1| estimates 3 c h^2; the factor 2 covers the next-order terms.
                 tol = 2 * np.max(np.abs(d2 - d1)) + 2 * noise / h
                 if best is None or tol < best[0]:
