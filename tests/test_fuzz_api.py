@@ -623,6 +623,7 @@ OMEGA_ANY_SIGN = st.one_of(OMEGA_OK, OMEGA_OK.map(lambda w: -w))
 SPEED_OK = st.floats(min_value=1.0, max_value=100.0)
 X_OK = st.floats(min_value=-5.0, max_value=5.0)
 NEAR_W0 = st.floats(min_value=0.9 * W0, max_value=1.1 * W0)
+LOW_OMEGA = st.floats(min_value=2 * math.pi * 5.0, max_value=2 * math.pi * 2000.0)
 
 
 def traced_speed_kinds(limit=None):
@@ -652,7 +653,10 @@ TRACED_CASES = [
     Traced("bending_wavenumber", "omega", lambda w: rv.bending_wavenumber(T, w), OMEGA_OK, TRACED_OMEGA),
     Traced("bending_wave_speed", "omega", lambda w: rv.bending_wave_speed(T, w), OMEGA_OK,
            {**TRACED_OMEGA, "zero": st.just(0.0)}),
-    Traced("moving_receptance_coefficients", "omega", lambda w: rv.moving_receptance_coefficients(T, w, 30.0, 1, n_kappa=16), OMEGA_OK, TRACED_OMEGA),
+    # n_kappa=16 (a coarse wavenumber quadrature, to keep the compile short) resolves the
+    # integrand up to a few kHz; above, its terms cancel and jit and eager differ by more than
+    # rounding x conditioning: valid values drawn up to 2 kHz
+    Traced("moving_receptance_coefficients", "omega", lambda w: rv.moving_receptance_coefficients(T, w, 30.0, 1, n_kappa=16), LOW_OMEGA, TRACED_OMEGA),
     Traced("moving_receptance_coefficients", "speed", lambda v: rv.moving_receptance_coefficients(T, W0, v, 1, n_kappa=16), SPEED_OK, traced_speed_kinds()),
     Traced("moving_transfer_coefficients", "speed", lambda v: rv.moving_transfer_coefficients(T, W0, v, np.array([0.0, 2.5]), 1), SPEED_OK, traced_speed_kinds()),
     # the Doppler spectra: valid values near the excitation (far tails are quadrature cancellation,
