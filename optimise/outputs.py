@@ -56,6 +56,23 @@ def _missing_parents(option: str, text, p: pathlib.Path) -> list:
     return missing[::-1]
 
 
+def _make_folder(option: str, text, parents: list, folder: pathlib.Path) -> list:
+    """Create the missing ``parents`` (outermost first) and ``folder``; returns the parents made.
+    On failure, removes what it made and raises ValueError naming ``option``."""
+    made = []
+    try:
+        for q in parents:
+            q.mkdir()
+            made.append(q)
+        folder.mkdir()
+    except OSError as exc:
+        for q in reversed(made):
+            with contextlib.suppress(OSError):
+                q.rmdir()
+        raise ValueError(f"{option} {os.fspath(text)!r}: cannot write there ({exc.strerror or exc})") from None
+    return made
+
+
 def _is_output(p: pathlib.Path) -> bool:
     names = set(os.listdir(p))
     return not names or MARKER in names or any(n in names for n in _LEGACY)
@@ -140,18 +157,8 @@ def stage(option: str, path) -> Staged:
     created = _missing_parents(option, path, p)
     _remove_stale_partials(p)
     staging = p.parent / f".{p.name}.partial-{os.getpid()}"
-    made = []
-    try:
-        for q in created:
-            q.mkdir()
-            made.append(q)
-        shutil.rmtree(staging, ignore_errors=True)
-        staging.mkdir()
-    except OSError as exc:
-        for q in reversed(made):
-            with contextlib.suppress(OSError):
-                q.rmdir()
-        raise ValueError(f"{option} {os.fspath(path)!r}: cannot write there ({exc.strerror or exc})") from None
+    shutil.rmtree(staging, ignore_errors=True)
+    made = _make_folder(option, path, created, staging)
     return Staged(p, staging, made)
 
 
@@ -170,19 +177,11 @@ def check_store_path(option: str, path) -> pathlib.Path:
         return p
     created = _missing_parents(option, path, p)
     probe = p.parent / f".{p.name}.probe-{os.getpid()}"
-    made = []
-    try:
-        for q in created:
-            q.mkdir()
-            made.append(q)
-        probe.mkdir()
-        probe.rmdir()
-    except OSError as exc:
-        raise ValueError(f"{option} {os.fspath(path)!r}: cannot write there ({exc.strerror or exc})") from None
-    finally:
-        for q in reversed(made):
-            with contextlib.suppress(OSError):
-                q.rmdir()
+    made = _make_folder(option, path, created, probe)
+    probe.rmdir()
+    for q in reversed(made):
+        with contextlib.suppress(OSError):
+            q.rmdir()
     return p
 
 
