@@ -1,19 +1,21 @@
 """Every bad input refused in a second, every interrupted run clean: ``railvib`` as a user runs it.
 
-Each bad-input case runs ``python -m optimise.cli ...`` as a subprocess in a fresh working
-directory (``RAILVIB_NO_CACHE=1``) and must answer with
+Each bad-input case runs ``railvib ...`` in a fresh working directory (``RAILVIB_NO_CACHE=1``):
+the quick table as ``python -m optimise.cli`` subprocesses, the full tables in-process
+(``tests/cli_runner.py`` calls ``optimise.cli.main`` for one case after another, catching file
+descriptors 1 and 2), and must answer with
 
 * exit code 2 and exactly one line on stderr, starting with ``railvib: error:`` (naming the
   option at fault where the case says so);
 * no ``Traceback`` on stdout or stderr;
 * nothing written: the working directory holds exactly the input files the case created
   (unchanged), and an ``--out`` outside it does not exist afterwards;
-* within ``LIMIT_S`` seconds (a case still running then is killed and fails).
+* within ``LIMIT_S`` seconds, ``IN_PROCESS_LIMIT_S`` in-process (a case still running then is
+  stopped and fails).
 
 A case is ``(argv, files, expected)``: ``files`` maps paths relative to the working directory to
 their content (str, bytes, or ``DIR`` for a folder), ``expected`` is a substring of the error
-line (mostly the option's name) or None.  The tables run in a thread pool and report every
-failing case together.  ``RAILVIB_TEST_OUTCOMES=FILE`` appends one JSON line per case (argv,
+line (mostly the option's name) or None.  A table reports every failing case together.  ``RAILVIB_TEST_OUTCOMES=FILE`` appends one JSON line per case (argv,
 exit code, seconds, stderr's first and last line, problems) to FILE.
 
 The interruption tests send SIGINT to a working ``railvib optimise`` / ``railvib sweep``: exit
@@ -42,6 +44,9 @@ REPO = pathlib.Path(__file__).resolve().parents[1]
 #: Wall-clock limit [s] of one refusal (generous: a refusal needs the interpreter, JAX's import
 #: and plain arithmetic, ~3 s alone, up to ~2x that with four cases sharing two cores).
 LIMIT_S = 20.0
+#: The same in-process (tests/cli_runner.py, JAX already imported): the refusal itself, which
+#: the issue asks for "in a second"; 5 s leaves room for a machine at half speed.
+IN_PROCESS_LIMIT_S = 5.0
 WORKERS = 4
 DIR = object()  # in a case's files: create a folder
 
@@ -132,15 +137,18 @@ def _brief(text: str, n: int = 160) -> str:
 
 
 # ------------------------------------------------------------------------------ one refusal
-def refusal_problems(argv, files, expected, root: pathlib.Path) -> dict:
-    """Run one bad-input case in the empty folder ``root``; returns the outcome and its problems."""
+def _prepare(files, argv, root: pathlib.Path):
+    """Create a case's files in the empty folder ``root``; what to compare afterwards."""
     _make_files(root, files)
-    before = _snapshot(root)
-    outside = {o: os.path.lexists(o) for o in _outs(argv) if os.path.isabs(o)}
-    rc, out, err, seconds = railvib(argv, root)
+    return _snapshot(root), {o: os.path.lexists(o) for o in _outs(argv) if os.path.isabs(o)}
+
+
+def _judge(argv, files, expected, root, state, rc, out, err, seconds, limit_s=LIMIT_S) -> dict:
+    """The outcome of one bad-input case and its problems (the module docstring's rules)."""
+    before, outside = state
     problems = []
     if rc is None:
-        problems.append(f"still running after {LIMIT_S:g} s (killed)")
+        problems.append(f"still running after {limit_s:g} s (killed)")
     elif rc != 2:
         problems.append(f"exit code {rc}, not 2")
     lines = _lines(err)
@@ -150,8 +158,8 @@ def refusal_problems(argv, files, expected, root: pathlib.Path) -> dict:
         problems.append("a Traceback")
     if expected is not None and expected not in err:
         problems.append(f"{expected!r} not in stderr")
-    if rc is not None and seconds >= LIMIT_S:
-        problems.append(f"took {seconds:.1f} s (limit {LIMIT_S:g} s)")
+    if rc is not None and seconds >= limit_s:
+        problems.append(f"took {seconds:.1f} s (limit {limit_s:g} s)")
     changes = _changes(before, _snapshot(root))
     if changes:
         problems.append("wrote into the working directory: " + "; ".join(changes))
@@ -164,6 +172,39 @@ def refusal_problems(argv, files, expected, root: pathlib.Path) -> dict:
     }
 
 
+def refusal_problems(argv, files, expected, root: pathlib.Path) -> dict:
+    """Run one bad-input case as a subprocess in the empty folder ``root``."""
+    state = _prepare(files, argv, root)
+    return _judge(argv, files, expected, root, state, *railvib(argv, root))
+
+
+#: Runner processes of the in-process battery (tests/cli_runner.py), one per core.
+RUNNERS = 2
+
+
+def _run_in_process(cases, roots) -> list:
+    """(exit code, stdout, stderr, seconds) of every case, run by ``RUNNERS`` processes of
+    tests/cli_runner.py, each calling ``optimise.cli.main`` for its share of the cases in turn."""
+    work = pathlib.Path(roots[0]).parent
+    shares = [list(range(k, len(cases), RUNNERS)) for k in range(RUNNERS)]
+    procs = []
+    for k, share in enumerate(shares):
+        spec = work / f"runner{k}.json"
+        spec.write_text(json.dumps([{"argv": list(cases[i][0]), "cwd": str(roots[i])} for i in share]))
+        results = work / f"runner{k}.jsonl"
+        cmd = [sys.executable, str(REPO / "tests" / "cli_runner.py"), str(spec), str(results), str(IN_PROCESS_LIMIT_S)]
+        procs.append((share, results, subprocess.Popen(cmd, cwd=work, env=_env(), stdin=subprocess.DEVNULL,
+                                                      stdout=subprocess.PIPE, stderr=subprocess.PIPE)))
+    out = [None] * len(cases)
+    for share, results, proc in procs:
+        _, err = proc.communicate(timeout=60 + IN_PROCESS_LIMIT_S * len(share))
+        rows = [json.loads(line) for line in results.read_text().splitlines()] if results.exists() else []
+        assert proc.returncode == 0 and len(rows) == len(share), f"runner failed (exit {proc.returncode}): {_text(err)[-2000:]}"
+        for i, row in zip(share, rows):
+            out[i] = (row["exit_code"], row["stdout"], row["stderr"], row["seconds"])
+    return out
+
+
 def _report(outcomes) -> None:
     path = os.environ.get("RAILVIB_TEST_OUTCOMES")
     if path:
@@ -172,21 +213,29 @@ def _report(outcomes) -> None:
                 fh.write(json.dumps(o) + "\n")
 
 
-def check_table(cases, tmp_path, record_property=None) -> None:
-    """Run every case (``WORKERS`` at a time), then fail once listing every case that failed."""
-    def one(i, case):
-        argv, files, expected = case
-        root = tmp_path / f"case{i:03d}"
-        root.mkdir()
-        return refusal_problems(argv, files, expected, root)
+def run_table(cases, tmp_path, in_process=False) -> list:
+    """The outcome of every case (``_judge``).  Each case runs as its own ``python -m
+    optimise.cli`` (``WORKERS`` at a time), or with ``in_process`` by tests/cli_runner.py, which
+    calls ``optimise.cli.main`` in one process per core."""
+    roots = []
+    for i in range(len(cases)):
+        roots.append(tmp_path / f"case{i:03d}")
+        roots[-1].mkdir()
+    if not in_process:
+        with concurrent.futures.ThreadPoolExecutor(WORKERS) as pool:
+            return list(pool.map(lambda i: refusal_problems(*cases[i], roots[i]), range(len(cases))))
+    states = [_prepare(files, argv, root) for (argv, files, _), root in zip(cases, roots)]
+    runs = _run_in_process(cases, roots)
+    return [_judge(*case, root, state, *run, IN_PROCESS_LIMIT_S) for case, root, state, run in zip(cases, roots, states, runs)]
 
-    with concurrent.futures.ThreadPoolExecutor(WORKERS) as pool:
-        outcomes = list(pool.map(lambda ic: one(*ic), enumerate(cases)))
+
+def check_outcomes(outcomes, record_property=None) -> None:
+    """Fail once, listing every case that failed."""
     _report(outcomes)
     times = sorted(o["seconds"] for o in outcomes)
     if record_property is not None:
         record_property("case_seconds", {" ".join(o["argv"]): o["seconds"] for o in outcomes})
-    print(f"{len(outcomes)} cases: median {times[len(times) // 2]:.1f} s, slowest {times[-1]:.1f} s")
+    print(f"{len(outcomes)} cases: median {times[len(times) // 2]:.2f} s, slowest {times[-1]:.2f} s")
     failed = [o for o in outcomes if o["problems"]]
     if failed:
         rows = [
@@ -432,17 +481,49 @@ def test_cli_module_runs():
 
 
 def test_bad_input_quick(tmp_path, record_property):
-    check_table(QUICK, tmp_path, record_property)
+    """A few cases as a user runs them: each its own ``python -m optimise.cli``."""
+    check_outcomes(run_table(QUICK, tmp_path), record_property)
+
+
+TABLES = ("SPEEDS", "VEHICLE_NUMBERS", "CONSTRUCTION_NUMBERS", "FIELD_NUMBERS", "SWEEP_AXES", "TARGETS_NUMBERS",
+          "TRACK_FILES", "VEHICLE_FILES", "TRAFFIC_FILES", "MIN_DECAY_FILES", "CATALOGUE_FILES", "OUTPUTS")
+
+
+@pytest.fixture(scope="module")
+def battery(tmp_path_factory) -> dict:
+    """Every table's outcomes, all run together in-process (tests/cli_runner.py), so that the
+    runners import JAX once for the whole battery."""
+    cases = [case for name in TABLES for case in globals()[name]]
+    outcomes = run_table(cases, tmp_path_factory.mktemp("battery"), in_process=True)
+    out, start = {}, 0
+    for name in TABLES:
+        out[name] = outcomes[start:start + len(globals()[name])]
+        start += len(globals()[name])
+    return out
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize(
-    "table",
-    ["SPEEDS", "VEHICLE_NUMBERS", "CONSTRUCTION_NUMBERS", "FIELD_NUMBERS", "SWEEP_AXES", "TARGETS_NUMBERS",
-     "TRACK_FILES", "VEHICLE_FILES", "TRAFFIC_FILES", "MIN_DECAY_FILES", "CATALOGUE_FILES", "OUTPUTS"],
-)
-def test_bad_input_refused(table, tmp_path, record_property):
-    check_table(globals()[table], tmp_path, record_property)
+@pytest.mark.parametrize("table", TABLES)
+def test_bad_input_refused(table, battery, record_property):
+    """Every table, in-process: a refusal must come before any work, so each case costs
+    milliseconds once JAX is imported."""
+    check_outcomes(battery[table], record_property)
+
+
+@pytest.mark.slow
+def test_in_process_runner_reports_what_a_process_would(tmp_path):
+    """The runner is a faithful stand-in: a command that is not refused (exit 0, its help on
+    stdout) and one stopped at the limit (a figures run) are reported as such."""
+    cases = [(["targets", "--help"], {}, None), (["figures", "--out", "figs"], {}, None)]
+    global IN_PROCESS_LIMIT_S
+    limit, IN_PROCESS_LIMIT_S = IN_PROCESS_LIMIT_S, 1.0
+    try:
+        ok, stopped = run_table(cases, tmp_path, in_process=True)
+    finally:
+        IN_PROCESS_LIMIT_S = limit
+    assert ok["exit_code"] == 0 and "exit code 0, not 2" in ok["problems"][0], ok
+    assert any("not one 'railvib: error" in p for p in ok["problems"]), ok
+    assert stopped["exit_code"] is None and "still running after 1 s" in stopped["problems"][0], stopped
 
 
 # Finite output ----------------------------------------------------------------------------
