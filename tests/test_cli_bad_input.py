@@ -52,9 +52,15 @@ DIR = object()  # in a case's files: create a folder
 
 
 # ------------------------------------------------------------------------------ running railvib
-def _env() -> dict:
+def _env(cache=None) -> dict:
+    """The subprocess environment: no compilation cache (every bad-input case starts cold
+    alike), or with ``cache`` one in that folder (never the user's), as a user runs railvib."""
     env = dict(os.environ)
-    env["RAILVIB_NO_CACHE"] = "1"  # never the user's cache; every case starts cold alike
+    if cache is None:
+        env["RAILVIB_NO_CACHE"] = "1"
+    else:
+        env.pop("RAILVIB_NO_CACHE", None)
+        env["XDG_CACHE_HOME"] = str(cache)
     # The checkout this file belongs to, whatever is installed.
     env["PYTHONPATH"] = os.pathsep.join(p for p in (str(REPO), env.get("PYTHONPATH", "")) if p)
     return env
@@ -70,11 +76,12 @@ def _text(data) -> str:
     return data.decode("utf-8", errors="replace") if isinstance(data, bytes) else data
 
 
-def railvib(argv, cwd, timeout=LIMIT_S):
-    """Run ``railvib ARGV`` in ``cwd``: (exit code or None if killed at ``timeout``, stdout, stderr, seconds)."""
+def railvib(argv, cwd, timeout=LIMIT_S, cache=None):
+    """Run ``railvib ARGV`` in ``cwd`` (``cache``: see ``_env``): (exit code or None if killed at
+    ``timeout``, stdout, stderr, seconds)."""
     t0 = time.perf_counter()
     try:
-        p = subprocess.run(_command(argv), cwd=cwd, env=_env(), capture_output=True, timeout=timeout, stdin=subprocess.DEVNULL)
+        p = subprocess.run(_command(argv), cwd=cwd, env=_env(cache), capture_output=True, timeout=timeout, stdin=subprocess.DEVNULL)
         rc, out, err = p.returncode, p.stdout, p.stderr
     except subprocess.TimeoutExpired as exc:
         rc, out, err = None, exc.stdout, exc.stderr
@@ -465,11 +472,9 @@ for _kind, _base in _OUT_BASES.items():
 # Quick representatives, kept in the inner loop (each ~3 s).
 QUICK = [
     (OPT + ["--speeds", "50:250:1e-9"], {}, "--speeds"),  # would allocate terabytes
-    (OPT + ["--load", "nan"], {}, "--load"),  # NaN number
     (TARGETS + ["--track", "t.toml"], {"t.toml": BINARY}, "--track"),  # binary file
     (OPT + TRAFFIC, {"traffic.csv": TRAFFIC_HEADER + "nan,0.5,100e3\n160,0.5,100e3\n"}, "--traffic"),  # NaN in a CSV
     (FIELD + ["--out", "file.txt/sub"], {"file.txt": "a file\n"}, "--out"),  # output below a regular file
-    (OPT + ["--contact-stiffness", "1e300"], {}, "--contact-stiffness"),  # huge number
 ]
 
 
@@ -558,23 +563,35 @@ def test_targets_extreme_load_json_is_finite(load, tmp_path):
     _strict_json(out)
 
 
+#: A small field-mode run (the edge cases', the stale-file test's and the interrupted test's).
+SMALL_FIELD = ["optimise", "--vary", "pad_stiffness", "--starts", "1", "--steps", "3", "--speeds", "100:140:20", "--out"]
+
+
 EDGE_CASES = [
     (["targets", "--json"], "json"),
     (["targets", "--load", "100", "--json"], "json"),  # a 100 N wheel: the lower end of --load
     (["targets", "--track", "uic60", "--json"], "json"),
     (["sweep", "--vary", "pad_stiffness=1e8:2e8:2", "--speeds", "100:120:10", "--out", "s.zarr"], "text"),  # tiny sweep
     (["sweep", "--vary", "pad_stiffness=1e8:1e8:1", "--speeds", "100", "--out", "one.zarr"], "text"),  # one point
-    (["optimise", "--vary", "pad_stiffness", "--starts", "1", "--steps", "3", "--speeds", "100:140:20", "--out", "o", "--json"], "json"),
+    (SMALL_FIELD + ["o", "--json"], "json"),
 ]
 
 
+@pytest.fixture(scope="module")
+def warm_cache(tmp_path_factory):
+    """One compilation cache for this module's valid runs (edge cases, the stale-file and the
+    keep-the-previous-output tests): what they check does not depend on a cold start, and runs
+    of the same shapes then load their programs instead of compiling them again."""
+    return tmp_path_factory.mktemp("xdg-cache")
+
+
 @pytest.mark.slow
-def test_valid_edge_inputs_succeed_with_finite_numbers(tmp_path):
+def test_valid_edge_inputs_succeed_with_finite_numbers(tmp_path, warm_cache):
     def one(i, case):
         argv, kind = case
         root = tmp_path / f"edge{i}"
         root.mkdir()
-        rc, out, err, seconds = railvib(argv, root, timeout=300)
+        rc, out, err, seconds = railvib(argv, root, timeout=300, cache=warm_cache)
         problems = []
         if rc != 0:
             problems.append(f"exit code {rc}: {_brief(err[-400:], 400)}")
@@ -605,14 +622,14 @@ def test_valid_edge_inputs_succeed_with_finite_numbers(tmp_path):
 
 # Stale files ------------------------------------------------------------------------------
 @pytest.mark.slow
-def test_second_run_leaves_no_stale_pareto_files(tmp_path):
+def test_second_run_leaves_no_stale_pareto_files(tmp_path, warm_cache):
     """An output folder holds one run's files: a run without --pareto after one with it leaves no
     pareto.csv/pareto.png behind."""
-    field = ["optimise", "--vary", "pad_stiffness,ballast_stiffness", "--steps", "5", "--starts", "1", "--out", "D"]
-    rc, out, err, _ = railvib(field[:1] + ["--pareto", "3"] + field[1:], tmp_path, timeout=300)
+    field = SMALL_FIELD + ["D"]
+    rc, out, err, _ = railvib(field[:1] + ["--pareto", "2"] + field[1:], tmp_path, timeout=300, cache=warm_cache)
     assert rc == 0, err
     assert (tmp_path / "D" / "pareto.csv").is_file() and (tmp_path / "D" / "pareto.png").is_file()
-    rc, out, err, _ = railvib(field, tmp_path, timeout=300)
+    rc, out, err, _ = railvib(field, tmp_path, timeout=300, cache=warm_cache)
     assert rc == 0, err
     left = sorted(p.name for p in (tmp_path / "D").iterdir() if p.name.startswith("pareto"))
     assert not left, f"stale files of the first run: {left}"
@@ -694,9 +711,9 @@ def test_interrupted_optimise_writes_nothing(tmp_path):
 
 
 @pytest.mark.slow
-def test_interrupted_optimise_keeps_the_previous_output(tmp_path):
-    earlier = ["optimise", "--vary", "pad_stiffness", "--starts", "1", "--steps", "3", "--speeds", "100:140:20", "--out", "X"]
-    rc, _, err, _ = railvib(earlier, tmp_path, timeout=300)
+def test_interrupted_optimise_keeps_the_previous_output(tmp_path, warm_cache):
+    earlier = SMALL_FIELD + ["X"]
+    rc, _, err, _ = railvib(earlier, tmp_path, timeout=300, cache=warm_cache)
     assert rc == 0, err
     report = (tmp_path / "X" / "report.json").read_bytes()
     before = _snapshot(tmp_path)
