@@ -56,6 +56,13 @@ def _missing_parents(option: str, text, p: pathlib.Path) -> list:
     return missing[::-1]
 
 
+def _remove_empty(folders: list) -> None:
+    """Remove the folders this module created (outermost first in ``folders``), if still empty."""
+    for q in reversed(folders):
+        with contextlib.suppress(OSError):
+            q.rmdir()
+
+
 def _make_folder(option: str, text, parents: list, folder: pathlib.Path) -> list:
     """Create the missing ``parents`` (outermost first) and ``folder``; returns the parents made.
     On failure, removes what it made and raises ValueError naming ``option``."""
@@ -66,9 +73,7 @@ def _make_folder(option: str, text, parents: list, folder: pathlib.Path) -> list
             made.append(q)
         folder.mkdir()
     except OSError as exc:
-        for q in reversed(made):
-            with contextlib.suppress(OSError):
-                q.rmdir()
+        _remove_empty(made)
         raise ValueError(f"{option} {os.fspath(text)!r}: cannot write there ({exc.strerror or exc})") from None
     return made
 
@@ -128,9 +133,7 @@ class Staged:
         self._done = True
         self._unregister()
         shutil.rmtree(self.path, ignore_errors=True)
-        for q in reversed(self._created):
-            with contextlib.suppress(OSError):
-                q.rmdir()  # only if empty
+        _remove_empty(self._created)
 
     def __enter__(self):
         return self
@@ -179,9 +182,7 @@ def check_store_path(option: str, path) -> pathlib.Path:
     probe = p.parent / f".{p.name}.probe-{os.getpid()}"
     made = _make_folder(option, path, created, probe)
     probe.rmdir()
-    for q in reversed(made):
-        with contextlib.suppress(OSError):
-            q.rmdir()
+    _remove_empty(made)
     return p
 
 

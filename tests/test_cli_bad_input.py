@@ -144,7 +144,7 @@ def _brief(text: str, n: int = 160) -> str:
 
 
 # ------------------------------------------------------------------------------ one refusal
-def _prepare(files, argv, root: pathlib.Path):
+def _prepare(argv, files, root: pathlib.Path):
     """Create a case's files in the empty folder ``root``; what to compare afterwards."""
     _make_files(root, files)
     return _snapshot(root), {o: os.path.lexists(o) for o in _outs(argv) if os.path.isabs(o)}
@@ -181,7 +181,7 @@ def _judge(argv, files, expected, root, state, rc, out, err, seconds, limit_s=LI
 
 def refusal_problems(argv, files, expected, root: pathlib.Path) -> dict:
     """Run one bad-input case as a subprocess in the empty folder ``root``."""
-    state = _prepare(files, argv, root)
+    state = _prepare(argv, files, root)
     return _judge(argv, files, expected, root, state, *railvib(argv, root))
 
 
@@ -189,7 +189,7 @@ def refusal_problems(argv, files, expected, root: pathlib.Path) -> dict:
 RUNNERS = 2
 
 
-def _run_in_process(cases, roots) -> list:
+def _run_in_process(cases, roots, limit_s) -> list:
     """(exit code, stdout, stderr, seconds) of every case, run by ``RUNNERS`` processes of
     tests/cli_runner.py, each calling ``optimise.cli.main`` for its share of the cases in turn."""
     work = pathlib.Path(roots[0]).parent
@@ -199,12 +199,12 @@ def _run_in_process(cases, roots) -> list:
         spec = work / f"runner{k}.json"
         spec.write_text(json.dumps([{"argv": list(cases[i][0]), "cwd": str(roots[i])} for i in share]))
         results = work / f"runner{k}.jsonl"
-        cmd = [sys.executable, str(REPO / "tests" / "cli_runner.py"), str(spec), str(results), str(IN_PROCESS_LIMIT_S)]
+        cmd = [sys.executable, str(REPO / "tests" / "cli_runner.py"), str(spec), str(results), str(limit_s)]
         procs.append((share, results, subprocess.Popen(cmd, cwd=work, env=_env(), stdin=subprocess.DEVNULL,
                                                       stdout=subprocess.PIPE, stderr=subprocess.PIPE)))
     out = [None] * len(cases)
     for share, results, proc in procs:
-        _, err = proc.communicate(timeout=60 + IN_PROCESS_LIMIT_S * len(share))
+        _, err = proc.communicate(timeout=60 + limit_s * len(share))
         rows = [json.loads(line) for line in results.read_text().splitlines()] if results.exists() else []
         assert proc.returncode == 0 and len(rows) == len(share), f"runner failed (exit {proc.returncode}): {_text(err)[-2000:]}"
         for i, row in zip(share, rows):
@@ -220,10 +220,10 @@ def _report(outcomes) -> None:
                 fh.write(json.dumps(o) + "\n")
 
 
-def run_table(cases, tmp_path, in_process=False) -> list:
+def run_table(cases, tmp_path, in_process=False, limit_s=IN_PROCESS_LIMIT_S) -> list:
     """The outcome of every case (``_judge``).  Each case runs as its own ``python -m
     optimise.cli`` (``WORKERS`` at a time), or with ``in_process`` by tests/cli_runner.py, which
-    calls ``optimise.cli.main`` in one process per core."""
+    calls ``optimise.cli.main`` in one process per core, ``limit_s`` seconds per case."""
     roots = []
     for i in range(len(cases)):
         roots.append(tmp_path / f"case{i:03d}")
@@ -231,9 +231,9 @@ def run_table(cases, tmp_path, in_process=False) -> list:
     if not in_process:
         with concurrent.futures.ThreadPoolExecutor(WORKERS) as pool:
             return list(pool.map(lambda i: refusal_problems(*cases[i], roots[i]), range(len(cases))))
-    states = [_prepare(files, argv, root) for (argv, files, _), root in zip(cases, roots)]
-    runs = _run_in_process(cases, roots)
-    return [_judge(*case, root, state, *run, IN_PROCESS_LIMIT_S) for case, root, state, run in zip(cases, roots, states, runs)]
+    states = [_prepare(argv, files, root) for (argv, files, _), root in zip(cases, roots)]
+    runs = _run_in_process(cases, roots, limit_s)
+    return [_judge(*case, root, state, *run, limit_s) for case, root, state, run in zip(cases, roots, states, runs)]
 
 
 def check_outcomes(outcomes, record_property=None) -> None:
@@ -520,12 +520,7 @@ def test_in_process_runner_reports_what_a_process_would(tmp_path):
     """The runner is a faithful stand-in: a command that is not refused (exit 0, its help on
     stdout) and one stopped at the limit (a figures run) are reported as such."""
     cases = [(["targets", "--help"], {}, None), (["figures", "--out", "figs"], {}, None)]
-    global IN_PROCESS_LIMIT_S
-    limit, IN_PROCESS_LIMIT_S = IN_PROCESS_LIMIT_S, 1.0
-    try:
-        ok, stopped = run_table(cases, tmp_path, in_process=True)
-    finally:
-        IN_PROCESS_LIMIT_S = limit
+    ok, stopped = run_table(cases, tmp_path, in_process=True, limit_s=1.0)
     assert ok["exit_code"] == 0 and "exit code 0, not 2" in ok["problems"][0], ok
     assert any("not one 'railvib: error" in p for p in ok["problems"]), ok
     assert stopped["exit_code"] is None and "still running after 1 s" in stopped["problems"][0], stopped
@@ -578,11 +573,12 @@ EDGE_CASES = [
 
 
 @pytest.fixture(scope="module")
-def warm_cache(tmp_path_factory):
-    """One compilation cache for this module's valid runs (edge cases, the stale-file and the
-    keep-the-previous-output tests): what they check does not depend on a cold start, and runs
-    of the same shapes then load their programs instead of compiling them again."""
-    return tmp_path_factory.mktemp("xdg-cache")
+def warm_cache(cli_env):
+    """The session's compilation cache (tests/conftest.py ``cli_env``) for this module's valid
+    runs (edge cases, the stale-file and the keep-the-previous-output tests): what they check
+    does not depend on a cold start, and runs of the same shapes then load their programs
+    instead of compiling them again."""
+    return cli_env["XDG_CACHE_HOME"]
 
 
 @pytest.mark.slow
