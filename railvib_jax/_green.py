@@ -46,7 +46,7 @@ from . import _rail
 from ._beam import krylov, matrix_from_krylov
 from ._supports import hysteretic, support_receptance_scalar
 
-__all__ = ["FloquetWaves", "OneBay", "one_bay", "decaying_projector", "matmul", "bay_operators", "green_scalar", "green_from_operators", "point_receptance_scalar", "LIMITING_LOSS"]
+__all__ = ["FloquetWaves", "OneBay", "one_bay", "decaying_projector", "matmul", "dispersion_polynomial", "bay_operators", "green_scalar", "green_from_operators", "point_receptance_scalar", "LIMITING_LOSS"]
 
 #: Rail loss factor used in place of an exact zero, so that a track with every loss set to zero
 #: still has a unique outgoing (decaying) wave in its pass bands: the limiting-absorption
@@ -122,13 +122,18 @@ class OneBay(NamedTuple):
     rail: _rail.Rail
 
 
-def one_bay(track, omega) -> OneBay:
-    """The Floquet waves and their right-decaying projectors at one frequency (T7, T8).
+class _BayMap(NamedTuple):
+    lam: jax.Array
+    bending: jax.Array
+    p: jax.Array  # (4, 4): P = J Phi(l)
+    p_inv: jax.Array  # (4, 4): P^-1
+    b: jax.Array  # c1 + c2
+    d: jax.Array  # c1 c2
+    rail: _rail.Rail
 
-    One Krylov evaluation at ``x = l`` gives ``Phi(l)`` and ``Phi(-l)``; ``P = J Phi(l)`` and
-    ``P^-1 = Phi(-l) J^-1`` are a row and a column update, and the projectors need a single
-    4x4 product ``P F_1`` (``F_2 = I - F_1``).
-    """
+
+def _bay_map(track, omega) -> _BayMap:
+    """The one-bay map ``P`` and its inverse, and the dispersion quadratic ``c^2 - b c + d`` (T7)."""
     rail = _rail.rail_at(track, omega)
     alpha = support_receptance_scalar(track, omega)
     row3 = jnp.asarray([0.0, 0.0, 0.0, 1.0])
@@ -153,6 +158,27 @@ def one_bay(track, omega) -> OneBay:
         cc = 0.5 * (p + p_inv)
         b = 0.5 * jnp.trace(cc)
         d = 0.5 * (b * b - 0.5 * jnp.sum(cc * cc.T))
+    return _BayMap(lam, bending, p, p_inv, b, d, rail)
+
+
+def dispersion_polynomial(track, omega, kappa):
+    """``D(kappa) = (cos kappa l - c_1)(cos kappa l - c_2) = cos^2 kappa l - b cos kappa l + d`` [-]
+    at ``omega`` [rad/s]: zero exactly where a free Floquet wave of the track has the (complex)
+    wavenumber ``kappa`` [1/m] modulo ``2 pi / l`` (T7).  Written with the coefficients of the
+    dispersion quadratic, so no root is chosen and it is analytic in ``kappa``."""
+    bay = _bay_map(track, omega)
+    c = jnp.cos(kappa * track.sleeper_spacing)
+    return c * (c - bay.b) + bay.d
+
+
+def one_bay(track, omega) -> OneBay:
+    """The Floquet waves and their right-decaying projectors at one frequency (T7, T8).
+
+    One Krylov evaluation at ``x = l`` gives ``Phi(l)`` and ``Phi(-l)``; ``P = J Phi(l)`` and
+    ``P^-1 = Phi(-l) J^-1`` are a row and a column update, and the projectors need a single
+    4x4 product ``P F_1`` (``F_2 = I - F_1``).
+    """
+    lam, bending, p, p_inv, b, d, rail = _bay_map(track, omega)
     c1, c2 = _stable_quadratic_roots(b, d)
     mu1, mu2 = _decaying_multiplier(c1), _decaying_multiplier(c2)
     eye = jnp.eye(4, dtype=p.dtype)

@@ -39,10 +39,13 @@ COEFFICIENT_MODELS = ("low-velocity", "velocity-dependent")
 #: measured in tests/test_sidebands.py.
 DEFAULT_SIDEBANDS = 24
 #: Wavenumber nodes of the velocity-dependent coefficients here.  Near f_pp on a rail with little
-#: loss the moving-load integrand (T12) has sharp wave peaks: against a time-domain wheel on a
-#: rough rail (tests/test_timedomain_roughness.py; Table 1, mass sleepers, 500 MN/m pads, lossless
-#: rail, 220 km/h, 940 Hz) 512 nodes are 9 % off, 2048 nodes 0.6 %.
-DEFAULT_SIDEBAND_KAPPA_NODES = 2048
+#: loss the moving-load integrand (T12) has sharp wave peaks, which the pole-aware rule of
+#: railvib_jax._velocity resolves: against the converged time-domain wheel on a rough rail
+#: (tests/timedomain_roughness.py at its defaults; Table 1, mass sleepers, viscous pads, lossless
+#: rail, 220 km/h, 940 Hz, n_max = 8) 1024 nodes are 0.44 % off (500 MN/m pads) and 0.27 % (60 MN/m),
+#: and 512 or 2048 nodes change neither by 0.01 %.  (The former tan-mapped rule: 500 MN/m 9 % at 512
+#: nodes, 0.6 % at 2048; 60 MN/m 49 % at 1024, 25 % at 2048.)
+DEFAULT_SIDEBAND_KAPPA_NODES = 1024
 
 
 class SidebandForce(NamedTuple):
@@ -134,12 +137,11 @@ def sideband_contact_force(track, vehicle, omega0, speed, amplitude=1.0, *, n_ma
 
     At speed near f_pp the rail's waves are Doppler-shifted by a good fraction of f_s (v / c_B
     is 0.05 at 220 km/h), and only ``coefficients="velocity-dependent"`` agrees with a
-    time-domain wheel rolling over a rough rail (0.6 % of the largest sideband at 220 km/h and
-    940 Hz, stiff pads; the low-velocity coupled model is off by tens of per cent there, the
-    frozen one by more).  ``"low-velocity"`` is the fast choice at low speed or away from f_pp.
-    Limitation: where the excitation lies in a pass band of a rail with little loss (60 MN/m
-    pads at 940 Hz, lossless rail) the moving-load integrand has poles next to the real
-    wavenumber axis and 2048 nodes are not enough (25 % off the time-domain wheel there).
+    time-domain wheel rolling over a rough rail (0.4 % of the largest sideband at 220 km/h and
+    940 Hz with 500 MN/m pads, 0.3 % with 60 MN/m pads on a lossless rail, where the moving-load
+    integrand has poles 0.007 1/m from the real wavenumber axis; the low-velocity coupled model is
+    off by tens of per cent there, the frozen one by more).  ``"low-velocity"`` is the fast
+    choice at low speed or away from f_pp.
 
     Args:
         track, vehicle: the track and the vehicle.

@@ -17,10 +17,15 @@ The moving-point coefficients at finite speed (seed eqs. 4, 6):
     g_n(w, kappa) = (1/l) int_0^l exp(-i (kappa - k_n) xi) G^_w(-kappa; xi) dxi,        (T12)
 
 which tend to the low-velocity ``a_n(w0)`` as ``v -> 0`` (Fourier inversion at zero offset).
-The kappa-integral is evaluated with Gauss-Legendre nodes in ``theta``, ``kappa = c tan theta``,
-over ``|kappa| <= K``, ``K = min(1000/m, 0.9 (w_max - |w0|) / v)`` so that every frequency
-``w0 + v kappa`` stays in the validated range; the integrand decays like ``1/(EI kappa^4)``, so
-the omitted tail is below ``2 / (3 EI K^3)`` (1e-15 m/N for Table 1 at 500 km/h).
+The kappa-integral is evaluated with composite Gauss-Legendre panels in ``theta``, ``kappa = c tan
+theta``, over ``|kappa| <= K``, ``K = min(1000/m, 0.9 (w_max - |w0|) / v)`` so that every frequency
+``w0 + v kappa`` stays in the validated range; the Euler integrand decays like ``1/(EI kappa^4)``,
+so the omitted tail is below ``2 / (3 EI K^3)`` (1e-15 m/N for Table 1 at 500 km/h).  The
+integrand has poles a distance ``~ beta`` (the wave's decay, Np/m) from the real line wherever a
+free wave at ``w0 + v kappa`` has the wavenumber ``kappa`` (modulo ``2 pi / l``): 0.007 1/m for
+soft pads on a lossless rail, narrower than any fixed rule's spacing.  They are found as the
+zeros of the dispersion polynomial (:func:`integrand_poles`) and the rule splits at each one and
+clusters its nodes there with a ``sinh`` map of the pole's width (docs/theory.md section 13).
 """
 
 from __future__ import annotations
@@ -35,6 +40,8 @@ from . import _checks, _green, _rail
 from ._quadrature import gauss_legendre
 
 __all__ = [
+    "integrand_poles",
+    "rule_panels",
     "transform_scalar",
     "moving_coefficients_scalar",
     "default_kappa_nodes",
@@ -48,9 +55,12 @@ _FALLBACK_NODES = 16
 
 
 def default_kappa_nodes() -> int:
-    """Wavenumber nodes of the kappa-integral (T12); converged to about 1e-6 (relative) for the parametric
-    problem on Table 1 at speeds up to 500 km/h (tests/test_velocity.py)."""
-    return 512
+    """Wavenumber nodes of the kappa-integral (T12), about (:func:`rule_panels`).  Measured at
+    220 km/h, |n| <= 3, against 4096 nodes and a dense trapezoid (0.5 mm^-1 steps on +-150 1/m):
+    Table 1 at 940 Hz 9e-7 of max |a_n| (the former single tan-mapped rule: 1.3e-3 at 512),
+    60 MN/m pads 2e-6 (hysteretic) and 3e-6 (viscous, lossless rail; former rule 0.35-0.44),
+    60E1 Timoshenko at 1200 Hz 1.5e-4 (its ``kappa^-2`` tail holds poles beyond the scan)."""
+    return 1024
 
 
 _gl = gauss_legendre
@@ -106,19 +116,122 @@ def transform_any_scalar(track, kappa, x0, omega):
     return jnp.exp(-1j * kappa * n0 * track.sleeper_spacing) * transform_scalar(track, ops, kappa, y)
 
 
+#: Poles of the (T12) integrand are looked for on ``|kappa| <= POLE_SCAN_KAPPA`` [1/m] (space
+#: harmonics up to about 12 on a 0.6 m bay; beyond, their residues are below 1e-5 of the total).
+POLE_SCAN_KAPPA = 120.0
+#: Spacing [1/m] of the scan's starting points: poles closer than this are found as one.
+POLE_SCAN_STEP = 0.04
+#: Newton steps from each starting point of the scan.
+POLE_NEWTON_STEPS = 4
+#: Gauss-Legendre nodes on each half panel of the (T12) rule.
+HALF_PANEL_NODES = 8
+
+
+def _newton_step(track, omega, speed, kappa):
+    """One Newton step on ``D(kappa) = 0`` (:func:`railvib_jax._green.dispersion_polynomial` at
+    the moving frequency ``omega + v kappa``) from a real ``kappa`` [1/m]: the complex root
+    estimate ``kappa - D / D'`` (``D`` is analytic, so its derivative along the real line is
+    the complex one)."""
+    f = lambda k: _green.dispersion_polynomial(track, omega + speed * k, k)  # noqa: E731
+    d, dd = jax.jvp(f, (kappa,), (jnp.ones_like(kappa),))
+    return kappa - d / dd
+
+
+def integrand_poles(track, omega, speed, n_poles: int):
+    """The poles of the (T12) integrand nearest ``kappa = 0``: ``(centre [1/m], half-width [1/m],
+    found)``, each of shape ``(n_poles,)``.
+
+    The integrand ``g_n(w0 + v kappa, kappa)`` has a pole wherever a free Floquet wave at the
+    moving frequency ``w0 + v kappa`` has the wavenumber ``kappa`` modulo ``2 pi / l``: the
+    zeros of ``D(kappa) = (cos kappa l - c_1)(cos kappa l - c_2)`` (T7), complex, a distance
+    ``~ beta / |1 - v / c_g|`` from the real line (``beta`` the wave's decay [Np/m], ``c_g``
+    its group velocity).  In a pass band with light damping (soft pads, a lossless rail) that
+    is 0.01 1/m or less.  Newton's method on ``D`` from a grid of real starting points (steps
+    ``POLE_SCAN_STEP`` on ``|kappa| <= POLE_SCAN_KAPPA``), real part kept after each step;
+    a root counts once, for the starting point whose cell holds its real part.
+    """
+    k_top = _kappa_top(track, omega, speed)
+    k_scan = jnp.minimum(POLE_SCAN_KAPPA, k_top)
+    n_scan = int(round(2.0 * POLE_SCAN_KAPPA / POLE_SCAN_STEP))
+    start = k_scan * (-1.0 + (2.0 * np.arange(n_scan) + 1.0) / n_scan)  # cell centres
+    step = jax.vmap(lambda k: _newton_step(track, omega, speed, k))
+    kappa = start
+    for _ in range(POLE_NEWTON_STEPS):
+        z = step(kappa)
+        kappa = jnp.clip(jnp.where(jnp.isfinite(z.real), z.real, kappa), -k_scan, k_scan)
+    found = (jnp.abs(z.real - start) <= k_scan / n_scan) & jnp.isfinite(z.real) & jnp.isfinite(z.imag)
+    order = jnp.argsort(jnp.where(found, jnp.abs(z.real), jnp.inf))[:n_poles]
+    return z.real[order], jnp.abs(z.imag[order]), found[order]
+
+
+def _kappa_top(track, omega, speed):
+    """The rule's reach ``K = min(1000, 0.9 (w_max - |w0|) / v)`` [1/m]: every frequency
+    ``w0 + v kappa`` stays in the validated range."""
+    return jnp.minimum(1000.0, 0.9 * (_checks.max_omega(track) - jnp.abs(omega)) / speed)
+
+
+def rule_panels(n_kappa: int) -> tuple[int, int]:
+    """``(uniform panels, pole slots)`` of the (T12) rule for a budget of ``n_kappa`` nodes:
+    ``n_kappa // (2 HALF_PANEL_NODES)`` panels (at least 3), a third of the breakpoints given to
+    poles; the rule has ``2 HALF_PANEL_NODES`` nodes per panel."""
+    panels = max(3, n_kappa // (2 * HALF_PANEL_NODES))
+    n_poles = (panels - 1) // 3
+    return panels - 1 - n_poles, n_poles
+
+
+def _half_panels(edge, length, width, is_pole):
+    """Nodes and weights on ``[edge, edge + length]`` (``length`` signed; arrays of panels):
+    Gauss-Legendre, clustered at ``edge`` by ``x = edge + width sinh(u)`` where a pole sits there,
+    which makes a Lorentzian of half-width ``width`` smooth in ``u``."""
+    t, w = gauss_legendre(HALF_PANEL_NODES)
+    t, w = t[None, :], w[None, :]
+    safe = jnp.where(is_pole, jnp.maximum(width, 1e-9 * jnp.abs(length) + 1e-300), 1.0)[:, None]
+    u_top = jnp.arcsinh(jnp.abs(length)[:, None] / safe)
+    u = u_top * t
+    x_pole = edge[:, None] + jnp.sign(length)[:, None] * safe * jnp.sinh(u)
+    w_pole = safe * jnp.cosh(u) * u_top * w
+    x_flat = edge[:, None] + length[:, None] * t
+    w_flat = jnp.abs(length)[:, None] * w
+    return jnp.where(is_pole[:, None], x_pole, x_flat), jnp.where(is_pole[:, None], w_pole, w_flat)
+
+
 def _kappa_rule(track, omega, speed, n_kappa: int):
-    """Nodes ``kappa`` [1/m] and weights (the ``dkappa / 2 pi`` included) of the (T12) integral."""
+    """Nodes ``kappa`` [1/m] and weights (the ``dkappa / 2 pi`` included) of the (T12) integral.
+
+    Composite Gauss-Legendre in ``theta``, ``kappa = c tan theta`` (``c = 2 pi / l``; the
+    integrand decays like ``kappa^-4``, Timoshenko ``kappa^-2``), on ``|kappa| <= K``
+    (:func:`_kappa_top`).  Breakpoints: a uniform grid in ``theta``, the point where ``w0 + v
+    kappa = 0`` (hysteretic losses jump there), and the poles of :func:`integrand_poles`, at
+    which the nodes cluster with the pole's half-width.  The poles only place nodes, so they are
+    found from the primal values (no derivative flows through the search).
+    """
     l = track.sleeper_spacing
-    u_t, w_t = gauss_legendre(n_kappa)
-    # On [-1, 1], made exactly symmetric: a_m(-w0) = conj(a_-m(w0)) then holds to rounding.
-    u_t, w_t = (u_t - u_t[::-1]), (w_t + w_t[::-1])
     c = 2.0 * np.pi / l  # mapping scale [1/m]: the first bay harmonic
-    omega_max = _checks.max_omega(track)
-    k_top = jnp.minimum(1000.0, 0.9 * (omega_max - jnp.abs(omega)) / speed)
+    n_base, n_poles = rule_panels(n_kappa)
+    k_top = _kappa_top(track, omega, speed)
     theta_top = jnp.arctan(k_top / c)
-    theta = theta_top * u_t
-    kappa = c * jnp.tan(theta)
-    return kappa, theta_top * w_t * (c / jnp.cos(theta) ** 2) / (2.0 * np.pi)
+    fixed = [theta_top * np.linspace(-1.0, 1.0, n_base + 1),
+             jnp.clip(jnp.arctan(-omega / (speed * c)), -theta_top, theta_top)[None]]
+    poles = [jnp.zeros(0)] * 2 + [jnp.zeros(0, dtype=bool)]
+    if n_poles:
+        # Searched at |w0| and mirrored (the integrand at -w0 is the conjugate mirror image of that
+        # at w0), so the rule for -w0 is exactly the mirror image: a_m(-w0) = conj(a_-m(w0)).
+        flip = jnp.where(omega < 0, -1.0, 1.0)
+        centre, width, found = integrand_poles(*jax.lax.stop_gradient((track, flip * omega, speed)), n_poles)
+        centre = flip * centre
+        theta_p = jnp.where(found, jnp.arctan(centre / c), theta_top)
+        poles = [theta_p, width / (c * (1.0 + (centre / c) ** 2)), found]  # half-width in theta
+    theta = jnp.concatenate(fixed + poles[:1])
+    width = jnp.concatenate([jnp.ones(n_base + 2), poles[1]])
+    is_pole = jnp.concatenate([jnp.zeros(n_base + 2, dtype=bool), poles[2]])
+    order = jnp.argsort(theta)
+    theta, width, is_pole = theta[order], width[order], is_pole[order]
+    half = 0.5 * (theta[1:] - theta[:-1])
+    x_left, w_left = _half_panels(theta[:-1], half, width[:-1], is_pole[:-1])
+    x_right, w_right = _half_panels(theta[1:], -half, width[1:], is_pole[1:])
+    th = jnp.concatenate([x_left.ravel(), x_right.ravel()])
+    w_th = jnp.concatenate([w_left.ravel(), w_right.ravel()])
+    return c * jnp.tan(th), w_th * (c / jnp.cos(th) ** 2) / (2.0 * np.pi)
 
 
 #: The velocity correction of the transfer coefficients is integrated over ``|kappa| <= K_c``

@@ -38,8 +38,8 @@ def test_moving_coefficients_low_velocity_limit(table1):
     static solution with complex stiffnesses).  Quadrature error: the change n_kappa -> 2 n_kappa."""
     omega = 2 * np.pi * 300.0
     low = np.asarray(rv.receptance_coefficients(table1, omega, 2))
-    a = np.asarray(rv.moving_receptance_coefficients(table1, omega, 1e-3, 2))
-    b = np.asarray(rv.moving_receptance_coefficients(table1, omega, 1e-3, 2, n_kappa=1024))
+    a = np.asarray(rv.moving_receptance_coefficients(table1, omega, 1e-3, 2, n_kappa=512))
+    b = np.asarray(rv.moving_receptance_coefficients(table1, omega, 1e-3, 2))
     quad = np.max(np.abs(a - b))
     assert quad < 1e-6 * abs(low[2])
     assert np.max(np.abs(b - low)) < 2 * quad + 1e-6 * abs(low[2])
@@ -108,7 +108,63 @@ def test_moving_coefficients_under_jit_and_vmap(table1):
     speeds = np.array([10.0, 40.0])
     eager = np.stack([np.asarray(rv.moving_receptance_coefficients(table1, 300.0, v, 1, n_kappa=128)) for v in speeds])
     batched = jax.jit(jax.vmap(lambda v: rv.moving_receptance_coefficients(table1, 300.0, v, 1, n_kappa=128)))(speeds)
-    # jit folds the constants differently: agreement to the quadrature's rounding, not bitwise.
-    assert_close(batched, eager, rtol=1e-9)
+    # jit folds the constants differently, and the rule's pole search places its nodes from those
+    # rounded values: agreement to the rounding times the rule's sensitivity to its nodes
+    # (measured 3e-11 of max |a_n| at this small n_kappa), not bitwise.
+    assert_close(batched, eager, rtol=0, atol=1e-9 * np.max(np.abs(eager)))
     with pytest.raises(Exception, match="speed must be finite and > 0"):
         jax.block_until_ready(jax.jit(lambda v: rv.moving_receptance_coefficients(table1, 300.0, v, 1, n_kappa=128))(-1.0))
+
+
+def _soft_lossless():
+    """60 MN/m viscous pads (c_p w0 = 0.15 K_p at 940 Hz) on a lossless rail, mass sleepers: the
+    pass band at 940 Hz, where the least-decaying wave decays 0.0067 Np/m."""
+    w0 = 2 * np.pi * 940.0
+    return rv.tracks.table1(sleeper_model="mass", pad_stiffness=60e6, pad_loss_factor=0.0, pad_damping=0.15 * 60e6 / w0, rail_loss_factor=0.0)
+
+
+def test_integrand_poles_are_where_the_integrand_peaks():
+    """The poles the (T12) rule clusters its nodes at, against the integrand itself on a dense
+    uniform grid (steps of a tenth of the pole's half-width): with soft pads on a lossless rail at
+    940 Hz and 220 km/h the two sharpest peaks of |g_0| lie at found poles, to half their
+    half-width (the smooth background and the neighbouring peaks shift a maximum; measured 0.3), and their half-widths at half maximum are sqrt(3) times the poles' to 20 % (|g_0|
+    near a pole is |R / (kappa - c - i delta)| over a smooth background)."""
+    from railvib_jax import _velocity
+
+    track, omega, v = _soft_lossless(), 2 * np.pi * 940.0, 220 / 3.6
+    centre, width, found = (np.asarray(a) for a in jax.jit(_velocity.integrand_poles, static_argnums=3)(track, omega, v, 8))
+    centre, width = centre[found], width[found]
+    sharp = np.argsort(width)[:2]
+    assert np.all(width[sharp] < 0.02)  # narrower than a fixed rule's spacing
+    for i, (c, d) in enumerate(zip(centre[sharp], width[sharp])):
+        h = d / 10
+        kappa = c + h * np.arange(-200, 201)
+        g = np.abs(np.asarray(jax.jit(_velocity._bay_transforms, static_argnums=4)(track, omega, v, kappa, 0))[:, 0])
+        peak = np.argmax(g)
+        assert abs(kappa[peak] - c) <= 0.5 * d
+        if i:  # the second sits on the shoulder of a broad peak: no clean half maximum
+            continue
+        low = g < 0.5 * g[peak]  # the half-maximum crossings next to the peak
+        left, right = peak - np.argmax(low[peak::-1]), peak + np.argmax(low[peak:])
+        assert abs(0.5 * (kappa[right] - kappa[left]) / (np.sqrt(3) * d) - 1) < 0.2  # |1/(k - c - i d)|: sqrt(3) d
+
+
+@pytest.mark.slow
+def test_soft_pads_converge_against_a_dense_trapezoid():
+    """a_n(w0; v) with soft pads on a lossless rail (940 Hz, 220 km/h, poles 0.007 1/m wide)
+    against the trapezoidal rule on a uniform grid of 2 mm^-1 steps over |kappa| <= 40/m plus the
+    library's rule beyond (the trapezoid on the analytic integrand errs by exp(-2 pi delta / h),
+    below 1e-8 here; the part beyond 40/m is a few 1e-4 of the total and its rule error a
+    small part of that).  Stated tolerance 1e-5 of max |a_n|; measured 3e-6."""
+    from railvib_jax import _velocity
+
+    track, omega, v = _soft_lossless(), 2 * np.pi * 940.0, 220 / 3.6
+    ours = np.asarray(rv.moving_receptance_coefficients(track, omega, v, 2))
+    h = 0.002
+    kappa = np.arange(-40.0, 40.0, h) + h / 2
+    inner = np.asarray(jax.jit(lambda k: jax.lax.map(lambda kk: _velocity._bay_transforms(track, omega, v, kk, 2), k.reshape(-1, 2000)))(kappa)).reshape(-1, 5).sum(0) * h / (2 * np.pi)
+    nodes, weights = (np.asarray(a) for a in _velocity._kappa_rule(track, omega, v, 4096))
+    outer = np.abs(nodes) > 40.0
+    tail = weights[outer] @ np.asarray(_velocity._bay_transforms(track, omega, v, nodes[outer], 2))
+    ref = inner + tail
+    assert np.max(np.abs(ours - ref)) < 1e-5 * np.max(np.abs(ref))
