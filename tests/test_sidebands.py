@@ -114,3 +114,32 @@ def test_against_a_time_domain_wheel_on_a_rough_rail():
            (("velocity-dependent", moving.force), ("low-velocity", fast.force), ("frozen", fast.frozen_force))}
     assert err["velocity-dependent"] < 0.03, err
     assert err["low-velocity"] > 0.2 and err["frozen"] > 0.2, err
+
+
+#: Converged time-domain b_n [N], n = -3..3, of tests/timedomain_roughness.rolling_over_roughness at
+#: its defaults (16 elements per bay, Newmark 80 + 160 steps per period with Richardson, 300-bay
+#: absorbers; about 3 minutes each on one core; converged to 3e-4 of |b_0|) for the track of the
+#: test below: ``rolling_over_roughness(track, 600.0, 100e3, 1.4e9, 220 / 3.6, 1e-6, 0.065,
+#: n_harmonics=3)``.  Stored because a converged run takes minutes; no library result enters them.
+TIME_DOMAIN_B = {
+    60e6: [-0.655 - 0.358j, -11.944 - 12.736j, -84.266 - 253.030j, -45.598 - 1435.383j, 147.962 + 562.874j, -8.408 - 58.064j, -0.379 + 3.453j],
+    500e6: [-4.616 - 1.100j, -47.974 - 16.173j, -214.370 - 224.984j, -292.313 - 784.568j, 344.558 - 597.926j, 789.738 + 257.944j, -554.518 + 208.273j],
+}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("pad", [60e6, 500e6], ids=["60MN/m", "500MN/m"])
+def test_against_the_converged_time_domain_wheel(pad):
+    """The coupled model with velocity-dependent coefficients against the converged time-domain
+    wheel (TIME_DOMAIN_B) at 220 km/h, 940 Hz, viscous pads, lossless rail.  With 60 MN/m pads
+    940 Hz lies in a pass band and the (T12) integrand has poles 0.007 1/m from the real axis
+    (the former fixed wavenumber rule was 49 % off here at 1024 nodes).  Measured 0.27 % (60 MN/m)
+    and 0.44 % (500 MN/m) of the largest sideband, the same at 512 and 2048 nodes; the time-domain
+    reference is converged to 0.03 %, and the rest is not attributed: tolerance 1 %."""
+    v, l = 220 / 3.6, 0.65
+    w0 = 2 * np.pi * v / (l / 10)
+    track = rv.tracks.table1(sleeper_model="mass", pad_stiffness=pad, pad_loss_factor=0.0, pad_damping=0.15 * pad / w0, rail_loss_factor=0.0)
+    wheel = rv.vehicles.rigid_wheel(600.0, 100e3, 1.4e9)
+    force = np.asarray(rv.sideband_contact_force(track, wheel, w0, v, 1e-6, n_max=8, coefficients="velocity-dependent").force)[5:12]
+    td = np.asarray(TIME_DOMAIN_B[pad])
+    assert np.max(np.abs(force - td)) < 0.01 * np.max(np.abs(td))
