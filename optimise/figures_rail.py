@@ -145,11 +145,8 @@ def _fig15_exact(out, plt, wheel, v) -> dict:
     fs = v / l
 
     def esd(track, vehicle=wheel, doppler=True):  # per Hz [m^2 s/Hz]
-        # Nodes per panel of the Doppler rule: 64 are within 0.005 dB for these stiff pads; the
-        # soft pads' pass band (waves decaying 0.013 Np/m) needs 256 (0.03 dB; _spectra).
-        nodes = (256 if float(track.pad_stiffness) < 100e6 else 64) if doppler else None
-        return 2 * np.pi * np.asarray(rv.rail_esd(track, vehicle, law, x0, w0, v, n_max=FIG15_HARMONICS, doppler=doppler,
-                                                  n_nodes=nodes))
+        # The Doppler rule's default nodes: within 1e-5 dB for soft and stiff pads (_spectra).
+        return 2 * np.pi * np.asarray(rv.rail_esd(track, vehicle, law, x0, w0, v, n_max=FIG15_HARMONICS, doppler=doppler))
 
     k_h = float(wheel.contact_stiffness)
     cases = {

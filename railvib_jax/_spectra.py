@@ -23,7 +23,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from . import _checks, _green
+from . import _checks, _green, _velocity
 from ._batching import batched
 from ._contact import MAX_HARMONICS, check_contact_inputs, contact_scalar, contact_values
 from ._energy import DEFAULT_ENERGY_NODES, energy_on_rule, green_energy_scalar
@@ -94,34 +94,52 @@ def cross_energy_scalar(track, vehicle, x0, omega0, speed, n_panels, n_nodes):
     return energy_on_rule(track, ops, x0r, weight, u, w) / speed
 
 
-#: Gauss-Legendre nodes per panel of the Doppler energy rule (docs/theory.md T25): one panel
-#: per bay harmonic of wavenumber ``2 pi / l`` of the output frequency's Doppler shift.  The
-#: peaks are as narrow as the free waves' decay (Np/m): measured at 220 km/h near f_pp against
-#: 1024 nodes, 500 MN/m pads: 64 nodes within 0.005 dB, 128 within 1e-4 dB; 60 MN/m pads (a
-#: pass band, 0.013 Np/m): 64 nodes 2 dB off, 128: 0.15 dB, 256: 0.03 dB, 512: 4e-4 dB.
-DEFAULT_DOPPLER_NODES = 128
+#: Gauss-Legendre nodes per panel of the Doppler energy rule (docs/theory.md T25): panels per bay
+#: harmonic of wavenumber ``2 pi / l`` of the output frequency's Doppler shift, split at the
+#: integrand's poles (the free waves, as narrow as their decay in Np/m) with the nodes clustered
+#: there.  Measured at 220 km/h, 900 and 940 Hz, n_max = 8, mid-span, against 256 nodes: 16 nodes
+#: within 0.002 dB, 32 within 1e-5 dB, for 60 MN/m pads (a pass band, 0.013 Np/m) and 500 MN/m
+#: alike; and against the former unsplit rule at 1024 nodes within 2e-5 dB (that rule needed 256
+#: nodes per panel for 0.03 dB with the soft pads).
+DEFAULT_DOPPLER_NODES = 32
 #: Bay harmonics of wavenumber kept beyond the last force harmonic ``n_max`` in the Doppler
 #: energy: the output frequencies span ``omega0 +- v 2 pi (n_max + DOPPLER_TAIL + 1/2) / l``.
 #: Beyond, ``|G^_w(kappa)|^2`` falls like ``kappa^-8``.
 DOPPLER_TAIL = 4
+#: Poles of the (T25) integrand given their own breakpoint, per bay harmonic (each harmonic holds
+#: two waves, +-k, of the least-decaying type; the sharp peaks are theirs).
+DOPPLER_POLES = 2
+#: Newton starting points per bay harmonic in the (T25) pole search (0.04 1/m apart on a 0.65 m bay).
+DOPPLER_SCAN = 250
 
 
 def doppler_rule(track, omega0, speed, n_max: int, n_nodes: int):
     """Nodes ``s`` [1/m] and weights, shape ``(panels, n_nodes)``, of the (T25) integral over
-    ``s = (omega0 - w)/v``: one Gauss-Legendre panel of ``n_nodes`` per bay harmonic
-    ``|s - k_p| <= pi/l``, ``|p| <= n_max + DOPPLER_TAIL``, clipped to the track's validated
-    frequency range, and the panel holding ``w = 0`` (where the hysteretic loss jumps) split
-    there."""
+    ``s = (omega0 - w)/v``: the bay harmonics ``|s - k_p| <= pi/l``, ``|p| <= n_max +
+    DOPPLER_TAIL``, clipped to the track's validated frequency range, split where ``w = 0``
+    (the hysteretic loss jumps there) and at the poles of ``G^_{w0 - v s}(s - k_n)``, the zeros
+    of the dispersion polynomial at ``w0 - v s`` (:func:`railvib_jax._velocity.dispersion_zeros`,
+    ``DOPPLER_POLES`` per bay harmonic, nearest ``s = 0`` first); each panel has two halves of
+    ``n_nodes / 2`` Gauss-Legendre nodes, clustered at a pole by a ``sinh`` map of its width."""
     l = track.sleeper_spacing
     c = 2.0 * np.pi / l
     p = n_max + DOPPLER_TAIL
     w_top = _checks.max_omega(track)
     s_lo, s_hi = (omega0 - w_top) / speed, (omega0 + w_top) / speed
     edges = jnp.clip(jnp.asarray(c * (np.arange(-p, p + 2) - 0.5)), s_lo, s_hi)
-    edges = jnp.sort(jnp.concatenate([edges, jnp.clip(omega0 / speed, edges[0], edges[-1])[None]]))
-    u, w = gauss_legendre(n_nodes)
-    width = jnp.diff(edges)
-    return edges[:-1, None] + width[:, None] * u[None, :], width[:, None] * w[None, :]
+    jump = jnp.clip(omega0 / speed, edges[0], edges[-1])[None]
+    n_poles = DOPPLER_POLES * (2 * p + 1)
+    centre, width, found = _velocity.dispersion_zeros(
+        *jax.lax.stop_gradient((track, omega0, -speed, edges[0], edges[-1])), DOPPLER_SCAN * (2 * p + 1), n_poles)
+    points = jnp.concatenate([edges, jump, jnp.where(found, centre, edges[-1])])
+    widths = jnp.concatenate([jnp.ones(edges.shape[0] + 1), width])
+    is_pole = jnp.concatenate([jnp.zeros(edges.shape[0] + 1, dtype=bool), found])
+    order = jnp.argsort(points)
+    points, widths, is_pole = points[order], widths[order], is_pole[order]
+    half = 0.5 * (points[1:] - points[:-1])
+    x_left, w_left = _velocity.half_panels(points[:-1], half, widths[:-1], is_pole[:-1], n_nodes // 2)
+    x_right, w_right = _velocity.half_panels(points[1:], -half, widths[1:], is_pole[1:], n_nodes - n_nodes // 2)
+    return jnp.concatenate([x_left, x_right], axis=1), jnp.concatenate([w_left, w_right], axis=1)
 
 
 def doppler_energy_scalar(track, b, omega0, speed, x0, n_nodes: int):

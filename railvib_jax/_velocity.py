@@ -40,6 +40,8 @@ from . import _checks, _green, _rail
 from ._quadrature import gauss_legendre
 
 __all__ = [
+    "dispersion_zeros",
+    "half_panels",
     "integrand_poles",
     "rule_panels",
     "transform_scalar",
@@ -137,6 +139,26 @@ def _newton_step(track, omega, speed, kappa):
     return kappa - d / dd
 
 
+def dispersion_zeros(track, omega, rate, low, high, n_scan: int, n_zeros: int):
+    """Zeros of ``D(kappa) = (cos kappa l - c_1)(cos kappa l - c_2)`` at the frequency ``omega +
+    rate kappa`` (T7) with real part in ``[low, high]`` [1/m], nearest ``kappa = 0`` first:
+    ``(real part [1/m], |imaginary part| [1/m], found)``, each of shape ``(n_zeros,)``.
+
+    Newton's method from ``n_scan`` real starting points (cell centres on ``[low, high]``),
+    ``POLE_NEWTON_STEPS`` steps, the real part kept after each; a zero counts once, for the
+    starting point whose cell holds its real part.
+    """
+    start = low + (high - low) * (np.arange(n_scan) + 0.5) / n_scan
+    step = jax.vmap(lambda k: _newton_step(track, omega, rate, k))
+    kappa = start
+    for _ in range(POLE_NEWTON_STEPS):
+        z = step(kappa)
+        kappa = jnp.clip(jnp.where(jnp.isfinite(z.real), z.real, kappa), low, high)
+    found = (jnp.abs(z.real - start) <= 0.5 * (high - low) / n_scan) & jnp.isfinite(z.real) & jnp.isfinite(z.imag)
+    order = jnp.argsort(jnp.where(found, jnp.abs(z.real), jnp.inf))[:n_zeros]
+    return z.real[order], jnp.abs(z.imag[order]), found[order]
+
+
 def integrand_poles(track, omega, speed, n_poles: int):
     """The poles of the (T12) integrand nearest ``kappa = 0``: ``(centre [1/m], half-width [1/m],
     found)``, each of shape ``(n_poles,)``.
@@ -146,22 +168,12 @@ def integrand_poles(track, omega, speed, n_poles: int):
     zeros of ``D(kappa) = (cos kappa l - c_1)(cos kappa l - c_2)`` (T7), complex, a distance
     ``~ beta / |1 - v / c_g|`` from the real line (``beta`` the wave's decay [Np/m], ``c_g``
     its group velocity).  In a pass band with light damping (soft pads, a lossless rail) that
-    is 0.01 1/m or less.  Newton's method on ``D`` from a grid of real starting points (steps
-    ``POLE_SCAN_STEP`` on ``|kappa| <= POLE_SCAN_KAPPA``), real part kept after each step;
-    a root counts once, for the starting point whose cell holds its real part.
+    is 0.01 1/m or less.  Found by :func:`dispersion_zeros` from starting points
+    ``POLE_SCAN_STEP`` apart on ``|kappa| <= POLE_SCAN_KAPPA``.
     """
-    k_top = _kappa_top(track, omega, speed)
-    k_scan = jnp.minimum(POLE_SCAN_KAPPA, k_top)
+    k_scan = jnp.minimum(POLE_SCAN_KAPPA, _kappa_top(track, omega, speed))
     n_scan = int(round(2.0 * POLE_SCAN_KAPPA / POLE_SCAN_STEP))
-    start = k_scan * (-1.0 + (2.0 * np.arange(n_scan) + 1.0) / n_scan)  # cell centres
-    step = jax.vmap(lambda k: _newton_step(track, omega, speed, k))
-    kappa = start
-    for _ in range(POLE_NEWTON_STEPS):
-        z = step(kappa)
-        kappa = jnp.clip(jnp.where(jnp.isfinite(z.real), z.real, kappa), -k_scan, k_scan)
-    found = (jnp.abs(z.real - start) <= k_scan / n_scan) & jnp.isfinite(z.real) & jnp.isfinite(z.imag)
-    order = jnp.argsort(jnp.where(found, jnp.abs(z.real), jnp.inf))[:n_poles]
-    return z.real[order], jnp.abs(z.imag[order]), found[order]
+    return dispersion_zeros(track, omega, speed, -k_scan, k_scan, n_scan, n_poles)
 
 
 def _kappa_top(track, omega, speed):
@@ -179,11 +191,12 @@ def rule_panels(n_kappa: int) -> tuple[int, int]:
     return panels - 1 - n_poles, n_poles
 
 
-def _half_panels(edge, length, width, is_pole):
-    """Nodes and weights on ``[edge, edge + length]`` (``length`` signed; arrays of panels):
-    Gauss-Legendre, clustered at ``edge`` by ``x = edge + width sinh(u)`` where a pole sits there,
-    which makes a Lorentzian of half-width ``width`` smooth in ``u``."""
-    t, w = gauss_legendre(HALF_PANEL_NODES)
+def half_panels(edge, length, width, is_pole, n_nodes: int = HALF_PANEL_NODES):
+    """Nodes and weights, shape ``(panels, n_nodes)``, on ``[edge, edge + length]`` (``length``
+    signed; arrays of panels): Gauss-Legendre, clustered at ``edge`` by ``x = edge + width
+    sinh(u)`` where a pole sits there, which makes a Lorentzian of half-width ``width`` smooth in
+    ``u``."""
+    t, w = gauss_legendre(n_nodes)
     t, w = t[None, :], w[None, :]
     safe = jnp.where(is_pole, jnp.maximum(width, 1e-9 * jnp.abs(length) + 1e-300), 1.0)[:, None]
     u_top = jnp.arcsinh(jnp.abs(length)[:, None] / safe)
@@ -227,8 +240,8 @@ def _kappa_rule(track, omega, speed, n_kappa: int):
     order = jnp.argsort(theta)
     theta, width, is_pole = theta[order], width[order], is_pole[order]
     half = 0.5 * (theta[1:] - theta[:-1])
-    x_left, w_left = _half_panels(theta[:-1], half, width[:-1], is_pole[:-1])
-    x_right, w_right = _half_panels(theta[1:], -half, width[1:], is_pole[1:])
+    x_left, w_left = half_panels(theta[:-1], half, width[:-1], is_pole[:-1])
+    x_right, w_right = half_panels(theta[1:], -half, width[1:], is_pole[1:])
     th = jnp.concatenate([x_left.ravel(), x_right.ravel()])
     w_th = jnp.concatenate([w_left.ravel(), w_right.ravel()])
     return c * jnp.tan(th), w_th * (c / jnp.cos(th) ** 2) / (2.0 * np.pi)
