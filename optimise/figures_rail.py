@@ -145,7 +145,7 @@ def _fig15_exact(out, plt, wheel, v) -> dict:
     fs = v / l
 
     def esd(track, vehicle=wheel, doppler=True):  # per Hz [m^2 s/Hz]
-        # The Doppler rule's default nodes: within 1e-5 dB for soft and stiff pads (_spectra).
+        # The Doppler rule's default nodes: within 5e-4 dB for soft and stiff pads (_spectra).
         return 2 * np.pi * np.asarray(rv.rail_esd(track, vehicle, law, x0, w0, v, n_max=FIG15_HARMONICS, doppler=doppler))
 
     k_h = float(wheel.contact_stiffness)
