@@ -25,7 +25,7 @@ integrand has poles a distance ``~ beta`` (the wave's decay, Np/m) from the real
 free wave at ``w0 + v kappa`` has the wavenumber ``kappa`` (modulo ``2 pi / l``): 0.007 1/m for
 soft pads on a lossless rail, narrower than any fixed rule's spacing.  They are found as the
 zeros of the dispersion polynomial (:func:`integrand_poles`) and the rule splits at each one and
-clusters its nodes there with a ``sinh`` map of the pole's width (docs/theory.md section 13).
+clusters its nodes there with a ``sinh`` map of the pole's width (docs/theory.md section 4).
 """
 
 from __future__ import annotations
