@@ -34,7 +34,7 @@ from ._checks import (
     traced_roughness_range,
     traced_speed,
 )
-from ._quadrature import MAX_NODES, composite_rule, gauss_legendre
+from ._quadrature import MAX_NODES, composite_rule
 from ._velocity import transform_scalar
 
 __all__ = [
@@ -135,12 +135,7 @@ def doppler_rule(track, omega0, speed, n_max: int, n_nodes: int):
     points = jnp.concatenate([edges, jump, jnp.where(found, centre, edges[-1])])
     widths = jnp.concatenate([jnp.ones(edges.shape[0] + 1), width])
     is_pole = jnp.concatenate([jnp.zeros(edges.shape[0] + 1, dtype=bool), found])
-    order = jnp.argsort(points)
-    points, widths, is_pole = points[order], widths[order], is_pole[order]
-    half = 0.5 * (points[1:] - points[:-1])
-    x_left, w_left = _velocity.half_panels(points[:-1], half, widths[:-1], is_pole[:-1], n_nodes // 2)
-    x_right, w_right = _velocity.half_panels(points[1:], -half, widths[1:], is_pole[1:], n_nodes - n_nodes // 2)
-    return jnp.concatenate([x_left, x_right], axis=1), jnp.concatenate([w_left, w_right], axis=1)
+    return _velocity.split_rule(points, widths, is_pole, n_nodes)
 
 
 def doppler_energy_scalar(track, b, omega0, speed, x0, n_nodes: int):

@@ -42,6 +42,7 @@ from ._quadrature import gauss_legendre
 __all__ = [
     "dispersion_zeros",
     "half_panels",
+    "split_rule",
     "integrand_poles",
     "rule_panels",
     "transform_scalar",
@@ -208,6 +209,19 @@ def half_panels(edge, length, width, is_pole, n_nodes: int = HALF_PANEL_NODES):
     return jnp.where(is_pole[:, None], x_pole, x_flat), jnp.where(is_pole[:, None], w_pole, w_flat)
 
 
+def split_rule(points, widths, is_pole, n_nodes: int):
+    """Composite Gauss-Legendre rule on the breakpoints ``points`` (any order): nodes and weights
+    of shape ``(panels, n_nodes)``.  Each panel between neighbouring breakpoints is halved, each
+    half clustered at its breakpoint where that is a pole of half-width ``widths``
+    (:func:`half_panels`)."""
+    order = jnp.argsort(points)
+    points, widths, is_pole = points[order], widths[order], is_pole[order]
+    half = 0.5 * (points[1:] - points[:-1])
+    x_left, w_left = half_panels(points[:-1], half, widths[:-1], is_pole[:-1], n_nodes // 2)
+    x_right, w_right = half_panels(points[1:], -half, widths[1:], is_pole[1:], n_nodes - n_nodes // 2)
+    return jnp.concatenate([x_left, x_right], axis=1), jnp.concatenate([w_left, w_right], axis=1)
+
+
 def _kappa_rule(track, omega, speed, n_kappa: int):
     """Nodes ``kappa`` [1/m] and weights (the ``dkappa / 2 pi`` included) of the (T12) integral.
 
@@ -237,13 +251,7 @@ def _kappa_rule(track, omega, speed, n_kappa: int):
     theta = jnp.concatenate(fixed + poles[:1])
     width = jnp.concatenate([jnp.ones(n_base + 2), poles[1]])
     is_pole = jnp.concatenate([jnp.zeros(n_base + 2, dtype=bool), poles[2]])
-    order = jnp.argsort(theta)
-    theta, width, is_pole = theta[order], width[order], is_pole[order]
-    half = 0.5 * (theta[1:] - theta[:-1])
-    x_left, w_left = half_panels(theta[:-1], half, width[:-1], is_pole[:-1])
-    x_right, w_right = half_panels(theta[1:], -half, width[1:], is_pole[1:])
-    th = jnp.concatenate([x_left.ravel(), x_right.ravel()])
-    w_th = jnp.concatenate([w_left.ravel(), w_right.ravel()])
+    th, w_th = (a.ravel() for a in split_rule(theta, width, is_pole, 2 * HALF_PANEL_NODES))
     return c * jnp.tan(th), w_th * (c / jnp.cos(th) ** 2) / (2.0 * np.pi)
 
 
