@@ -103,11 +103,14 @@ def main():
     runs = {}
     for mode, run in (("construction", construction_run), ("field", cli_run)):
         with tempfile.TemporaryDirectory() as tmp:
+            # The output folder and the cache side by side: an output folder is replaced as a
+            # whole by each run (optimise.outputs), so a cache inside it would not survive.
+            out = os.path.join(tmp, "out")
             env = {k: v for k, v in os.environ.items() if k not in ("RAILVIB_NO_CACHE", "XLA_FLAGS")}
-            runs[f"{mode}_no_cache"] = run(tmp, "--no-cache", env=env)
+            runs[f"{mode}_no_cache"] = run(out, "--no-cache", env=env)
             env["XDG_CACHE_HOME"] = os.path.join(tmp, "cache")  # an empty cache, then the one it filled
-            runs[f"{mode}_first_with_empty_cache"] = run(tmp, env=env)
-            runs[f"{mode}_second_with_filled_cache"] = run(tmp, env=env)
+            runs[f"{mode}_first_with_empty_cache"] = run(out, env=env)
+            runs[f"{mode}_second_with_filled_cache"] = run(out, env=env)
     result_json = {
         "jax_version": jax.__version__,
         "two_variable_check": {

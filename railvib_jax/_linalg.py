@@ -15,6 +15,7 @@ throughout, no 2x2 real blocks to index.
 
 from __future__ import annotations
 
+import jax
 import jax.numpy as jnp
 
 __all__ = ["solve_conjugate_linear", "solve_pivoted"]
@@ -36,25 +37,32 @@ def _apply(f, z):
     return a * z + b * jnp.conj(z)
 
 
-def solve_conjugate_linear(direct, mirrored, rhs):
-    """Solve ``x_m - sum_n (A_mn x_n + B_mn conj(x_n)) = b_m`` for complex ``x`` (N,).
-
-    ``direct = A`` and ``mirrored = B`` are (N, N) complex, ``rhs = b`` (N,) complex.  Gaussian
-    elimination without pivoting on the conjugate-linear entries ``(delta - A, -B)``, each pivot
-    inverted exactly.  Valid for diagonally dominant systems, where partial pivoting would swap
-    nothing and the growth factor is at most 2 (docs/theory.md section 6).
-    """
-    n = rhs.shape[-1]
+def _eliminate(direct, mirrored):
+    """The factors of ``z -> z - A z - B conj(z)`` (N, N): Gaussian elimination without
+    pivoting on the conjugate-linear entries ``(delta - A, -B)``.  Returns ``(alpha, beta)``
+    holding ``U`` on and above the diagonal and the multipliers of the unit lower ``L`` below
+    it (``M = L U``, each entry a map ``z -> alpha z + beta conj(z)``)."""
+    n = direct.shape[-1]
     alpha, beta = jnp.eye(n, dtype=direct.dtype) - direct, -mirrored
-    r = rhs
     for p in range(n - 1):
         pivot = _inverse((alpha[p, p], beta[p, p]))
         f = _compose((alpha[p + 1 :, p], beta[p + 1 :, p]), pivot)  # (n - p - 1,) multipliers
         row = (alpha[p, p + 1 :][None, :], beta[p, p + 1 :][None, :])
         da, db = _compose((f[0][:, None], f[1][:, None]), row)
-        alpha = alpha.at[p + 1 :, p + 1 :].add(-da)
-        beta = beta.at[p + 1 :, p + 1 :].add(-db)
-        r = r.at[p + 1 :].add(-_apply(f, r[p]))
+        alpha = alpha.at[p + 1 :, p + 1 :].add(-da).at[p + 1 :, p].set(f[0])
+        beta = beta.at[p + 1 :, p + 1 :].add(-db).at[p + 1 :, p].set(f[1])
+    return alpha, beta
+
+
+def _substitute(factors, rhs):
+    """``M^-1 rhs`` from the factors of :func:`_eliminate`: ``L`` forwards, then ``U`` backwards.
+    Linear in ``rhs`` (real-linear: it is conjugated on the way), so JAX transposes it."""
+    alpha, beta = factors
+    n = rhs.shape[-1]
+    r = [rhs[i] for i in range(n)]
+    for p in range(n - 1):
+        for i in range(p + 1, n):
+            r[i] = r[i] - _apply((alpha[i, p], beta[i, p]), r[p])
     x = [None] * n
     for i in range(n - 1, -1, -1):
         acc = r[i]
@@ -62,6 +70,34 @@ def solve_conjugate_linear(direct, mirrored, rhs):
             acc = acc - _apply((alpha[i, j], beta[i, j]), x[j])
         x[i] = _apply(_inverse((alpha[i, i], beta[i, i])), acc)
     return jnp.stack(x)
+
+
+@jax.custom_jvp
+def solve_conjugate_linear(direct, mirrored, rhs):
+    """Solve ``x_m - sum_n (A_mn x_n + B_mn conj(x_n)) = b_m`` for complex ``x`` (N,).
+
+    ``direct = A`` and ``mirrored = B`` are (N, N) complex, ``rhs = b`` (N,) complex.  Gaussian
+    elimination without pivoting on the conjugate-linear entries ``(delta - A, -B)``, each pivot
+    inverted exactly.  Valid for diagonally dominant systems, where partial pivoting would swap
+    nothing and the growth factor is at most 2 (docs/theory.md section 6).
+
+    Differentiated implicitly: with ``M x = b``, ``M = I - A - B conj``, the tangent is
+    ``dx = M^-1 (db + dA x + dB conj(x))``, one more substitution with the same factors (and
+    its transpose in reverse mode), not the derivative of the elimination itself: the same
+    derivative to rounding, and a much smaller program to compile (measured in
+    benchmarks/parametric.py).
+    """
+    return _substitute(_eliminate(direct, mirrored), rhs)
+
+
+@solve_conjugate_linear.defjvp
+def _solve_conjugate_linear_jvp(primals, tangents):
+    direct, mirrored, rhs = primals
+    d_direct, d_mirrored, d_rhs = tangents
+    factors = _eliminate(direct, mirrored)
+    x = _substitute(factors, rhs)
+    forcing = d_rhs + jnp.sum(d_direct * x[None, :], axis=-1) + jnp.sum(d_mirrored * jnp.conj(x)[None, :], axis=-1)
+    return x, _substitute(factors, forcing)
 
 
 def solve_pivoted(matrix, rhs):
@@ -75,8 +111,6 @@ def solve_pivoted(matrix, rhs):
     train's coupled system (T17), whose wheel-to-wheel blocks rule out the unpivoted
     elimination above.
     """
-    import jax
-
     n = rhs.shape[-1]
     rows = jnp.arange(n)
 

@@ -100,6 +100,26 @@ def theta_quadrature_green(track, alpha, omega, x, x0, n_theta=20000):
     return free_beam_green(track, omega, x - x0) - integral
 
 
+def theta_quadrature_green_pairs(track, alpha, omega, pairs, n_theta):
+    """:func:`theta_quadrature_green` for several ``(x, x0)`` pairs at one frequency, with its
+    own error estimate: ``(fine, coarse)``, the rule on ``n_theta`` nodes and on every other one
+    of them (itself a periodic trapezoidal rule on ``n_theta / 2`` nodes, shifted; its error is
+    that of the unshifted rule, and ``|fine - coarse|`` bounds the fine rule's error, which is
+    exponentially smaller).  The support's lattice sum is computed once for all pairs."""
+    l = track.sleeper_spacing
+    theta = -np.pi + 2 * np.pi * (np.arange(n_theta) + 0.5) / n_theta
+    s = _lattice_sum(track, omega, 0.0, theta)
+    fine, coarse = [], []
+    for x, x0 in pairs:
+        p = np.floor(x / l)
+        y = x - p * l
+        integrand = _lattice_sum(track, omega, x0, theta) * _lattice_sum(track, omega, y, -theta) * np.exp(1j * p * theta) / (alpha + s)
+        free = free_beam_green(track, omega, x - x0)
+        fine.append(free - np.mean(integrand))
+        coarse.append(free - np.mean(integrand[1::2]))
+    return np.array(fine), np.array(coarse)
+
+
 def fe_sleeper_receptance(track, omega, n_elements=200):
     """Rail-seat receptance of a free-free Hermite-cubic FE beam on a Winkler bed [m/N]."""
     length = track.sleeper_length

@@ -204,7 +204,13 @@ def _run_in_process(cases, roots, limit_s) -> list:
                                                       stdout=subprocess.PIPE, stderr=subprocess.PIPE)))
     out = [None] * len(cases)
     for share, results, proc in procs:
-        _, err = proc.communicate(timeout=60 + limit_s * len(share))
+        try:
+            _, err = proc.communicate(timeout=120 + limit_s * len(share))
+        except subprocess.TimeoutExpired:
+            for *_, p in procs:  # no runner outlives the test (nor its pipes: a later test's warning)
+                p.kill()
+                p.communicate()
+            raise AssertionError(f"runner of cases {share} still running after {120 + limit_s * len(share):g} s") from None
         rows = [json.loads(line) for line in results.read_text().splitlines()] if results.exists() else []
         assert proc.returncode == 0 and len(rows) == len(share), f"runner failed (exit {proc.returncode}): {_text(err)[-2000:]}"
         for i, row in zip(share, rows):
@@ -518,12 +524,16 @@ def test_bad_input_refused(table, battery, record_property):
 @pytest.mark.slow
 def test_in_process_runner_reports_what_a_process_would(tmp_path):
     """The runner is a faithful stand-in: a command that is not refused (exit 0, its help on
-    stdout) and one stopped at the limit (a figures run) are reported as such."""
-    cases = [(["targets", "--help"], {}, None), (["figures", "--out", "figs"], {}, None)]
-    ok, stopped = run_table(cases, tmp_path, in_process=True, limit_s=1.0)
+    stdout) and one stopped at the limit are reported as such.  The stopped one is ``targets``,
+    the first case of its runner process: its first call traces and compiles for seconds
+    (measured 5-6 s, cache warm or not), in pieces short enough for the alarm to land soon
+    after 0.5 s (a figures run, used before, sat in one long compilation past the runner's
+    timeout when the machine was busy)."""
+    cases = [(["targets", "--help"], {}, None), (["targets"], {}, None)]
+    ok, stopped = run_table(cases, tmp_path, in_process=True, limit_s=0.5)
     assert ok["exit_code"] == 0 and "exit code 0, not 2" in ok["problems"][0], ok
     assert any("not one 'railvib: error" in p for p in ok["problems"]), ok
-    assert stopped["exit_code"] is None and "still running after 1 s" in stopped["problems"][0], stopped
+    assert stopped["exit_code"] is None and "still running after 0.5 s" in stopped["problems"][0], stopped
 
 
 # Finite output ----------------------------------------------------------------------------

@@ -58,7 +58,7 @@ def test_theta_quadrature_all_tracks(name):
 
     The trapezoidal rule on the periodic integrand converges like exp(-n d), d the
     distance of the nearest pole from the real axis; the error at n is estimated from
-    the change n/2 -> n.
+    the change n/2 -> n (the n/2 rule: every other node of the n-node rule).
     """
     track = all_test_tracks()[name]
     l = float(track.sleeper_spacing)
@@ -68,12 +68,11 @@ def test_theta_quadrature_all_tracks(name):
         alpha = complex(rv.support_receptance(track, omega))
         ours = _ours(track, omega, pairs)
         scale = abs(ours[0])
-        for (x, x0), g in zip(pairs, ours):
-            fine = ref.theta_quadrature_green(track, alpha, omega, x, x0, 2**17)
-            coarse = ref.theta_quadrature_green(track, alpha, omega, x, x0, 2**16)
-            quad_err = abs(fine - coarse)
+        fine, coarse = ref.theta_quadrature_green_pairs(track, alpha, omega, pairs, 2**17)
+        for (x, x0), g, f, c in zip(pairs, ours, fine, coarse):
+            quad_err = abs(f - c)
             assert quad_err < 1e-7 * scale
-            assert abs(g - fine) <= quad_err + 1e-10 * scale, (name, f_hz, x, x0, g, fine)
+            assert abs(g - f) <= quad_err + 1e-10 * scale, (name, f_hz, x, x0, g, f)
 
 
 @settings(max_examples=40, deadline=None)
