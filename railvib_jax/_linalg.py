@@ -39,30 +39,32 @@ def _apply(f, z):
 
 def _eliminate(direct, mirrored):
     """The factors of ``z -> z - A z - B conj(z)`` (N, N): Gaussian elimination without
-    pivoting on the conjugate-linear entries ``(delta - A, -B)``.  Returns ``(alpha, beta)``
-    holding ``U`` on and above the diagonal and the multipliers of the unit lower ``L`` below
-    it (``M = L U``, each entry a map ``z -> alpha z + beta conj(z)``)."""
+    pivoting on the conjugate-linear entries ``(delta - A, -B)``.  Returns ``((alpha, beta),
+    multipliers)``: ``U`` on and above the diagonal of ``(alpha, beta)`` and, for each pivot
+    ``p``, the multipliers ``(f_a, f_b)`` (N - p - 1,) of column ``p`` of the unit lower ``L``
+    (``M = L U``, each entry a map ``z -> alpha z + beta conj(z)``)."""
     n = direct.shape[-1]
-    alpha, beta = jnp.eye(n, dtype=direct.dtype) - direct, -mirrored
+    alpha, beta = jnp.eye(n, dtype=direct.dtype) - direct, -jnp.asarray(mirrored)
+    multipliers = []
     for p in range(n - 1):
         pivot = _inverse((alpha[p, p], beta[p, p]))
         f = _compose((alpha[p + 1 :, p], beta[p + 1 :, p]), pivot)  # (n - p - 1,) multipliers
         row = (alpha[p, p + 1 :][None, :], beta[p, p + 1 :][None, :])
         da, db = _compose((f[0][:, None], f[1][:, None]), row)
-        alpha = alpha.at[p + 1 :, p + 1 :].add(-da).at[p + 1 :, p].set(f[0])
-        beta = beta.at[p + 1 :, p + 1 :].add(-db).at[p + 1 :, p].set(f[1])
-    return alpha, beta
+        alpha = alpha.at[p + 1 :, p + 1 :].add(-da)
+        beta = beta.at[p + 1 :, p + 1 :].add(-db)
+        multipliers.append(f)
+    return (alpha, beta), multipliers
 
 
 def _substitute(factors, rhs):
     """``M^-1 rhs`` from the factors of :func:`_eliminate`: ``L`` forwards, then ``U`` backwards.
     Linear in ``rhs`` (real-linear: it is conjugated on the way), so JAX transposes it."""
-    alpha, beta = factors
+    (alpha, beta), multipliers = factors
     n = rhs.shape[-1]
-    r = [rhs[i] for i in range(n)]
-    for p in range(n - 1):
-        for i in range(p + 1, n):
-            r[i] = r[i] - _apply((alpha[i, p], beta[i, p]), r[p])
+    r = jnp.asarray(rhs)
+    for p, f in enumerate(multipliers):
+        r = r.at[p + 1 :].add(-_apply(f, r[p]))
     x = [None] * n
     for i in range(n - 1, -1, -1):
         acc = r[i]
@@ -84,8 +86,8 @@ def solve_conjugate_linear(direct, mirrored, rhs):
     Differentiated implicitly: with ``M x = b``, ``M = I - A - B conj``, the tangent is
     ``dx = M^-1 (db + dA x + dB conj(x))``, one more substitution with the same factors (and
     its transpose in reverse mode), not the derivative of the elimination itself: the same
-    derivative to rounding, and a much smaller program to compile (measured in
-    benchmarks/parametric.py).
+    derivative to rounding, and a smaller program to compile (the optimiser's step: 15 % less
+    compile time, README "Benchmarks").
     """
     return _substitute(_eliminate(direct, mirrored), rhs)
 

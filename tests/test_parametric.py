@@ -56,6 +56,33 @@ def test_keyword_options_and_opt_in_diagnostics(table1):
     assert_close(plain.x, diag.x, rtol=1e-12)
 
 
+def test_implicit_derivative_of_the_conjugate_linear_solve():
+    """The solve's custom derivative (one more substitution, railvib_jax/_linalg.py) against
+    central finite differences of the solve itself, in forward mode (jvp) along a random
+    complex direction of (A, B, b), and in reverse mode (grad of a real objective) along the
+    same direction.  Step h = 1e-6 on O(1) data: truncation h^2 ~ 1e-12, rounding eps/h ~
+    1e-10, so agreement to 1e-8 relative is required."""
+    from railvib_jax._linalg import solve_conjugate_linear
+
+    solve = jax.jit(solve_conjugate_linear)
+    rng = np.random.default_rng(7)
+    n = 4
+    cplx = lambda *shape: rng.normal(size=shape) + 1j * rng.normal(size=shape)  # noqa: E731
+    a, b, r = 0.25 * cplx(n, n), 0.2 * cplx(n, n), cplx(n)  # diagonally dominant: |A| + |B| < 1 per row
+    da, db, dr = cplx(n, n), cplx(n, n), cplx(n)
+    h = 1e-6
+    fd = (np.asarray(solve(a + h * da, b + h * db, r + h * dr)) - np.asarray(solve(a - h * da, b - h * db, r - h * dr))) / (2 * h)
+    _, tangent = jax.jvp(solve, (a, b, r), (da, db, dr))
+    assert_close(tangent, fd, rtol=1e-8)
+    weights = cplx(n)
+    objective = lambda a, b, r: jnp.sum(jnp.abs(solve(a, b, r) * weights) ** 2)  # noqa: E731
+    ga, gb, gr = jax.jit(jax.grad(objective, argnums=(0, 1, 2)))(a, b, r)
+    # jax.grad of a real L of complex z: the change for a step z + h dz is h Re(sum(g dz)).
+    directional = sum(float(np.real(np.sum(np.asarray(g) * d))) for g, d in ((ga, da), (gb, db), (gr, dr)))
+    fd_obj = (float(objective(a + h * da, b + h * db, r + h * dr)) - float(objective(a - h * da, b - h * db, r - h * dr))) / (2 * h)
+    assert abs(directional - fd_obj) < 1e-8 * abs(fd_obj)
+
+
 @pytest.mark.slow
 def test_element_wise_solve_against_lapack():
     """The unrolled block elimination without pivoting (default) against LAPACK's pivoted LU
