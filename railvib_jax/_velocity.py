@@ -260,10 +260,13 @@ def _kappa_rule(track, omega, speed, n_kappa: int):
 #: the frequency flips (hysteretic loss), like ``eta / (EI kappa^4)``, below ``2 eta / (3 EI K_c^3)``
 #: in all.
 CORRECTION_KAPPA = 80.0
-#: Nodes of the correction rule (both half lines): converged to about 1e-8 of ``|a_0|`` for
-#: offsets up to 17.5 m on Table 1 at 60-72 m/s (measured against 2048; the truncation at
-#: ``K_c = 40`` instead of 80 changes the result by 3e-6 of ``|a_0|``).
-CORRECTION_NODES = 1024
+#: Nodes of the correction rule (:func:`_correction_rule`).  Measured at 220 km/h, n_max 3,
+#: offsets 0, 2.5 and 17.5 m, against 6144 nodes, relative to max |c_n(d = 0)|: Table 1 at 940 Hz
+#: 7e-8; 60 MN/m viscous pads on a lossless rail (poles 0.007 /m wide) at 940 Hz 1.1e-6 and at
+#: 300 Hz 9e-7.  The former rule (a fixed sinh map, 1024 nodes) was 1e-4 off for Table 1 at
+#: 17.5 m and 35 % off for the soft lossless track (it could not see the poles).  The
+#: truncation at ``K_c = 40`` instead of 80 changes the result by 3e-6 of ``|a_0|`` (Table 1).
+CORRECTION_NODES = 3072
 #: Offsets [m] up to which the velocity correction of a transfer coefficient is computed.  The
 #: rule resolves ``exp(i kappa d)`` to about 1e-6 of ``|a_0|`` at 17.5 m (Table 1, 60-72 m/s,
 #: against 2048 nodes) and not at 100 m; beyond this range the low-velocity transfer (T15) is
@@ -272,16 +275,49 @@ CORRECTION_NODES = 1024
 VELOCITY_TRANSFER_RANGE = 25.0
 
 
+#: Gauss-Legendre nodes on each panel of the correction rule (both halves together).
+CORRECTION_PANEL_NODES = 32
+#: One breakpoint in this many is a pole slot (measured: a half gives 1e-6 where a third gives
+#: 7e-6 at 3072 nodes; there are many poles, one per bay harmonic of each lightly damped wave).
+CORRECTION_POLE_SHARE = 2
+
+
 def _correction_rule(track, omega, speed, n_kappa: int):
-    """Nodes and weights (``1/2pi`` included) on ``|kappa| <= K_c``, ``kappa = K_c sinh(3 t)/sinh 3``:
-    dense enough near 0 for the wave peaks and near-uniform outside, so that ``exp(i kappa d)``
-    is resolved for wheel offsets ``d`` of a few metres."""
-    t, w = gauss_legendre(n_kappa // 2)  # on each half line: the integrand jumps at kappa = 0
-    t, w = np.concatenate([-t[::-1], t]), np.concatenate([w[::-1], w])  # (hysteretic loss)
+    """Nodes and weights (``1/2pi`` included) of the (T16) correction on ``|kappa| <= K_c``.
+
+    Composite Gauss-Legendre, ``CORRECTION_PANEL_NODES`` nodes per panel.  Breakpoints: a grid
+    ``kappa = K_c sinh(3 t) / sinh 3`` on uniform ``t`` (panels about 1 /m wide near ``kappa =
+    0``, where the correction and ``exp(i kappa d)`` must both be resolved, widening outwards
+    where the correction has decayed like ``kappa^-7``), ``kappa = 0`` and the point where ``w0 +
+    v kappa = 0`` (hysteretic losses jump there), and the poles of both terms of the bracket,
+    at which the nodes cluster with the pole's half-width (:func:`split_rule`): the zeros of
+    the dispersion polynomial at the moving frequency ``w0 + v kappa`` (the moving term, as in
+    (T12)) and at ``w0`` (the frozen term).  In a pass band with light damping these are
+    0.01 /m wide or less, far narrower than any fixed grid.  One breakpoint in
+    ``CORRECTION_POLE_SHARE`` is a pole slot, shared between the two terms, nearest ``kappa =
+    0`` first.  As in (T12) the
+    search runs at ``|w0|`` on the primal values and is mirrored, so that the rule at ``-w0``
+    is the mirror image of the rule at ``w0``.
+    """
+    panels = max(3, n_kappa // CORRECTION_PANEL_NODES)
+    n_poles = (panels - 1) // CORRECTION_POLE_SHARE
+    n_base = panels - 1 - n_poles
     k_top = jnp.minimum(CORRECTION_KAPPA, 0.9 * (_checks.max_omega(track) - jnp.abs(omega)) / speed)
-    beta = 3.0
-    kappa = k_top * np.sinh(beta * t) / np.sinh(beta)
-    return kappa, w * k_top * beta * np.cosh(beta * t) / np.sinh(beta) / (2.0 * np.pi)
+    grid = k_top * np.sinh(3.0 * np.linspace(-1.0, 1.0, n_base - 1)) / np.sinh(3.0)
+    fixed = [grid, jnp.zeros(1), jnp.clip(-omega / speed, -k_top, k_top)[None]]
+    n_fixed = grid.size + 2
+    points, widths, is_pole = fixed, [jnp.ones(n_fixed)], [jnp.zeros(n_fixed, dtype=bool)]
+    if n_poles:
+        flip = jnp.where(omega < 0, -1.0, 1.0)
+        n_scan = int(round(2.0 * CORRECTION_KAPPA / POLE_SCAN_STEP))
+        primal = jax.lax.stop_gradient((track, flip * omega, speed, k_top))
+        for rate, count in ((primal[2], n_poles - n_poles // 2), (0.0 * primal[2], n_poles // 2)):
+            centre, width, found = dispersion_zeros(primal[0], primal[1], rate, -primal[3], primal[3], n_scan, count)
+            points.append(jnp.where(found, flip * centre, k_top))
+            widths.append(width)
+            is_pole.append(found)
+    kappa, weights = split_rule(jnp.concatenate(points), jnp.concatenate(widths), jnp.concatenate(is_pole), CORRECTION_PANEL_NODES)
+    return kappa.ravel(), weights.ravel() / (2.0 * np.pi)
 
 
 def _bay_transforms(track, omega, speed, kappa, n_max: int, frozen: bool = False):

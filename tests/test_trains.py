@@ -229,6 +229,24 @@ def test_moving_transfer_coefficients_limits():
     assert np.max(np.abs(fast - low)) > 1e-3 * np.max(np.abs(low))  # the speed matters at 40 m/s
 
 
+@pytest.mark.slow
+def test_moving_transfer_resolves_the_poles_of_a_lightly_damped_track():
+    """Soft viscous pads on a lossless rail at 940 Hz, 220 km/h: the (T16) integrand has poles
+    0.007 /m from the real line (the moving and the frozen waves).  At offset 0 the transfer is
+    the moving point coefficient (T12, an independent rule: tan-mapped, no subtraction, 3e-6
+    against a dense trapezoid, tests/test_velocity.py); the (T16) rule's own error there is
+    1e-6 (against 6144 nodes): together within 1e-5 of max |a_n|.  The former fixed rule was
+    35 % off."""
+    from railvib_jax import moving_receptance_coefficients, moving_transfer_coefficients
+
+    w0 = 2 * np.pi * 940.0
+    track = tracks.table1(sleeper_model="mass", pad_stiffness=60e6, pad_loss_factor=0.0, pad_damping=0.15 * 60e6 / w0, rail_loss_factor=0.0)
+    v = 220 / 3.6
+    point = np.asarray(moving_receptance_coefficients(track, w0, v, 3))
+    c = np.asarray(moving_transfer_coefficients(track, w0, v, np.array([0.0]), 3))[0]
+    assert np.max(np.abs(c - point)) < 1e-5 * np.max(np.abs(point))
+
+
 def test_static_deflection_of_a_train_against_the_lattice_method():
     """One wheel through the Floquet Green's function at 8 positions in the bay (superposition
     path) against the exact-static-stiffness lattice sum of the one-wheel method (independent):
