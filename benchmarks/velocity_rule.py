@@ -1,0 +1,82 @@
+"""Benchmark: the wavenumber rules of the velocity-dependent coefficients, cost and accuracy.
+
+For each node budget, at 220 km/h, n_max = 3, on Table 1 at 940 Hz and on soft viscous pads
+(60 MN/m) on a lossless rail at 940 Hz (the moving-load integrand's poles 0.007 /m from the
+real line):
+
+* (T12) ``moving_receptance_coefficients``: seconds per call (compiled, best of 3) and the
+  error against the same rule at 4096 nodes, relative to max |a_n|;
+* (T16) the velocity correction of the transfer coefficients (trains at speed) at offsets 0,
+  2.5 and 17.5 m: seconds per call and the error against 6144 nodes, relative to max |c_n(0)|;
+  and at offset 0 against (T12) at 4096 nodes (an independent rule: tan-mapped, no
+  subtraction).
+
+The trapezoid checks of the rules against independent dense grids are in the tests
+(tests/test_velocity.py, tests/test_trains.py); this script records what each budget costs.
+
+    python benchmarks/velocity_rule.py     # writes benchmarks/results/velocity_rule.json
+"""
+
+from __future__ import annotations
+
+import pathlib
+import sys
+
+import jax
+
+jax.config.update("jax_enable_x64", True)
+
+import jax.numpy as jnp  # noqa: E402
+import numpy as np  # noqa: E402
+
+import railvib_jax as rv  # noqa: E402
+from railvib_jax import _transfer, _velocity  # noqa: E402
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+from _common import best_of, write_result  # noqa: E402
+
+SPEED = 220 / 3.6  # [m/s]
+OMEGA = 2 * np.pi * 940.0  # [rad/s]
+N_MAX = 3
+OFFSETS = jnp.array([0.0, 2.5, 17.5])  # [m]
+
+
+def cases():
+    soft = rv.tracks.table1(sleeper_model="mass", pad_stiffness=60e6, pad_loss_factor=0.0, pad_damping=0.15 * 60e6 / OMEGA, rail_loss_factor=0.0)
+    return {"table1_940hz": rv.tracks.table1(), "soft_lossless_940hz": soft}
+
+
+def point_rule(n_kappa):
+    return jax.jit(lambda t: _velocity.moving_coefficients_scalar(t, OMEGA, SPEED, N_MAX, n_kappa))
+
+
+def transfer_rule(n_kappa):
+    nodes = _transfer.default_transfer_nodes(N_MAX)
+    return jax.jit(lambda t: _velocity.moving_offset_coefficients_scalar(t, OMEGA, SPEED, OFFSETS, N_MAX, n_kappa, nodes))
+
+
+def main():
+    out = {"jax_version": jax.__version__, "speed_m_per_s": SPEED, "frequency_hz": 940.0, "n_max": N_MAX,
+           "defaults": {"t12_n_kappa": _velocity.default_kappa_nodes(), "t16_nodes": _velocity.CORRECTION_NODES}}
+    for name, track in cases().items():
+        ref_point = np.asarray(point_rule(4096)(track))
+        ref_transfer = np.asarray(transfer_rule(6144)(track))
+        scale_a, scale_c = np.max(np.abs(ref_point)), np.max(np.abs(ref_transfer[0]))
+        t12, t16 = {}, {}
+        for n in (512, 1024, 2048):
+            f = point_rule(n)
+            got = np.asarray(f(track))
+            t12[n] = {"s_per_call": best_of(lambda: f(track).block_until_ready(), 3),
+                      "error_vs_4096": float(np.max(np.abs(got - ref_point)) / scale_a)}
+        for n in (1024, 2048, 3072):
+            f = transfer_rule(n)
+            got = np.asarray(f(track))
+            t16[n] = {"s_per_call": best_of(lambda: f(track).block_until_ready(), 3),
+                      "error_vs_6144_by_offset": [float(np.max(np.abs(got[i] - ref_transfer[i])) / scale_c) for i in range(OFFSETS.size)],
+                      "offset_0_vs_t12_4096": float(np.max(np.abs(got[0] - ref_point)) / scale_a)}
+        out[name] = {"t12": t12, "t16": t16}
+    write_result("velocity_rule", out)
+
+
+if __name__ == "__main__":
+    main()
