@@ -268,10 +268,9 @@ CORRECTION_KAPPA = 80.0
 #: truncation at ``K_c = 40`` instead of 80 changes the result by 3e-6 of ``|a_0|`` (Table 1).
 CORRECTION_NODES = 3072
 #: Offsets [m] up to which the velocity correction of a transfer coefficient is computed.  The
-#: rule resolves ``exp(i kappa d)`` to about 1e-6 of ``|a_0|`` at 17.5 m (Table 1, 60-72 m/s,
-#: against 2048 nodes) and not at 100 m; beyond this range the low-velocity transfer (T15) is
-#: used: the coupling there is the far tail of the deflection bowl and its velocity correction
-#: is a fraction ``v / c`` (wave speed) of that.
+#: rule resolves ``exp(i kappa d)`` at 17.5 m (the errors above) and not at 100 m; beyond this
+#: range the low-velocity transfer (T15) is used: the coupling there is the far tail of the
+#: deflection bowl and its velocity correction is a fraction ``v / c`` (wave speed) of that.
 VELOCITY_TRANSFER_RANGE = 25.0
 
 
@@ -295,9 +294,8 @@ def _correction_rule(track, omega, speed, n_kappa: int):
     (T12)) and at ``w0`` (the frozen term).  In a pass band with light damping these are
     0.01 /m wide or less, far narrower than any fixed grid.  One breakpoint in
     ``CORRECTION_POLE_SHARE`` is a pole slot, shared between the two terms, nearest ``kappa =
-    0`` first.  As in (T12) the
-    search runs at ``|w0|`` on the primal values and is mirrored, so that the rule at ``-w0``
-    is the mirror image of the rule at ``w0``.
+    0`` first.  As in (T12) the search runs at ``|w0|`` on the primal values and is mirrored, so
+    that the rule at ``-w0`` is the mirror image of the rule at ``w0``.
     """
     panels = max(3, n_kappa // CORRECTION_PANEL_NODES)
     n_poles = (panels - 1) // CORRECTION_POLE_SHARE
