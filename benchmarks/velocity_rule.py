@@ -30,7 +30,6 @@ import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
 import railvib_jax as rv  # noqa: E402
-from railvib_jax import _transfer, _velocity  # noqa: E402
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 from _common import best_of, write_result  # noqa: E402
@@ -47,17 +46,15 @@ def cases():
 
 
 def point_rule(n_kappa):
-    return jax.jit(lambda t: _velocity.moving_coefficients_scalar(t, OMEGA, SPEED, N_MAX, n_kappa))
+    return jax.jit(lambda t: rv.moving_receptance_coefficients(t, OMEGA, SPEED, N_MAX, n_kappa=n_kappa))
 
 
 def transfer_rule(n_kappa):
-    nodes = _transfer.default_transfer_nodes(N_MAX)
-    return jax.jit(lambda t: _velocity.moving_offset_coefficients_scalar(t, OMEGA, SPEED, OFFSETS, N_MAX, n_kappa, nodes))
+    return jax.jit(lambda t: rv.moving_transfer_coefficients(t, OMEGA, SPEED, OFFSETS, N_MAX, n_kappa=n_kappa))
 
 
 def main():
-    out = {"jax_version": jax.__version__, "speed_m_per_s": SPEED, "frequency_hz": 940.0, "n_max": N_MAX,
-           "defaults": {"t12_n_kappa": _velocity.default_kappa_nodes(), "t16_nodes": _velocity.CORRECTION_NODES}}
+    out = {"jax_version": jax.__version__, "speed_m_per_s": SPEED, "frequency_hz": 940.0, "n_max": N_MAX}
     for name, track in cases().items():
         ref_point = np.asarray(point_rule(4096)(track))
         ref_transfer = np.asarray(transfer_rule(6144)(track))

@@ -421,14 +421,14 @@ def moving_receptance_coefficients(track, omega, speed, n_max: int, *, n_kappa: 
     return _moving(track, omega, speed, n_max, n_kappa)
 
 
-@functools.partial(jax.jit, static_argnames=("n_max", "n_nodes"))
-def _moving_transfer(track, omega, speed, offsets, n_max, n_nodes):
+@functools.partial(jax.jit, static_argnames=("n_max", "n_kappa", "n_nodes"))
+def _moving_transfer(track, omega, speed, offsets, n_max, n_kappa, n_nodes):
     ok = (jnp.abs(omega) <= _checks.max_omega(track)) & jnp.isfinite(speed) & (speed > 0) & jnp.all(jnp.isfinite(offsets))
     speed = _checks.traced(jnp.asarray(speed), ok, "moving_transfer_coefficients: speed must be finite and > 0 m/s, omega within the validated range of the track and every offset finite")
-    return moving_offset_coefficients_scalar(track, omega, speed, offsets, n_max, CORRECTION_NODES, n_nodes)
+    return moving_offset_coefficients_scalar(track, omega, speed, offsets, n_max, n_kappa, n_nodes)
 
 
-def moving_transfer_coefficients(track, omega, speed, offsets, n_max: int):
+def moving_transfer_coefficients(track, omega, speed, offsets, n_max: int, *, n_kappa: int | None = None):
     """Velocity-dependent transfer coefficients ``c_{-n_max..n_max}(omega; v; d)`` [m/N] (T16).
 
     Valid range: ``speed`` [m/s] finite and > 0; ``omega`` [rad/s] real, finite, ``|omega| <= 2
@@ -448,6 +448,8 @@ def moving_transfer_coefficients(track, omega, speed, offsets, n_max: int):
         speed: v [m/s], a scalar > 0.
         offsets: 1-d array of offsets ``d`` [m].
         n_max: highest harmonic (static int >= 0).
+        n_kappa: nodes of the wavenumber rule of the velocity correction (keyword, static,
+            32-65536; default ``CORRECTION_NODES`` = 3072, accuracy in docs/theory.md section 10).
 
     Returns:
         complex128 array (len(offsets), 2 n_max + 1) [m/N].
@@ -456,6 +458,7 @@ def moving_transfer_coefficients(track, omega, speed, offsets, n_max: int):
 
     name = "moving_transfer_coefficients"
     n_max = _checks.integer(name, "n_max", n_max, 0, 1000)
+    n_kappa = CORRECTION_NODES if n_kappa is None else _checks.integer(name, "n_kappa", n_kappa, 32, 1 << 16)
     _checks.check_inputs(name, track, omega, speed=speed, offsets=offsets)
     track = _checks.traced_track(name, track)
     _checks.scalar(name, "omega", omega)
@@ -463,4 +466,4 @@ def moving_transfer_coefficients(track, omega, speed, offsets, n_max: int):
     _checks.positive(name, "speed", speed, "m/s")
     if np.ndim(offsets) != 1:
         raise ValueError(f"{name}: offsets must be a 1-d array of offsets [m], got shape {np.shape(offsets)}")
-    return _moving_transfer(track, omega, speed, jnp.asarray(offsets, dtype=jnp.float64), n_max, default_transfer_nodes(n_max))
+    return _moving_transfer(track, omega, speed, jnp.asarray(offsets, dtype=jnp.float64), n_max, n_kappa, default_transfer_nodes(n_max))

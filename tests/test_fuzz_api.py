@@ -409,6 +409,8 @@ EAGER_CASES = [
           {"wrong_type": NOT_AN_INT_OR_NONE, "out_of_range": int_outside(16, 1 << 16)}),
     Eager("moving_transfer_coefficients", "omega", lambda v: rv.moving_transfer_coefficients(T, v, 30.0, np.array([0.0, 2.5]), 1), OMEGA_KINDS),
     Eager("moving_transfer_coefficients", "speed", lambda v: rv.moving_transfer_coefficients(T, W0, v, np.array([0.0, 2.5]), 1), speed_kinds()),
+    Eager("moving_transfer_coefficients", "n_kappa", lambda v: rv.moving_transfer_coefficients(T, W0, 30.0, np.array([0.0, 2.5]), 1, n_kappa=v),
+          {"wrong_type": NOT_AN_INT_OR_NONE, "out_of_range": int_outside(32, 1 << 16)}),
     Eager("moving_transfer_coefficients", "offsets", lambda v: rv.moving_transfer_coefficients(T, W0, 30.0, pair(0.0, v), 1), REAL_KINDS),
     Eager("moving_force_spectrum", "omega", lambda v: rv.moving_force_spectrum(T, 0.1, v, W0, 30.0), OMEGA_KINDS),
     Eager("moving_force_spectrum", "omega0", lambda v: rv.moving_force_spectrum(T, 0.1, W0, v, 30.0), OMEGA_KINDS),
