@@ -7,7 +7,7 @@ None of these use the Krylov/Floquet construction of ``railvib_jax._green``:
   discrete supports, solved directly for the support forces.  Static case: the
   cubic static Green's function plus rigid-body terms and the two equilibrium
   conditions.
-* ``theta_quadrature_green``: the lattice (Floquet-Bloch) integral of docs/theory.md section 2
+* ``theta_quadrature_green_pairs``: the lattice (Floquet-Bloch) integral of docs/theory.md section 2
   section 2, evaluated with a dense trapezoidal rule in theta.
 * ``fe_sleeper_receptance``: a free-free Hermite-cubic finite-element beam on a
   Winkler bed (consistent mass and bed matrices).
@@ -82,27 +82,12 @@ def _lattice_sum(track, omega, x0, theta):
     return out / (4 * ei * k**3)
 
 
-def theta_quadrature_green(track, alpha, omega, x, x0, n_theta=20000):
-    """G(x|x0) = g(x-x0) - (1/2pi) int H(theta;x0) H(-theta;x) / (alpha + S(theta)) dtheta.
-
-    ``x0`` in [0, l); ``x`` anywhere (shifted into bay 0 with the phase factor
-    H(theta; y + p l) = e^{-i p theta} H(theta; y)).  Trapezoidal rule on the periodic
-    integrand (exponentially convergent for a damped track).
-    """
-    l = track.sleeper_spacing
-    theta = -np.pi + 2 * np.pi * (np.arange(n_theta) + 0.5) / n_theta
-    p = np.floor(x / l)
-    y = x - p * l
-    h0 = _lattice_sum(track, omega, x0, theta)
-    hx = _lattice_sum(track, omega, y, -theta) * np.exp(1j * p * theta)
-    s = _lattice_sum(track, omega, 0.0, theta)
-    integral = np.mean(h0 * hx / (alpha + s))
-    return free_beam_green(track, omega, x - x0) - integral
-
-
 def theta_quadrature_green_pairs(track, alpha, omega, pairs, n_theta):
-    """:func:`theta_quadrature_green` for several ``(x, x0)`` pairs at one frequency, with its
-    own error estimate: ``(fine, coarse)``, the rule on ``n_theta`` nodes and on every other one
+    """G(x|x0) = g(x-x0) - (1/2pi) int H(theta;x0) H(-theta;x) / (alpha + S(theta)) dtheta for
+    several ``(x, x0)`` pairs at one frequency (``x0`` in [0, l); ``x`` anywhere, shifted into
+    bay 0 with the phase factor H(theta; y + p l) = e^{-i p theta} H(theta; y)), by the
+    trapezoidal rule on the periodic integrand (exponentially convergent for a damped track),
+    with its own error estimate: ``(fine, coarse)``, the rule on ``n_theta`` nodes and on every other one
     of them (itself a periodic trapezoidal rule on ``n_theta / 2`` nodes, shifted; its error is
     that of the unshifted rule, and ``|fine - coarse|`` bounds the fine rule's error, which is
     exponentially smaller).  The support's lattice sum is computed once for all pairs."""
