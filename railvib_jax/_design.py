@@ -23,6 +23,7 @@ import numpy as np
 
 from . import _checks
 from ._receptance import decay_rate, support_receptance
+from ._static import lattice_matrix, shape_functions
 from .vehicles import Train
 
 __all__ = ["static_deflection", "static_response", "StaticResponse", "rolling_noise_proxy", "NOISE_BANDS_HZ"]
@@ -34,13 +35,6 @@ NOISE_BANDS_HZ = np.array([250.0, 315.0, 400.0, 500.0, 630.0, 800.0, 1000.0, 125
 assert NOISE_BANDS_HZ.dtype == np.float64 and np.all(np.diff(NOISE_BANDS_HZ) > 0)
 
 
-#: Trapezoidal nodes in the Bloch phase theta per bay of the static lattice sum: the integrand
-#: is analytic in a strip as wide as the static decay per bay (beta l, about 0.5-1 for real
-#: tracks; 0.09 would still give 1e-10), so the error falls like exp(-256 beta l).
-_THETA = 2.0 * np.pi * (np.arange(256) + 0.5) / 256 - np.pi
-_COS, _SIN, _PHASE = np.cos(_THETA), np.sin(_THETA), np.exp(1j * _THETA)
-
-
 @jax.jit
 def _static_deflection(track, load):
     l, ei = track.sleeper_spacing, track.rail_bending_stiffness
@@ -50,23 +44,13 @@ def _static_deflection(track, load):
         ops = bay_operators(track, 0.0)
         over, mid = point_receptance_scalar(ops, 0.0).real, point_receptance_scalar(ops, 0.5 * l).real
         return load * jnp.maximum(over, mid)
-    k = 1.0 / support_receptance(track, 0.0).real  # static support stiffness [N/m]
-    c = ei / l**3
-    # Bloch symbol of the rail's exact static stiffness at the supports, DOFs (w_n, theta_n):
-    # two Euler-beam elements (Hermite cubics are exact for point loads at their ends) and
-    # the support spring on w_n.
-    s_ww = c * (24.0 - 24.0 * _COS) + k
-    s_wt = 12j * c * l * _SIN
-    s_tt = c * l**2 * (8.0 + 4.0 * _COS)
-    det = s_ww * s_tt - jnp.abs(s_wt) ** 2
-    g_ww, g_wt, g_tt = s_tt / det, -s_wt / det, s_ww / det  # S^-1 (Hermitian: g_tw = conj(g_wt))
-    over_support = jnp.mean(g_ww).real  # G_0(0|0)
-    # Load at mid-span of bay 0: nodal loads a_0 = (1/2, l/8) at node 0 and a_1 = (1/2, -l/8) at
-    # node 1 (the Hermite shape functions at l/2), A(theta) = a_0 + a_1 e^{i theta}; the
-    # deflection under it is A^T u plus the clamped-clamped bay's own P l^3 / (192 EI).
-    a_w, a_t = 0.5 + 0.5 * _PHASE, l / 8.0 * (1.0 - _PHASE)
-    quad = a_w * (g_ww * jnp.conj(a_w) + g_wt * jnp.conj(a_t)) + a_t * (jnp.conj(g_wt) * jnp.conj(a_w) + g_tt * jnp.conj(a_t))
-    mid_span = jnp.mean(quad).real + l**3 / (192.0 * ei)  # G_0(l/2|l/2)
+    # The static lattice (T26): G_0(x|x) = m(xi)^T H m(xi) + xi^3 (1 - xi)^3 l^3 / (3 EI) with the
+    # Hermite shape functions m; m(0) = (1, 0, 0, 0) over a support, and l^3 / (192 EI) is the
+    # clamped-clamped bay's own deflection under a mid-span load.
+    h = lattice_matrix(track)
+    m = np.stack(shape_functions(0.5))
+    over_support = h[0, 0]  # G_0(0|0)
+    mid_span = m @ h @ m + l**3 / (192.0 * ei)  # G_0(l/2|l/2)
     return load * jnp.maximum(over_support, mid_span)
 
 
@@ -200,12 +184,13 @@ def static_deflection(track, load):
     compare with a dense scan of the bay).  Positive for a downward wheel load ``P > 0``
     (the receptance is displacement per force in the same direction).
 
-    Computed without the Floquet waves, from the rail's exact static stiffness at the supports
-    (Euler-beam elements between supports, the static support stiffness ``1/alpha_s(0)`` at
-    each; Hermite cubics are exact between point loads) and the lattice Fourier sum over the
-    supports: ``G_0 = (1/2 pi) int A(theta)^T S(theta)^-1 conj(A(theta)) dtheta`` with the
-    2x2 Bloch symbol ``S`` in (deflection, rotation), on 256 trapezoidal nodes (the integrand is
-    periodic and analytic: exponential convergence).  Agrees with
+    Computed without the Floquet waves, from the static lattice (docs/theory.md T26): the
+    rail's exact static stiffness at the supports (Euler-beam elements between supports, the
+    static support stiffness ``1/alpha_s(0)`` at each; Hermite cubics are exact between point
+    loads) and the lattice Fourier sum over the supports, ``G_0 = (1/2 pi) int A(theta)^T
+    S(theta)^-1 conj(A(theta)) dtheta`` with the 2x2 Bloch symbol ``S`` in (deflection,
+    rotation), on 256 trapezoidal nodes (the integrand is periodic and analytic: exponential
+    convergence), plus the clamped bay's own deflection.  Agrees with
     :func:`~railvib_jax.point_receptance` at ``omega = 0`` to rounding, and compiles in a
     fraction of its time under ``grad``.  For the Timoshenko rail (``rail_model="timoshenko"``)
     it is the exact Green's function at ``omega = 0`` at the support and at mid-span.

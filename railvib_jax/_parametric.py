@@ -26,6 +26,7 @@ import numpy as np
 from . import _checks
 from . import _linalg as la
 from ._coefficients import half_coefficients_scalar
+from ._static import static_half_coefficients
 from ._velocity import default_kappa_nodes, moving_coefficients_scalar
 from .vehicles import Train
 
@@ -92,16 +93,21 @@ def coefficient_table(track, speed, n_harmonics: int, low_velocity: bool = True,
     """``(a_j(0), a_j(W_n))``: the static row (2 (2N) + 1,) and the rows n = 1..N [m/N].
 
     ``j = -2N..2N``; ``a_j(W_n)`` is the low-velocity coefficient (T10) or, with
-    ``low_velocity=False``, the moving-point one at ``speed`` (T12).
+    ``low_velocity=False``, the moving-point one at ``speed`` (T12).  The low-velocity static
+    row of the Euler rail is the static lattice's (T26).
     """
     n = n_harmonics
     w1 = 2.0 * jnp.pi * speed / track.sleeper_spacing
     if low_velocity:  # a_-j = a_j: only j >= 0 is computed, then mirrored
-        # The static row is independent of the speed, so vmap over speeds hoists it: 9.3e4 against
-        # 7.4e4 evaluations/s when it is batched with the rows (measured), at the price of a
-        # second copy of the coefficient kernel to compile (7.3 s against 5.3 s).
+        # The static row is independent of the speed, so vmap over speeds hoists it (batched with
+        # the rows instead it cost 28 % of the throughput, measured).  For the Euler rail it comes
+        # from the static lattice (T26), not from a second copy of the Floquet kernel: the same
+        # row to 3e-15, and the optimiser's step compiles in a fifth less time.
         mirror = lambda h: jnp.concatenate([h[..., :0:-1], h], axis=-1)  # noqa: E731
-        static = mirror(half_coefficients_scalar(track, 0.0, 2 * n))
+        if track.rail_model == "euler":  # the static lattice (T26): the same row, a cheaper program
+            static = mirror(static_half_coefficients(track, 2 * n))
+        else:
+            static = mirror(half_coefficients_scalar(track, 0.0, 2 * n))
         rows = mirror(jax.vmap(lambda m: half_coefficients_scalar(track, m * w1, 2 * n))(jnp.arange(1.0, n + 1.0)))
     else:
         fn = lambda w: moving_coefficients_scalar(track, w, speed, 2 * n, n_kappa)  # noqa: E731
