@@ -140,24 +140,41 @@ def _newton_step(track, omega, speed, kappa):
     return kappa - d / dd
 
 
-def dispersion_zeros(track, omega, rate, low, high, n_scan: int, n_zeros: int):
+def dispersion_zeros(track, omega, rate, low, high, n_scan: int, n_zeros):
     """Zeros of ``D(kappa) = (cos kappa l - c_1)(cos kappa l - c_2)`` at the frequency ``omega +
     rate kappa`` (T7) with real part in ``[low, high]`` [1/m], nearest ``kappa = 0`` first:
     ``(real part [1/m], |imaginary part| [1/m], found)``, each of shape ``(n_zeros,)``.
 
     Newton's method from ``n_scan`` real starting points (cell centres on ``[low, high]``),
-    ``POLE_NEWTON_STEPS`` steps, the real part kept after each; a zero counts once, for the
-    starting point whose cell holds its real part.
+    ``POLE_NEWTON_STEPS`` steps (a rolled loop: one copy of the dispersion kernel to compile),
+    the real part kept after each; a zero counts once, for the starting point whose cell holds
+    its real part.
+
+    ``rate`` may also be a tuple of rates with ``n_zeros`` a tuple of counts: one search,
+    batched over the rates (one kernel copy for all), and a tuple of results.
     """
     start = low + (high - low) * (np.arange(n_scan) + 0.5) / n_scan
-    step = jax.vmap(lambda k: _newton_step(track, omega, rate, k))
-    kappa = start
-    for _ in range(POLE_NEWTON_STEPS):
-        z = step(kappa)
-        kappa = jnp.clip(jnp.where(jnp.isfinite(z.real), z.real, kappa), low, high)
-    found = (jnp.abs(z.real - start) <= 0.5 * (high - low) / n_scan) & jnp.isfinite(z.real) & jnp.isfinite(z.imag)
-    order = jnp.argsort(jnp.where(found, jnp.abs(z.real), jnp.inf))[:n_zeros]
-    return z.real[order], jnp.abs(z.imag[order]), found[order]
+
+    def newton(r):
+        step = jax.vmap(lambda k: _newton_step(track, omega, r, k))
+
+        def body(_, carry):
+            kappa, _ = carry
+            z = step(kappa)
+            return jnp.clip(jnp.where(jnp.isfinite(z.real), z.real, kappa), low, high), z
+
+        kappa0 = jnp.broadcast_to(start, jnp.shape(start)).astype(jnp.float64)
+        return jax.lax.fori_loop(0, POLE_NEWTON_STEPS, body, (kappa0, jnp.zeros(kappa0.shape, jnp.complex128)))[1]
+
+    def select(z, count):
+        found = (jnp.abs(z.real - start) <= 0.5 * (high - low) / n_scan) & jnp.isfinite(z.real) & jnp.isfinite(z.imag)
+        order = jnp.argsort(jnp.where(found, jnp.abs(z.real), jnp.inf))[:count]
+        return z.real[order], jnp.abs(z.imag[order]), found[order]
+
+    if not isinstance(rate, tuple):
+        return select(newton(rate), n_zeros)
+    zs = jax.vmap(newton)(jnp.stack([jnp.asarray(r, dtype=jnp.float64) for r in rate]))
+    return tuple(select(zs[i], count) for i, count in enumerate(n_zeros))
 
 
 def integrand_poles(track, omega, speed, n_poles: int):
@@ -309,8 +326,10 @@ def _correction_rule(track, omega, speed, n_kappa: int):
         flip = jnp.where(omega < 0, -1.0, 1.0)
         n_scan = int(round(2.0 * CORRECTION_KAPPA / POLE_SCAN_STEP))
         primal = jax.lax.stop_gradient((track, flip * omega, speed, k_top))
-        for rate, count in ((primal[2], n_poles - n_poles // 2), (0.0 * primal[2], n_poles // 2)):
-            centre, width, found = dispersion_zeros(primal[0], primal[1], rate, -primal[3], primal[3], n_scan, count)
+        # One search batched over both rates: the moving term's zeros and the frozen term's.
+        searches = dispersion_zeros(primal[0], primal[1], (primal[2], 0.0 * primal[2]), -primal[3], primal[3], n_scan,
+                                    (n_poles - n_poles // 2, n_poles // 2))
+        for centre, width, found in searches:
             points.append(jnp.where(found, flip * centre, k_top))
             widths.append(width)
             is_pole.append(found)

@@ -663,7 +663,10 @@ TRACED_CASES = [
     # rounding x conditioning: valid values drawn up to 2 kHz
     Traced("moving_receptance_coefficients", "omega", lambda w: rv.moving_receptance_coefficients(T, w, 30.0, 1, n_kappa=16), LOW_OMEGA, TRACED_OMEGA),
     Traced("moving_receptance_coefficients", "speed", lambda v: rv.moving_receptance_coefficients(T, W0, v, 1, n_kappa=16), SPEED_OK, traced_speed_kinds()),
-    Traced("moving_transfer_coefficients", "speed", lambda v: rv.moving_transfer_coefficients(T, W0, v, np.array([0.0, 2.5]), 1), SPEED_OK, traced_speed_kinds()),
+    # n_kappa=256 (a coarse correction rule, as n_kappa=16 above): the checks are the same code at
+    # any node count, and the default 3072 nodes cost 20 s of compile and 1 s per call here.
+    Traced("moving_transfer_coefficients", "speed", lambda v: rv.moving_transfer_coefficients(T, W0, v, np.array([0.0, 2.5]), 1, n_kappa=256),
+           SPEED_OK, traced_speed_kinds()),
     # the Doppler spectra: valid values near the excitation (far tails are quadrature cancellation,
     # 1e-14 of the peak, where eager and jit agree only to the peak's rounding)
     Traced("moving_force_spectrum", "omega", lambda w: rv.moving_force_spectrum(T, 0.1, w, W0, 30.0), NEAR_W0, TRACED_OMEGA),

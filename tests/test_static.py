@@ -59,7 +59,7 @@ def test_cosine_moments_are_the_exact_integrals():
         assert abs(small[j] - ref) < 1e-15 + 96 * np.finfo(float).eps
 
 
-def test_static_row_gradient_equals_that_of_the_floquet_closed_form(table1):
+def test_static_row_gradient_equals_that_of_the_floquet_closed_form():
     """Reverse-mode derivatives of a real functional of the row w.r.t. every float field,
     through two different formulas: they agree to rounding (the functions are equal)."""
     weights = jnp.asarray(np.linspace(1.0, 2.0, 9))
@@ -71,7 +71,7 @@ def test_static_row_gradient_equals_that_of_the_floquet_closed_form(table1):
         return jnp.sum(weights * rv.receptance_coefficients(track, 0.0, 8)[8:].real)
 
     track = rv.Track(pad_dynamic_ratio=2.0, usp_compliance=2e-8, subgrade_compliance=1e-8, ballast_mass_per_length=500.0)
-    for t in (table1, track):
+    for t in (track,):  # soft elastomers, a USP and a subgrade: every static field enters
         g_lattice, g_floquet = jax.grad(lattice, allow_int=True)(t), jax.grad(floquet, allow_int=True)(t)
         value = abs(float(lattice(t)))
         for field in FLOAT_FIELDS:

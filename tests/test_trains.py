@@ -223,7 +223,7 @@ def test_moving_transfer_coefficients_limits():
     point = moving_receptance_coefficients(TABLE1, omega, 40.0, 3)
     assert np.max(np.abs(c[0] - point)) < 2e-5 * a0
     low = transfer_coefficients(TABLE1, omega, 2.5, 3)
-    slow = moving_transfer_coefficients(TABLE1, omega, 0.05, np.array([2.5]), 3)[0]
+    slow = moving_transfer_coefficients(TABLE1, omega, 0.05, np.array([0.0, 2.5]), 3)[1]  # same shapes: one compile
     fast = c[1]
     assert np.max(np.abs(slow - low)) < 1e-3 * np.max(np.abs(fast - low))  # O(v): 0.05 / 40 of the effect
     assert np.max(np.abs(fast - low)) > 1e-3 * np.max(np.abs(low))  # the speed matters at 40 m/s
