@@ -110,9 +110,10 @@ def coefficient_table(track, speed, n_harmonics: int, low_velocity: bool = True,
             static = mirror(half_coefficients_scalar(track, 0.0, 2 * n))
         rows = mirror(jax.vmap(lambda m: half_coefficients_scalar(track, m * w1, 2 * n))(jnp.arange(1.0, n + 1.0)))
     else:
-        fn = lambda w: moving_coefficients_scalar(track, w, speed, 2 * n, n_kappa)  # noqa: E731
-        static = fn(0.0 * w1)
-        rows = jax.vmap(lambda m: fn(m * w1))(jnp.arange(1.0, n + 1.0))
+        # The moving static row depends on the speed too, so it is batched with the rows: one copy
+        # of the (T12) kernel to compile, the same work.
+        every = jax.vmap(lambda m: moving_coefficients_scalar(track, m * w1, speed, 2 * n, n_kappa))(jnp.arange(0.0, n + 1.0))
+        static, rows = every[0], every[1:]
     return static, rows
 
 
