@@ -189,9 +189,10 @@ def refusal_problems(argv, files, expected, root: pathlib.Path) -> dict:
 RUNNERS = 2
 
 
-def _run_in_process(cases, roots, limit_s) -> list:
+def _run_in_process(cases, roots, limit_s, cache=None) -> list:
     """(exit code, stdout, stderr, seconds) of every case, run by ``RUNNERS`` processes of
-    tests/cli_runner.py, each calling ``optimise.cli.main`` for its share of the cases in turn."""
+    tests/cli_runner.py, each calling ``optimise.cli.main`` for its share of the cases in turn
+    (``cache``: see ``_env``)."""
     work = pathlib.Path(roots[0]).parent
     shares = [list(range(k, len(cases), RUNNERS)) for k in range(RUNNERS)]
     procs = []
@@ -200,7 +201,7 @@ def _run_in_process(cases, roots, limit_s) -> list:
         spec.write_text(json.dumps([{"argv": list(cases[i][0]), "cwd": str(roots[i])} for i in share]))
         results = work / f"runner{k}.jsonl"
         cmd = [sys.executable, str(REPO / "tests" / "cli_runner.py"), str(spec), str(results), str(limit_s)]
-        procs.append((share, results, subprocess.Popen(cmd, cwd=work, env=_env(), stdin=subprocess.DEVNULL,
+        procs.append((share, results, subprocess.Popen(cmd, cwd=work, env=_env(cache), stdin=subprocess.DEVNULL,
                                                       stdout=subprocess.PIPE, stderr=subprocess.PIPE)))
     out = [None] * len(cases)
     for share, results, proc in procs:
@@ -593,11 +594,18 @@ def warm_cache(cli_env):
 
 @pytest.mark.slow
 def test_valid_edge_inputs_succeed_with_finite_numbers(tmp_path, warm_cache):
+    """Through the in-process runner (tests/cli_runner.py, checked against processes by
+    test_in_process_runner_reports_what_a_process_would): two processes for the six runs, which
+    share their compiled programs, instead of six interpreters importing JAX."""
+    roots = [tmp_path / f"edge{i}" for i in range(len(EDGE_CASES))]
+    for root in roots:
+        root.mkdir()
+    runs = _run_in_process([(argv,) for argv, _ in EDGE_CASES], roots, 300, cache=warm_cache)
+
     def one(i, case):
         argv, kind = case
-        root = tmp_path / f"edge{i}"
-        root.mkdir()
-        rc, out, err, seconds = railvib(argv, root, timeout=300, cache=warm_cache)
+        root = roots[i]
+        rc, out, err, seconds = runs[i]
         problems = []
         if rc != 0:
             problems.append(f"exit code {rc}: {_brief(err[-400:], 400)}")
@@ -620,8 +628,7 @@ def test_valid_edge_inputs_succeed_with_finite_numbers(tmp_path, warm_cache):
                     problems.append(f"{o}: non-finite level_db")
         return argv, problems
 
-    with concurrent.futures.ThreadPoolExecutor(WORKERS) as pool:
-        results = list(pool.map(lambda ic: one(*ic), enumerate(EDGE_CASES)))
+    results = [one(i, case) for i, case in enumerate(EDGE_CASES)]
     failed = [f"railvib {' '.join(argv)}: {'; '.join(p)}" for argv, p in results if p]
     assert not failed, "\n".join(failed)
 
