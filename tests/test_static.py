@@ -72,7 +72,7 @@ def test_static_row_gradient_equals_that_of_the_floquet_closed_form():
 
     track = rv.Track(pad_dynamic_ratio=2.0, usp_compliance=2e-8, subgrade_compliance=1e-8, ballast_mass_per_length=500.0)
     for t in (track,):  # soft elastomers, a USP and a subgrade: every static field enters
-        g_lattice, g_floquet = jax.grad(lattice, allow_int=True)(t), jax.grad(floquet, allow_int=True)(t)
+        g_lattice, g_floquet = jax.jit(jax.grad(lattice, allow_int=True))(t), jax.jit(jax.grad(floquet, allow_int=True))(t)
         value = abs(float(lattice(t)))
         for field in FLOAT_FIELDS:
             a, b = float(getattr(g_lattice, field)), float(getattr(g_floquet, field))

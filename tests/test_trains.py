@@ -28,13 +28,18 @@ WHEEL = vehicles.seed_wheel()
 L = float(TABLE1.sleeper_spacing)
 
 
+@jax.jit
+def _dense_green(track, u, offset, omega):
+    return jax.vmap(lambda x: _green.green_scalar(track, x + offset, x, omega))(u)
+
+
 def _dense_offset_coefficients(track, omega, offset, n_max, points=4000):
     """Midpoint rule of (T15) on ``points`` nodes.  ``G(u + d | u)`` is periodic in u and C^2
     with jumps of the third derivative where either point crosses a support, so the rule's error
     is O(points^-4) of the jump terms: below 1e-13 of |c_0(0)| at 4000 points."""
     l = float(track.sleeper_spacing)
     u = (np.arange(points) + 0.5) / points * l
-    g = np.asarray(jax.vmap(lambda x: _green.green_scalar(track, x + offset, x, omega))(u))
+    g = np.asarray(_dense_green(track, u, offset, omega))
     n = np.arange(-n_max, n_max + 1)
     return (np.exp(2j * np.pi / l * n[:, None] * u[None]) * g[None]).mean(axis=1)
 
@@ -79,7 +84,7 @@ def test_mirror_symmetry_of_the_train_coefficients():
     from railvib_jax._train import coefficient_tensor
 
     train = vehicles.Train((WHEEL,) * 3, np.array([0.0, 2.5, 7.1]))
-    t = np.asarray(coefficient_tensor(TABLE1, train, 40.0, 3))  # (W, W, 2N+1, 4N+1)
+    t = np.asarray(jax.jit(coefficient_tensor, static_argnums=3)(TABLE1, train, 40.0, 3))  # (W, W, 2N+1, 4N+1)
     k = 2 * np.pi * np.arange(-6, 7) / L
     p = train.positions
     for i in range(3):
@@ -144,7 +149,7 @@ def test_static_ballast_force_of_a_train_is_its_weight():
     from railvib_jax._ballast import ballast_force_harmonics
 
     train = vehicles.Train((WHEEL, vehicles.light_traffic_wheel(), WHEEL), np.array([0.0, 2.5, 5.3]))
-    b = ballast_force_harmonics(TABLE1, train, 35.0)
+    b = jax.jit(ballast_force_harmonics)(TABLE1, train, 35.0)  # one program, not op by op
     assert abs(b[0] + float(train.total_static_load)) < 1e-9 * float(train.total_static_load)
 
 

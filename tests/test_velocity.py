@@ -163,8 +163,8 @@ def test_soft_pads_converge_against_a_dense_trapezoid():
     h = 0.002
     kappa = np.arange(-40.0, 40.0, h) + h / 2
     inner = np.asarray(jax.jit(lambda k: jax.lax.map(lambda kk: _velocity._bay_transforms(track, omega, v, kk, 2), k.reshape(-1, 2000)))(kappa)).reshape(-1, 5).sum(0) * h / (2 * np.pi)
-    nodes, weights = (np.asarray(a) for a in _velocity._kappa_rule(track, omega, v, 4096))
+    nodes, weights = (np.asarray(a) for a in jax.jit(_velocity._kappa_rule, static_argnums=3)(track, omega, v, 4096))
     outer = np.abs(nodes) > 40.0
-    tail = weights[outer] @ np.asarray(_velocity._bay_transforms(track, omega, v, nodes[outer], 2))
+    tail = weights[outer] @ np.asarray(jax.jit(_velocity._bay_transforms, static_argnums=4)(track, omega, v, nodes[outer], 2))
     ref = inner + tail
     assert np.max(np.abs(ours - ref)) < 1e-5 * np.max(np.abs(ref))
