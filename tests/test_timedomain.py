@@ -1,5 +1,6 @@
 """The parametric solver against an independent time-domain simulation (tests/timedomain.py)."""
 
+import jax
 import numpy as np
 import pytest
 
@@ -47,7 +48,7 @@ def test_ballast_force_time_domain(speed):
 
     veh = rv.vehicles.rigid_wheel(600.0, 100e3, contact_stiffness=K_H)
     _, _, b_td = td.moving_wheel_harmonic(TRACK, 600.0, 100e3, K_H, speed, return_ballast=True)
-    b = np.asarray(ballast_force_harmonics(TRACK, veh, speed, rv.DEFAULT_HARMONICS, 1))
+    b = np.asarray(jax.jit(ballast_force_harmonics, static_argnums=(3, 4))(TRACK, veh, speed, rv.DEFAULT_HARMONICS, 1))  # one program
     assert abs(abs(b[1]) / abs(b_td) - 1) < 2e-3
     assert abs(np.angle(b[1] / b_td)) < 0.1  # same phase but for the low-velocity lag
     assert abs(b[0] + 100e3) < 1e-6 * 100e3  # B_0 = -P: static equilibrium of the support reactions
