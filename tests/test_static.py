@@ -22,7 +22,11 @@ EULER_TRACKS = {k: t for k, t in all_test_tracks().items() if t.rail_model == "e
 RTOL_ROUNDING = 1e-12
 
 
-@pytest.mark.parametrize("name", sorted(EULER_TRACKS))
+#: In the inner loop (-m "not slow"): Table 1 and the mass sleeper; the other tracks in CI.
+_QUICK = ("table1", "mass sleeper")
+
+
+@pytest.mark.parametrize("name", [pytest.param(n, marks=() if n in _QUICK else (pytest.mark.slow,)) for n in sorted(EULER_TRACKS)])
 def test_static_row_equals_the_floquet_closed_form(name):
     track = EULER_TRACKS[name]
     n_max = 12
@@ -59,6 +63,7 @@ def test_cosine_moments_are_the_exact_integrals():
         assert abs(small[j] - ref) < 1e-15 + 96 * np.finfo(float).eps
 
 
+@pytest.mark.slow
 def test_static_row_gradient_equals_that_of_the_floquet_closed_form():
     """Reverse-mode derivatives of a real functional of the row w.r.t. every float field,
     through two different formulas: they agree to rounding (the functions are equal)."""
