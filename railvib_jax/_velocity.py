@@ -163,7 +163,7 @@ def dispersion_zeros(track, omega, rate, low, high, n_scan: int, n_zeros):
             z = step(kappa)
             return jnp.clip(jnp.where(jnp.isfinite(z.real), z.real, kappa), low, high), z
 
-        kappa0 = jnp.broadcast_to(start, jnp.shape(start)).astype(jnp.float64)
+        kappa0 = jnp.asarray(start, dtype=jnp.float64)
         return jax.lax.fori_loop(0, POLE_NEWTON_STEPS, body, (kappa0, jnp.zeros(kappa0.shape, jnp.complex128)))[1]
 
     def select(z, count):
