@@ -56,6 +56,14 @@ def _release_compiled_programs():
     jax.clear_caches()
 
 
+@pytest.fixture(autouse=True)
+def _no_user_cache(monkeypatch):
+    """``optimise.cli.main`` called in a test never switches on the user's persistent cache
+    (``~/.cache/railvib-jax``): it would write there, and the rest of that worker's tests would
+    read programs compiled by earlier runs."""
+    monkeypatch.setenv("RAILVIB_NO_CACHE", "1")
+
+
 @pytest.fixture(scope="session")
 def cli_env(tmp_path_factory):
     """Environment for ``railvib`` subprocesses: the persistent compilation cache on (as a user
@@ -84,6 +92,9 @@ def _compile_log():
         if event == "/jax/core/compile/backend_compile_duration":
             with open(path, "a") as fh:
                 fh.write(f"{current['test']}\t{kwargs.get('fun_name', '?')}\t{duration:.3f}\n")
+        elif event == "/jax/compilation_cache/cache_retrieval_time_sec":
+            with open(path, "a") as fh:
+                fh.write(f"{current['test']}\t(read from a persistent cache)\t{duration:.3f}\n")
 
     jax.monitoring.register_event_duration_secs_listener(listener)
     return current

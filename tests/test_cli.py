@@ -11,11 +11,6 @@ from optimise import cli
 from optimise.cli import main
 
 
-@pytest.fixture(autouse=True)
-def _no_persistent_cache(monkeypatch):
-    monkeypatch.setenv("RAILVIB_NO_CACHE", "1")  # main() must not write to the user's cache
-
-
 def test_targets_json(capsys):
     assert main(["targets", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)

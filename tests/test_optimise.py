@@ -18,11 +18,6 @@ from optimise.problem import ProblemError, make_problem
 SPEEDS = np.arange(80.0, 161.0, 10.0) / 3.6
 
 
-@pytest.fixture(autouse=True)
-def _no_persistent_cache(monkeypatch):
-    monkeypatch.setenv("RAILVIB_NO_CACHE", "1")  # main() must not write to the user's cache
-
-
 def _problem(**kw):
     # The fast tests share one problem shape (2 variables, 9 speeds, 2 starts): one compile.
     kw.setdefault("variables", ("pad_stiffness", "ballast_stiffness"))

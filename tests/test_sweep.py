@@ -19,11 +19,6 @@ AXES = ["--vary", "pad_stiffness=20e6:1e9:6:log", "--vary", "ballast_damping=15e
 SPEEDS = ["--speeds", "60:200:35", "--vehicle", "wheel", "--track", "table1"]
 
 
-@pytest.fixture(autouse=True)
-def _no_persistent_cache(monkeypatch):
-    monkeypatch.setenv("RAILVIB_NO_CACHE", "1")  # main() must not write to the user's cache
-
-
 def _sweep(out, *extra):
     return main(["sweep", *AXES, *SPEEDS, "--out", str(out), *extra])
 
