@@ -5,7 +5,7 @@
   (aim: within 0.2 dB, with at least 100x fewer model evaluations; a gradient is counted as
   one evaluation).
 * The field-mode optimiser step's compile time on its own (the default problem: 41 speeds,
-  5 variables, 4 starts; `jax.jit(...).lower(...).compile()`), with the XLA flag the command
+  5 variables, 4 starts; `jax.jit(...).lower(...).compile()`), with the XLA flags the command
   line sets (`railvib_jax.fast_cpu_compilation`).
 * The default `railvib optimise` (construction mode, the README's main job) in fresh
   processes: without the persistent compilation cache (`--no-cache`), then with an empty
@@ -28,7 +28,7 @@ import time
 
 import railvib_jax as rv
 
-rv.fast_cpu_compilation()  # as the command line does (before the first computation)
+rv.fast_cpu_compilation(low_optimization=True)  # as `railvib optimise` does (before the first computation)
 
 import jax  # noqa: E402
 

@@ -490,7 +490,9 @@ def _main(argv) -> int:
         os.environ.setdefault("EQX_ON_ERROR", "nan")
     import railvib_jax  # creates no array: XLA's flags are read at the first computation
 
-    railvib_jax.fast_cpu_compilation()  # before the first computation: ~35 % shorter XLA compiles, same results
+    # Before the first computation: ~35 % shorter XLA compiles, same results; and LLVM's O1
+    # (another 10-27 %, slower vectorised run time) except for a sweep, which is run-time bound.
+    railvib_jax.fast_cpu_compilation(low_optimization=args.command != "sweep")
     import jax
 
     jax.config.update("jax_enable_x64", True)

@@ -2,7 +2,9 @@
 
 import railvib_jax  # creates no array, so XLA has not read its flags yet
 
-railvib_jax.fast_cpu_compilation()  # before the first computation: ~35 % shorter XLA compiles, same results
+# Before the first computation: shorter XLA compiles (the suite is compile-bound), same results
+# (tests/test_compiler.py checks them against XLA's defaults).
+railvib_jax.fast_cpu_compilation(low_optimization=True)
 
 import jax  # noqa: E402
 import numpy as np  # noqa: E402

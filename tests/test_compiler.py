@@ -3,6 +3,7 @@
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 import railvib_jax as rv
@@ -17,6 +18,60 @@ def test_flag_is_appended_once_and_the_users_choice_wins(monkeypatch):
     assert rv.fast_cpu_compilation(env) and env["XLA_FLAGS"].count("fusion_emitters") == 1
     mine = {"XLA_FLAGS": "--xla_cpu_use_fusion_emitters=true"}
     assert not rv.fast_cpu_compilation(mine) and mine["XLA_FLAGS"] == "--xla_cpu_use_fusion_emitters=true"
+
+
+def test_low_optimization_flag_is_appended_once_and_the_users_choice_wins(monkeypatch):
+    monkeypatch.setattr(_compiler, "_jaxlib_version", lambda: _compiler._TESTED[0])
+    env = {}
+    assert rv.fast_cpu_compilation(env, low_optimization=True)
+    assert env["XLA_FLAGS"].split() == [_compiler.FAST_COMPILATION_FLAG, _compiler.LOW_OPTIMIZATION_FLAG]
+    assert rv.fast_cpu_compilation(env, low_optimization=True) and env["XLA_FLAGS"].count("optimization_level") == 1
+    mine = {"XLA_FLAGS": "--xla_backend_optimization_level=3"}
+    assert rv.fast_cpu_compilation(mine, low_optimization=True)
+    assert mine["XLA_FLAGS"].split() == ["--xla_backend_optimization_level=3", _compiler.FAST_COMPILATION_FLAG]
+    plain = {}
+    assert rv.fast_cpu_compilation(plain) and "optimization_level" not in plain["XLA_FLAGS"]
+
+
+#: Run in a fresh interpreter under XLA_FLAGS given by argv[1]: a Table 1 parametric response
+#: and its gradient w.r.t. every track field, a Timoshenko rail's receptance coefficients and a
+#: two-wheel train's static response, one line of float64 numbers per part on stdout.
+_PROGRAMS = """
+import os, sys
+os.environ["XLA_FLAGS"] = sys.argv[1]
+import jax, jax.numpy as jnp, numpy as np
+jax.config.update("jax_enable_x64", True)
+import railvib_jax as rv
+t, w = rv.tracks.table1(), rv.vehicles.seed_wheel()
+speeds = jnp.array([10.0, 25.0, 40.0])
+amp = jax.jit(jax.vmap(lambda v: rv.sleeper_passing_amplitude(t, w, v)))(speeds)
+grad = jax.jit(jax.grad(lambda tr: jnp.sum(jax.vmap(lambda v: rv.sleeper_passing_amplitude(tr, w, v))(speeds))))(t)
+timo = rv.receptance_coefficients(rv.tracks.table1(rail_model="timoshenko"), 2 * np.pi * 900.0, 4)
+train = rv.static_response(t, rv.vehicles.bogie(w, 2.5)).deflection
+parts = [amp, *jax.tree_util.tree_leaves(grad), timo.real, timo.imag, train]
+for p in parts:
+    print(" ".join(repr(float(x)) for x in np.ravel(np.asarray(p, dtype=float))))
+"""
+
+
+@pytest.mark.slow
+def test_fast_compilation_gives_xla_defaults_results():
+    """The flags change how XLA compiles, not what: the same programs under XLA's defaults and
+    under both flags agree to rounding (a few ulp of float64, amplified by the conditioning of
+    the parametric solve and the one-bay transfer matrices: 1e-12 relative to each part's
+    largest entry)."""
+    procs = [subprocess.Popen([sys.executable, "-c", _PROGRAMS, flags], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+             for flags in ("", f"{_compiler.FAST_COMPILATION_FLAG} {_compiler.LOW_OPTIMIZATION_FLAG}")]
+    runs = []
+    for proc in procs:  # side by side
+        out, err = proc.communicate(timeout=600)
+        assert proc.returncode == 0, err[-2000:]
+        runs.append([np.array([float(x) for x in line.split()]) for line in out.splitlines()])
+    default, fast = runs
+    assert len(default) == len(fast) == 1 + len(rv.tracks.FLOAT_FIELDS) + 3
+    for k, (a, b) in enumerate(zip(fast, default)):
+        assert a.shape == b.shape and np.all(np.isfinite(b)), k
+        np.testing.assert_allclose(a, b, rtol=0.0, atol=1e-12 * np.max(np.abs(b)), err_msg=f"part {k}")
 
 
 def test_untested_jaxlib_is_left_alone(monkeypatch):

@@ -96,7 +96,10 @@ def test_against_a_time_domain_wheel_on_a_rough_rail():
     damping and a lossless rail, so that both models have the same losses.  The coupled model
     with velocity-dependent coefficients agrees within the time-domain run's own error (80 steps
     per period without Richardson extrapolation: 1.5 % of |b_0|, tolerance 3 % of the largest
-    sideband); the low-velocity coupled model and the frozen model are far off (> 20 %)."""
+    sideband); the low-velocity coupled model and the frozen model are far off (> 20 %).  The
+    absorbing zones are 100 bays long, 30 bays clear of the wheel (the module's converged
+    default is 300 and 100; with these stiff pads the shorter ones change the b_n by 1.3e-6 of
+    the largest, measured, at 40 % of the run time)."""
     import timedomain_roughness as tdr
 
     v, l = 220 / 3.6, 0.65
@@ -105,7 +108,8 @@ def test_against_a_time_domain_wheel_on_a_rough_rail():
     track = rv.tracks.table1(sleeper_model="mass", pad_loss_factor=0.0, pad_damping=0.15 * 500e6 / w0, rail_loss_factor=0.0)
     wheel = rv.vehicles.rigid_wheel(600.0, 100e3, 1.4e9)
     r0, n = 1e-6, 3
-    td = tdr.rolling_over_roughness(track, 600.0, 100e3, 1.4e9, v, r0, lam0, n_harmonics=n, steps_per_period=80, richardson=False)
+    td = tdr.rolling_over_roughness(track, 600.0, 100e3, 1.4e9, v, r0, lam0, n_harmonics=n, steps_per_period=80, richardson=False,
+                                   absorber_bays=100, margin_bays=30)
     fast = rv.sideband_contact_force(track, wheel, w0, v, r0, n_max=8)
     moving = rv.sideband_contact_force(track, wheel, w0, v, r0, n_max=8, coefficients="velocity-dependent")
     pick = lambda f: np.asarray(f)[8 - n:8 + n + 1]  # noqa: E731
