@@ -2,9 +2,11 @@
 
 import railvib_jax  # creates no array, so XLA has not read its flags yet
 
-# Before the first computation: shorter XLA compiles (the suite is compile-bound), same results
-# (tests/test_compiler.py checks them against XLA's defaults).
-railvib_jax.fast_cpu_compilation(low_optimization=True)
+# Before the first computation: ~35 % shorter XLA compiles, same results.  Not LLVM's O1 (the
+# command line's ``low_optimization``): it changes rounding by a few ulp, and the suite's
+# rounding-level checks are stated for XLA's default code generation; tests/test_compiler.py
+# bounds that difference.
+railvib_jax.fast_cpu_compilation()
 
 import jax  # noqa: E402
 import numpy as np  # noqa: E402

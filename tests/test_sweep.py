@@ -78,10 +78,17 @@ def _run(args, env=None):
     return subprocess.run([sys.executable, "-m", "optimise.cli", *args], capture_output=True, text=True, env=env, check=True)
 
 
-@pytest.mark.slow
-def test_two_devices_and_two_processes_match_one(tmp_path, cli_env):
-    one = tmp_path / "one.zarr"
+@pytest.fixture(scope="module")
+def one_process_levels(tmp_path_factory, cli_env):
+    """``level_db`` [dB re 1 um] of the sweep of AXES x SPEEDS by one ``railvib sweep`` process
+    on one device: the reference of the sharded runs below."""
+    one = tmp_path_factory.mktemp("one") / "one.zarr"
     _run(["sweep", *AXES, *SPEEDS, "--out", str(one)], env=cli_env)
+    return xr.open_zarr(one)["level_db"].values
+
+
+@pytest.mark.slow
+def test_two_devices_and_two_processes_match_one(tmp_path, cli_env, one_process_levels):
     env = dict(cli_env, XLA_FLAGS="--xla_force_host_platform_device_count=2")
     two_dev = tmp_path / "two_dev.zarr"
     proc = _run(["sweep", *AXES, *SPEEDS, "--out", str(two_dev)], env=env)
@@ -93,7 +100,7 @@ def test_two_devices_and_two_processes_match_one(tmp_path, cli_env):
         for i in (1, 0)
     ]
     assert [p.wait() for p in procs] == [0, 0]
-    ref = xr.open_zarr(one)["level_db"].values
+    ref = one_process_levels
     np.testing.assert_allclose(xr.open_zarr(two_dev)["level_db"].values, ref, rtol=1e-12)
     np.testing.assert_allclose(xr.open_zarr(shards)["level_db"].values, ref, rtol=1e-12)
 
@@ -128,7 +135,7 @@ def test_different_sweep_in_same_store_is_refused(tmp_path, capsys):
 
 
 @pytest.mark.slow
-def test_jax_distributed_two_local_processes(tmp_path, cli_env):
+def test_jax_distributed_two_local_processes(tmp_path, one_process_levels):
     """Under jax.distributed.initialize (two local CPU processes) each process takes its share
     of the units from jax.process_index(); together they fill the store as one process does."""
     import socket
@@ -140,8 +147,6 @@ def test_jax_distributed_two_local_processes(tmp_path, cli_env):
     worker = [sys.executable, os.path.join(os.path.dirname(__file__), "distributed_worker.py")]
     procs = [subprocess.Popen([*worker, str(i), str(port), str(out), *AXES, *SPEEDS]) for i in (0, 1)]
     assert [p.wait(timeout=300) for p in procs] == [0, 0]
-    one = tmp_path / "one.zarr"
-    _run(["sweep", *AXES, *SPEEDS, "--out", str(one)], env=cli_env)
     dist = xr.open_zarr(out, consolidated=False)
     assert int(dist["unit_done"].sum()) == dist["unit_done"].size
-    np.testing.assert_allclose(dist["level_db"].values, xr.open_zarr(one)["level_db"].values, rtol=1e-12)
+    np.testing.assert_allclose(dist["level_db"].values, one_process_levels, rtol=1e-12)
