@@ -6,7 +6,8 @@
   one evaluation).
 * The field-mode optimiser step's compile time on its own (the default problem: 41 speeds,
   5 variables, 4 starts; `jax.jit(...).lower(...).compile()`), with the XLA flags the command
-  line sets (`railvib_jax.fast_cpu_compilation`).
+  line sets (`railvib_jax.fast_cpu_compilation(low_optimization=True)`); and side by side, two
+  fresh processes at once, at XLA's default LLVM level and at O1, with the ratio.
 * The default `railvib optimise` (construction mode, the README's main job) in fresh
   processes: without the persistent compilation cache (`--no-cache`), then with an empty
   cache (first run) and again with the cache it filled (second run), wall time each; and the
@@ -28,7 +29,10 @@ import time
 
 import railvib_jax as rv
 
-rv.fast_cpu_compilation(low_optimization=True)  # as `railvib optimise` does (before the first computation)
+#: As `railvib optimise` (low_optimization, before the first computation); the side-by-side
+#: comparison below starts this script with RAILVIB_BENCH_LOW_OPTIMIZATION=0 for XLA's default.
+LOW_OPTIMIZATION = os.environ.get("RAILVIB_BENCH_LOW_OPTIMIZATION", "1") == "1"
+rv.fast_cpu_compilation(low_optimization=LOW_OPTIMIZATION)
 
 import jax  # noqa: E402
 
@@ -55,6 +59,25 @@ def step_compile_s():
     lowered.compile()
     t2 = time.perf_counter()
     return {"trace_and_lower_s": t1 - t0, "compile_s": t2 - t1}
+
+
+def step_compile_side_by_side(repeats=2):
+    """The step's compile [s] at XLA's default LLVM level and with ``low_optimization`` (O1), each
+    in a fresh process, the two running at the same time (the same machine conditions: this
+    machine's speed varies 2x within an hour), ``repeats`` times; and the ratio O1 / default."""
+    out = {"default_s": [], "low_optimization_s": []}
+    for _ in range(repeats):
+        procs = {}
+        for key, flag in (("default_s", "0"), ("low_optimization_s", "1")):
+            env = {k: v for k, v in os.environ.items() if k != "XLA_FLAGS"}
+            env["RAILVIB_BENCH_LOW_OPTIMIZATION"] = flag
+            procs[key] = subprocess.Popen([sys.executable, __file__, "--step-compile"], stdout=subprocess.PIPE, text=True, env=env)
+        for key, proc in procs.items():
+            stdout, _ = proc.communicate()
+            assert proc.returncode == 0, f"{key}: exit {proc.returncode}"
+            out[key].append(json.loads(stdout)["compile_s"])
+    out["ratio_low_to_default"] = [a / b for a, b in zip(out["low_optimization_s"], out["default_s"])]
+    return out
 
 
 def construction_run(out, *extra, env=None):
@@ -100,6 +123,7 @@ def main():
     grid_evals = grid.shape[0] * problem.speeds.size
 
     compile_times = step_compile_s()
+    side_by_side = step_compile_side_by_side()
     runs = {}
     for mode, run in (("construction", construction_run), ("field", cli_run)):
         with tempfile.TemporaryDirectory() as tmp:
@@ -126,6 +150,7 @@ def main():
         },
         "xla_flags": os.environ.get("XLA_FLAGS", ""),
         "step_compile_default_problem": compile_times,
+        "step_compile_side_by_side": side_by_side,
         "cli_runs": runs,
     }
     path = HERE / "results" / "optimiser.json"
@@ -134,4 +159,7 @@ def main():
 
 
 if __name__ == "__main__":
-    main()
+    if sys.argv[1:] == ["--step-compile"]:
+        print(json.dumps(step_compile_s()))
+    else:
+        main()

@@ -10,11 +10,12 @@ before the first computation.  An unknown flag aborts the process, so it is only
 jaxlib versions where it was tested.
 
 A second, optional setting trades run time for compile time: ``--xla_backend_optimization_level=1``
-(LLVM's O1 pipeline instead of XLA's default O3).  Measured on jaxlib 0.10.2, 2 cores, the
-same minutes, both processes side by side: the optimiser's step compiles 27 % faster (19.2 ->
-13.9 s and 18.2 -> 13.4 s in a slow hour) and runs no slower, results equal to 1.8e-15
-relative; the vmapped sleeper-passing amplitude over 64 000 (track, speed) pairs compiles
-10-15 % faster and runs 15-23 % slower.  So it suits compile-bound runs (an optimisation, a
+(LLVM's O1 pipeline instead of XLA's default O3).  Measured on jaxlib 0.10.2, 2 cores, in a
+slow hour: the optimiser's step compiles 27 % faster in alternating single runs (19.2 -> 13.9 s,
+18.2 -> 13.4 s) and 10-13 % faster with the two processes side by side, one core each
+(benchmarks/optimiser.py: 18.8 -> 16.9 s, 17.5 -> 15.2 s); it runs no slower, results equal
+to 1.8e-15 relative.  The vmapped sleeper-passing amplitude over 64 000 (track, speed) pairs
+compiles 10-15 % faster and runs 15-23 % slower (side by side).  So it suits compile-bound runs (an optimisation, a
 figure) and not long sweeps: ``railvib optimise`` asks for it, ``railvib sweep`` does not.
 
 This is process-wide state, so the library never sets it by itself: the ``railvib`` command
