@@ -15,8 +15,9 @@ slow hour: the optimiser's step compiles 27 % faster in alternating single runs 
 18.2 -> 13.4 s) and 10-13 % faster with the two processes side by side, one core each
 (benchmarks/optimiser.py: 18.8 -> 16.9 s, 17.5 -> 15.2 s); it runs no slower, results equal
 to 1.8e-15 relative.  The vmapped sleeper-passing amplitude over 64 000 (track, speed) pairs
-compiles 10-15 % faster and runs 15-23 % slower (side by side).  So it suits compile-bound runs (an optimisation, a
-figure) and not long sweeps: ``railvib optimise`` asks for it, ``railvib sweep`` does not.
+compiles 10-15 % faster and runs 15-23 % slower (side by side).  So it suits compile-bound
+runs (an optimisation, a figure) and not long sweeps: ``railvib optimise`` asks for it,
+``railvib sweep`` does not.
 
 This is process-wide state, so the library never sets it by itself: the ``railvib`` command
 line and the test suite call :func:`fast_cpu_compilation`; research code may.
