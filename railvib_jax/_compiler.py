@@ -58,6 +58,9 @@ def fast_cpu_compilation(environ=None, *, low_optimization: bool = False) -> boo
     the running process).  Returns True if :data:`FAST_COMPILATION_FLAG` is in ``XLA_FLAGS``
     afterwards.
     """
+    from ._checks import boolean
+
+    low_optimization = boolean("fast_cpu_compilation", "low_optimization", low_optimization)
     env = os.environ if environ is None else environ
     version = _jaxlib_version()
     if version is None or not (_TESTED[0] <= version < _TESTED[1]):

@@ -31,6 +31,11 @@ def test_low_optimization_flag_is_appended_once_and_the_users_choice_wins(monkey
     assert mine["XLA_FLAGS"].split() == ["--xla_backend_optimization_level=3", _compiler.FAST_COMPILATION_FLAG]
     plain = {}
     assert rv.fast_cpu_compilation(plain) and "optimization_level" not in plain["XLA_FLAGS"]
+    for bad in ("yes", 1, None):
+        untouched = {}
+        with pytest.raises(ValueError, match="low_optimization"):
+            rv.fast_cpu_compilation(untouched, low_optimization=bad)
+        assert untouched == {}
 
 
 #: Run in a fresh interpreter under XLA_FLAGS given by argv[1]: a Table 1 parametric response

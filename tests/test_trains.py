@@ -282,7 +282,6 @@ def test_pivoted_elimination_against_lapack(n):
     # Backward error of pivoted LU: ~ n eps cond(A); these random systems have cond < 1e4.
     np.testing.assert_allclose(got, want, rtol=0, atol=1e-10 * np.max(np.abs(want)))
 
-    f = lambda s: jnp.sum(jnp.abs(solve_pivoted(jnp.asarray(a[0]) + s * jnp.eye(n), jnp.asarray(b[0]))) ** 2)  # noqa: E731
-    f = jax.jit(f)  # one program each, not op by op
+    f = jax.jit(lambda s: jnp.sum(jnp.abs(solve_pivoted(jnp.asarray(a[0]) + s * jnp.eye(n), jnp.asarray(b[0]))) ** 2))  # one program, not op by op
     fd = (f(0.3 + 1e-6) - f(0.3 - 1e-6)) / 2e-6
     np.testing.assert_allclose(float(jax.jit(jax.grad(f))(0.3)), float(fd), rtol=1e-6)
