@@ -420,6 +420,18 @@ def _track_rules():
     return _RULES
 
 
+def _order_key(x):
+    """An int64 that orders float64 values as the reals do, exactly, with -0.0 equal to 0.0:
+    comparisons of keys are integer comparisons, so they hold for subnormal values too (XLA's
+    CPU code may treat a subnormal float as zero in a float comparison: ``jax.jit(lambda x: x <
+    0.0)(-5e-324)`` is False there).  NaN gets some key: test finiteness separately.  Works
+    on NumPy values (the bounds, at trace time) and on traced ones alike."""
+    xp = jnp if isinstance(x, jax.Array) else np
+    bits = xp.asarray(x, dtype=xp.float64).view(xp.int64) if xp is np else jax.lax.bitcast_convert_type(x, jnp.int64)
+    key = bits ^ ((bits >> 63) & np.int64(0x7FFFFFFFFFFFFFFF))  # negative floats: reversed, below every positive one
+    return xp.where(bits == np.iinfo(np.int64).min, np.int64(0), key)  # -0.0 -> the key of +0.0
+
+
 def traced_track(function_name: str, track):
     """``track``, its float fields checked against their allowed ranges (``railvib_jax.Track``).
 
@@ -427,20 +439,38 @@ def traced_track(function_name: str, track):
     ``equinox.branched_error_if`` whose message names the first field out of range; a track of
     concrete fields is returned as it is (:func:`check_track` checks those eagerly).  Thread the
     returned track into the computation.
+
+    The comparisons with the bounds are on :func:`_order_key` (exact integer comparisons), so
+    a subnormal value just outside a bound of 0 (``-5e-324`` for a mass) is refused under
+    every transformation, as eagerly; the fields are stacked and compared at once (one small
+    vector program instead of one per field).
     """
     rules = _track_rules()
     leaves = {name: getattr(track, name) for name in rules}
     if all(is_concrete(v) for v in leaves.values()):
         return track  # checked by check_track
-    bad, messages = [], []
-    for name, (unit, lo, lo_inc, hi, hi_inc) in rules.items():
-        v = jnp.asarray(leaves[name])
-        out = ~jnp.isfinite(v) | ((v < lo) if lo_inc else (v <= lo)) | ((v > hi) if hi_inc else (v >= hi))
-        bad.append(jnp.any(out))
-        messages.append(f"{function_name}: track.{name} is not finite or outside its allowed range {interval(lo, lo_inc, hi, hi_inc)} {unit}")
-    bad.append(jnp.any(jnp.abs(jnp.asarray(track.rail_seat)) > 0.5 * jnp.asarray(track.sleeper_length)))
+    messages = [f"{function_name}: track.{name} is not finite or outside its allowed range {interval(lo, lo_inc, hi, hi_inc)} {unit}"
+                for name, (unit, lo, lo_inc, hi, hi_inc) in rules.items()]
     messages.append(f"{function_name}: track.rail_seat lies outside the sleeper: |rail_seat| <= sleeper_length/2")
-    bad = jnp.stack(bad)
+    values = [jnp.asarray(v, dtype=jnp.float64) for v in leaves.values()]
+    if all(v.ndim == 0 for v in values):
+        v = jnp.stack(values)
+        (_, lo, lo_inc, hi, hi_inc) = (np.array(c) for c in zip(*rules.values()))
+        key, lo_key, hi_key = _order_key(v), _order_key(lo), _order_key(hi)
+        below = jnp.where(lo_inc, key < lo_key, key <= lo_key)
+        above = jnp.where(hi_inc, key > hi_key, key >= hi_key)
+        bad = ~jnp.isfinite(v) | below | above
+    else:  # a field with an array value (not one track): field by field
+        bad = []
+        for v, (_, lo, lo_inc, hi, hi_inc) in zip(values, rules.values()):
+            key = _order_key(v)
+            below = (key < _order_key(lo)) if lo_inc else (key <= _order_key(lo))
+            above = (key > _order_key(hi)) if hi_inc else (key >= _order_key(hi))
+            bad.append(jnp.any(~jnp.isfinite(v) | below | above))
+        bad = jnp.stack(bad)
+    seat = _order_key(jnp.abs(jnp.asarray(track.rail_seat, dtype=jnp.float64)))
+    outside = jnp.any(seat > _order_key(0.5 * jnp.asarray(track.sleeper_length, dtype=jnp.float64)))
+    bad = jnp.concatenate([bad, outside[None]])
     index = jnp.argmax(bad)
     arrays = [leaf for leaf in jax.tree_util.tree_leaves(track) if isinstance(leaf, jax.Array)]
     checked = eqx.branched_error_if(arrays, jnp.any(bad), index, tuple(messages))

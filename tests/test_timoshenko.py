@@ -187,7 +187,10 @@ def _quantities(track, omega):
 
 
 _q = jax.jit(_quantities)
-_jac = jax.jit(jax.jacrev(_quantities))
+#: The Jacobian w.r.t. the fields under test only (the others are held at TIMO's values, so the
+#: reverse pass carries five cotangents instead of one per Track field; tests/test_gradients.py
+#: checks every field).
+_jac = jax.jit(jax.jacrev(lambda values, omega: _quantities(dataclasses.replace(TIMO, **values), omega)))
 
 
 @pytest.mark.slow
@@ -198,7 +201,7 @@ def test_gradients_of_the_new_fields_against_finite_differences():
     track = TIMO
     for f_hz in (0.0, 700.0, 2000.0):
         omega = 2 * np.pi * f_hz
-        jac = _jac(track, omega)
+        jac = _jac({name: jnp.float64(getattr(track, name)) for name in FIELDS_FD}, omega)
         f0 = np.asarray(_q(track, omega))
         for name in FIELDS_FD:
             p = float(getattr(track, name))
@@ -213,7 +216,7 @@ def test_gradients_of_the_new_fields_against_finite_differences():
                 if best is None or tol < best[0]:
                     best = (tol, d1)
             tol, d1 = best
-            ad = np.asarray(getattr(jac, name)) * p
+            ad = np.asarray(jac[name]) * p
             assert np.max(np.abs(ad - d1)) <= tol, (name, f_hz, ad, d1, tol)
             if name != "rail_loss_factor" and f_hz > 0:
                 assert np.max(np.abs(ad)) > 1e3 * tol, (name, f_hz, "the field must matter for the Timoshenko rail")

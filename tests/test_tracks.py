@@ -92,3 +92,49 @@ def test_figure_variants():
     assert rv.tracks.figure_variants(13)["P = 25 kN, ballast 15/15"].ballast_stiffness == 15e6
     with pytest.raises(ValueError, match="figure=5"):
         rv.tracks.figure_variants(5)
+
+
+def _edge_values(lo, hi):
+    """Values at and next to the bounds ``lo``, ``hi`` (float64 neighbours; -0.0 and the
+    smallest subnormals where a bound is 0)."""
+    out = []
+    for bound in (lo, hi):
+        if math.isfinite(bound):
+            out += [bound, float(np.nextafter(bound, -np.inf)), float(np.nextafter(bound, np.inf))]
+            if bound == 0.0:
+                out.append(-0.0)
+    return out
+
+
+def test_traced_range_check_agrees_with_the_eager_one_at_every_bound():
+    """A track rebuilt from traced scalars inside ``jit`` is checked at run time
+    (railvib_jax._checks.traced_track); at and next to every bound of every field, subnormal
+    neighbours of 0 included, it refuses exactly what the eager check (``Track(...)``, NumPy)
+    refuses, naming the field.  (XLA's CPU code may compare a subnormal as if it were 0: the
+    check must not depend on that.)"""
+    from railvib_jax import _checks
+    from railvib_jax.tracks import _RULES
+
+    base = rv.tracks.table1()
+    check = jax.jit(lambda values: _checks.traced_track("f", dataclasses.replace(base, **values)).pad_stiffness)
+    valid = {f: jnp.float64(getattr(base, f)) for f in FLOAT_FIELDS}
+    cases = [(f, v) for f, (_, lo, _, hi, _) in _RULES.items() for v in _edge_values(lo, hi)]
+    half = 0.5 * base.sleeper_length
+    cases += [("rail_seat", v) for b in (-half, half) for v in (b, float(np.nextafter(b, -np.inf)), float(np.nextafter(b, np.inf)))]
+    disagreements = []
+    for field, value in cases:
+        try:
+            rv.Track(**{**{f: getattr(base, f) for f in FLOAT_FIELDS}, field: value})
+            eager = None
+        except ValueError as exc:
+            eager = str(exc)
+        try:
+            check({**valid, field: jnp.float64(value)}).block_until_ready()
+            traced = None
+        except Exception as exc:  # noqa: BLE001  (equinox's run-time error)
+            traced = next((line for line in str(exc).splitlines() if "track." in line), str(exc))
+        # (a sleeper shorter than twice the rail seat is refused for the rail seat, both ways)
+        named = field if eager is None or f"{field}=" in eager else "rail_seat"
+        if (eager is None) != (traced is None) or (traced is not None and f"track.{named}" not in traced):
+            disagreements.append(f"{field}={value!r}: eager {'accepts' if eager is None else 'refuses: ' + eager}; traced: {traced}")
+    assert len(cases) > 100 and not disagreements, "\n".join(disagreements)
