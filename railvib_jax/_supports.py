@@ -111,25 +111,34 @@ def _beam_sleeper(track, omega):
     # The two roots with Im >= 0, kept as two scalars: under vmap a stacked (2,) axis made this
     # function 2.4x slower (684 against 280 ns per frequency, measured).
     kappa = (jnp.where(q.imag >= 0, q, -q), 1j * q)
-    amp = [1j / (4.0 * bend * k**3) for k in kappa]  # g(z) = sum_j amp_j exp(i kappa_j |z|)
-    ik = [1j * k for k in kappa]
+    inv_k = [1.0 / k for k in kappa]
     z0 = track.rail_seat
     at_seat_left = [jnp.exp(1j * k * (z0 + half)) for k in kappa]  # e^{i k (z0 + L/2)}: left-end waves at z0
     at_seat_right = [jnp.exp(1j * k * (half - z0)) for k in kappa]  # right-end waves at z0; also source -z0 seen from z = -L/2
     decay = [a * b for a, b in zip(at_seat_left, at_seat_right)]  # e^{i k L}
     # e^{i k |2 z0|} as the ratio of the two (the smaller over the larger: no overflow).
     between = [jnp.where(z0 <= 0.0, b / a, a / b) for a, b in zip(at_seat_left, at_seat_right)]
+    scale = 1.0 / (8.0 * bend)
 
     def pair(sign):
-        # Loads 1/2 at z0 and sign/2 at -z0; free waves A_j e^{i k (z + L/2)} + sign A_j e^{i k (L/2 - z)}.
-        # At the left end z = -L/2 (left of both sources): w'' = w''' = 0.
-        at_seats = [a + sign * b for a, b in zip(at_seat_left, at_seat_right)]
-        m = [[ik[j] ** p + sign * (-ik[j]) ** p * decay[j] for j in range(2)] for p in (2, 3)]  # rows p, columns j
-        r = [-0.5 * sum(amp[j] * (-ik[j]) ** p * at_seats[j] for j in range(2)) for p in (2, 3)]
-        inv_det = 1.0 / (m[0][0] * m[1][1] - m[0][1] * m[1][0])
-        coeffs = ((r[0] * m[1][1] - m[0][1] * r[1]) * inv_det, (m[0][0] * r[1] - r[0] * m[1][0]) * inv_det)
-        direct = 0.5 * sum(amp[j] * (1.0 + sign * between[j]) for j in range(2))
-        return direct + coeffs[0] * at_seats[0] + coeffs[1] * at_seats[1]
+        # Loads 1/2 at z0 and sign/2 at -z0.  The infinite beam's Green's function is
+        # g(z) = sum_j amp_j e^{i k_j |z|}, amp_j = i / (4 B k_j^3); the free waves are
+        # C_j (e^{i k_j (z + L/2)} + sign e^{i k_j (L/2 - z)}).  Zero moment and shear at the
+        # left end, z = -L/2 (left of both sources), are two equations in C_0, C_1:
+        #     -k_j^2 (1 + sign d_j) C_j summed = -(1/2) sum_j amp_j (i k_j)^2 A_j,
+        #     -i k_j^3 (1 - sign d_j) C_j summed = -(1/2) sum_j amp_j (-i k_j)^3 A_j,
+        # (d_j = e^{i k_j L}, A_j the free-wave pair at the seat), solved by Cramer's rule with
+        # the common factors k_0^2 k_1^2 and 1/(8 B) taken out: every remaining term is bounded by
+        # one (|d_j|, |A_j| <= 2), so the solve is well conditioned at any frequency.
+        a = [l + sign * r for l, r in zip(at_seat_left, at_seat_right)]
+        e = [1.0 + sign * d for d in decay]
+        f = [1.0 - sign * d for d in decay]
+        s0, s1 = a[0] + a[1], a[0] * inv_k[0] + a[1] * inv_k[1]
+        den = 1j * (kappa[1] * e[0] * f[1] - kappa[0] * e[1] * f[0])
+        c0 = (kappa[1] * f[1] * s1 + e[1] * s0) * (inv_k[0] * inv_k[0]) / den
+        c1 = -(e[0] * s0 + kappa[0] * f[0] * s1) * (inv_k[1] * inv_k[1]) / den
+        direct = 1j * sum((1.0 + sign * b) * (ik * ik * ik) for b, ik in zip(between, inv_k))  # sum_j amp_j (1 + sign b_j) / (2 scale)
+        return scale * (direct + c0 * a[0] + c1 * a[1])
 
     if track.sleeper_loading == "both-rails":
         return 2.0 * pair(1.0)  # alpha(z0|z0) + alpha(z0|-z0): the symmetric pair with unit loads
