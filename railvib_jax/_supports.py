@@ -128,8 +128,8 @@ def _beam_sleeper(track, omega):
         #     -k_j^2 (1 + sign d_j) C_j summed = -(1/2) sum_j amp_j (i k_j)^2 A_j,
         #     -i k_j^3 (1 - sign d_j) C_j summed = -(1/2) sum_j amp_j (-i k_j)^3 A_j,
         # (d_j = e^{i k_j L}, A_j the free-wave pair at the seat), solved by Cramer's rule with
-        # the common factors k_0^2 k_1^2 and 1/(8 B) taken out: every remaining term is bounded by
-        # one (|d_j|, |A_j| <= 2), so the solve is well conditioned at any frequency.
+        # the common factors k_0^2 k_1^2 and 1/(8 B) taken out: every remaining term is bounded
+        # (|d_j| <= 1, |A_j| <= 2), so the solve is well conditioned at any frequency.
         a = [l + sign * r for l, r in zip(at_seat_left, at_seat_right)]
         e = [1.0 + sign * d for d in decay]
         f = [1.0 - sign * d for d in decay]
