@@ -442,8 +442,8 @@ def traced_track(function_name: str, track):
 
     The comparisons with the bounds are on :func:`_order_key` (exact integer comparisons), so
     a subnormal value just outside a bound of 0 (``-5e-324`` for a mass) is refused under
-    every transformation, as eagerly; the fields are stacked and compared at once (one small
-    vector program instead of one per field).
+    every transformation, as eagerly; all fields' values are compared at once (one small vector
+    program instead of one per field).
     """
     rules = _track_rules()
     leaves = {name: getattr(track, name) for name in rules}
@@ -452,22 +452,15 @@ def traced_track(function_name: str, track):
     messages = [f"{function_name}: track.{name} is not finite or outside its allowed range {interval(lo, lo_inc, hi, hi_inc)} {unit}"
                 for name, (unit, lo, lo_inc, hi, hi_inc) in rules.items()]
     messages.append(f"{function_name}: track.rail_seat lies outside the sleeper: |rail_seat| <= sleeper_length/2")
-    values = [jnp.asarray(v, dtype=jnp.float64) for v in leaves.values()]
-    if all(v.ndim == 0 for v in values):
-        v = jnp.stack(values)
-        (_, lo, lo_inc, hi, hi_inc) = (np.array(c) for c in zip(*rules.values()))
-        key, lo_key, hi_key = _order_key(v), _order_key(lo), _order_key(hi)
-        below = jnp.where(lo_inc, key < lo_key, key <= lo_key)
-        above = jnp.where(hi_inc, key > hi_key, key >= hi_key)
-        bad = ~jnp.isfinite(v) | below | above
-    else:  # a field with an array value (not one track): field by field
-        bad = []
-        for v, (_, lo, lo_inc, hi, hi_inc) in zip(values, rules.values()):
-            key = _order_key(v)
-            below = (key < _order_key(lo)) if lo_inc else (key <= _order_key(lo))
-            above = (key > _order_key(hi)) if hi_inc else (key >= _order_key(hi))
-            bad.append(jnp.any(~jnp.isfinite(v) | below | above))
-        bad = jnp.stack(bad)
+    # Every field's values in one vector, each against its own bounds; then one flag per field.
+    values = [jnp.ravel(jnp.asarray(v, dtype=jnp.float64)) for v in leaves.values()]
+    sizes = [v.size for v in values]
+    v = jnp.concatenate(values)
+    _, lo, lo_inc, hi, hi_inc = (np.repeat(np.array(c), sizes) for c in zip(*rules.values()))
+    key, lo_key, hi_key = _order_key(v), _order_key(lo), _order_key(hi)
+    bad = ~jnp.isfinite(v) | jnp.where(lo_inc, key < lo_key, key <= lo_key) | jnp.where(hi_inc, key > hi_key, key >= hi_key)
+    if any(n != 1 for n in sizes):  # a field with an array value (not one track): any of its values
+        bad = jax.ops.segment_max(bad.astype(jnp.int32), np.repeat(np.arange(len(sizes)), sizes), num_segments=len(sizes)) > 0
     seat = _order_key(jnp.abs(jnp.asarray(track.rail_seat, dtype=jnp.float64)))
     outside = jnp.any(seat > _order_key(0.5 * jnp.asarray(track.sleeper_length, dtype=jnp.float64)))
     bad = jnp.concatenate([bad, outside[None]])
