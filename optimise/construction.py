@@ -186,7 +186,7 @@ def _amplitudes(tracks, train, speeds, n_harmonics):
     def one(t, v):
         r = rv.parametric_response(t, train, v, n_harmonics=n_harmonics)
         per_wheel = jnp.stack([r.rail_amplitude[:, 0], r.wheel_amplitude[:, 0], 2.0 * jnp.abs(r.contact_force[:, 0])])
-        return per_wheel, 2.0 * jnp.abs(rv.ballast_force(t, train, v, n_harmonics=n_harmonics))
+        return per_wheel, 2.0 * jnp.abs(rv.ballast_force(t, train, v, n_harmonics=n_harmonics, response=r))
 
     return jax.vmap(jax.vmap(lambda t: jax.vmap(lambda v: one(t, v))(speeds)))(tracks)
 

@@ -27,8 +27,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from . import _green
-from ._parametric import DEFAULT_HARMONICS, check_parametric, solve
+from . import _checks, _green
+from ._parametric import DEFAULT_HARMONICS, ParametricResponse, _traced_checks, check_parametric, solve
 from ._supports import _bed_impedance, support_receptance_scalar
 from ._velocity import transform_scalar
 from .vehicles import Train
@@ -36,25 +36,30 @@ from .vehicles import Train
 __all__ = ["ballast_force", "ballast_force_harmonics"]
 
 
-def ballast_force_harmonics(track, vehicle, speed, n_harmonics: int = DEFAULT_HARMONICS, p_max: int = 1, harmonics=None):
+def ballast_force_harmonics(track, vehicle, speed, n_harmonics: int = DEFAULT_HARMONICS, p_max: int = 1, harmonics=None, x=None):
     """``B_p`` for p = 0..p_max (or for the given ``harmonics``) [N] (complex; pure,
     jit/vmap/grad-able, no eager checks).
 
     For a :class:`railvib_jax.vehicles.Train` the sum runs over every wheel (T18): wheel j at
     ``vt - p_j`` is wheel 0 delayed by ``p_j / v``, so its forces enter with
-    ``exp(i (k_p - k_n) p_j)``; one wheel is the row ``p = 0``."""
+    ``exp(i (k_p - k_n) p_j)``; one wheel is the row ``p = 0``.  ``x``: the solution of the
+    parametric system (``ParametricResponse.x``) if already known; else it is solved here."""
     n = n_harmonics
     harmonics = tuple(range(p_max + 1)) if harmonics is None else tuple(harmonics)
-    r = solve(track, vehicle, speed, n)
+    if x is None:
+        x = solve(track, vehicle, speed, n).x
+    else:  # the checks solve() makes on traced values
+        track = _checks.traced_track("ballast_force", track)
+        speed = _traced_checks(track, vehicle, speed, n)
     l = track.sleeper_spacing
     w1 = 2.0 * jnp.pi * speed / l
     m = np.arange(-n, n + 1)
     if isinstance(vehicle, Train):
         d = jax.vmap(vehicle.dynamic_stiffness, out_axes=1)(w1 * m)  # (W, 2N+1)
-        x, load, p = r.x, vehicle.static_load, jnp.asarray(vehicle.positions, dtype=jnp.float64)
+        load, p = vehicle.static_load, jnp.asarray(vehicle.positions, dtype=jnp.float64)
     else:
         d = jax.vmap(vehicle.dynamic_stiffness)(w1 * m)[None]
-        x, load, p = r.x[None], jnp.asarray(vehicle.static_load)[None], jnp.zeros(1)
+        x, load, p = x[None], jnp.asarray(vehicle.static_load)[None], jnp.zeros(1)
     forces = (-d * x).at[:, n].set(-load + 0j)  # F^(j)_n, F^(j)_0 = -P_j
     k_n = 2.0 * jnp.pi * m / l
 
@@ -71,11 +76,11 @@ def ballast_force_harmonics(track, vehicle, speed, n_harmonics: int = DEFAULT_HA
 
 
 @functools.partial(jax.jit, static_argnames=("n_harmonics",))
-def _ballast_force(track, vehicle, speed, n_harmonics):
-    return ballast_force_harmonics(track, vehicle, speed, n_harmonics, harmonics=(1,))[0]  # B_1 only
+def _ballast_force(track, vehicle, speed, n_harmonics, x):
+    return ballast_force_harmonics(track, vehicle, speed, n_harmonics, harmonics=(1,), x=x)[0]  # B_1 only
 
 
-def ballast_force(track, vehicle, speed, *, n_harmonics: int = DEFAULT_HARMONICS):
+def ballast_force(track, vehicle, speed, *, n_harmonics: int = DEFAULT_HARMONICS, response: ParametricResponse | None = None):
     """Dynamic force into the ballast at ``f_s = v/l``, summed over all sleepers [N, complex
     amplitude ``B_1``; peak ``2|B_1|``] (docs/theory.md T13).  ``speed`` [m/s], a scalar;
     jit/vmap/grad-safe like :func:`parametric_response`.  With a
@@ -84,6 +89,24 @@ def ballast_force(track, vehicle, speed, *, n_harmonics: int = DEFAULT_HARMONICS
 
     Valid range: ``speed`` [m/s] finite and > 0 with ``n_harmonics speed / sleeper_spacing <=
     max_frequency(track)`` (and within a tabulated vehicle's range).
+
+    ``response`` (keyword): the :func:`parametric_response` of the same ``track``, ``vehicle``,
+    ``speed`` and ``n_harmonics``, when it is computed anyway: its wheel/rail solution ``x`` is
+    used instead of solving the system (eq. 15) a second time, which halves the cost of asking
+    for both (the same numbers to rounding).  Its shape is checked; that it belongs to these
+    inputs is the caller's promise (inside ``jit`` it cannot be checked).  A response computed
+    with ``low_velocity=False`` gives the ballast force of the velocity-dependent solution.
     """
     check_parametric("ballast_force", track, vehicle, speed, n_harmonics)
-    return _ballast_force(track, vehicle, speed, int(n_harmonics))
+    x = None
+    if response is not None:
+        if not isinstance(response, ParametricResponse):
+            raise TypeError(f"ballast_force: response must be the ParametricResponse of parametric_response(...), got {type(response).__name__}")
+        x = response.x
+        shape = ((vehicle.n_wheels,) if isinstance(vehicle, Train) else ()) + (2 * int(n_harmonics) + 1,)
+        if np.shape(x) != shape:
+            raise ValueError(
+                f"ballast_force: response.x has shape {np.shape(x)}, but n_harmonics={int(n_harmonics)} with this vehicle needs "
+                f"{shape}: pass the parametric_response of the same vehicle and n_harmonics"
+            )
+    return _ballast_force(track, vehicle, speed, int(n_harmonics), x)

@@ -154,6 +154,43 @@ def test_static_ballast_force_of_a_train_is_its_weight():
 
 
 @pytest.mark.slow
+def test_ballast_force_from_a_given_response_is_the_ballast_force():
+    """``ballast_force(..., response=r)`` uses ``r.x`` instead of solving eq. 15 again: the same
+    solution, so the same force (eagerly, under jit/vmap, and its gradient through ``r``) to
+    rounding: 1e-12 relative (a few ulp through the sums over harmonics and wheels).  One
+    harmonic: the identity does not depend on the truncation, and the programs stay small."""
+    n, train = 1, vehicles.bogie(WHEEL, 2.5)
+    speeds = jnp.array([20.0, 60.0])
+    given = jax.jit(jax.vmap(lambda v: ballast_force(SOFT, train, v, n_harmonics=n, response=parametric_response(SOFT, train, v, n_harmonics=n))))(speeds)
+    plain = jax.jit(jax.vmap(lambda v: ballast_force(SOFT, train, v, n_harmonics=n)))(speeds)
+    np.testing.assert_allclose(given, plain, rtol=1e-12)
+
+    def grad(with_response):  # d|B_1|/dv [N s/m]: through x and through the ballast sum's own v
+        def f(v):
+            response = parametric_response(SOFT, WHEEL, v, n_harmonics=n) if with_response else None
+            return jnp.abs(ballast_force(SOFT, WHEEL, v, n_harmonics=n, response=response))
+        return jax.jit(jax.grad(f))(40.0)
+
+    given_grad, plain_grad = grad(True), grad(False)
+    assert abs(given_grad - plain_grad) <= 1e-12 * abs(plain_grad)
+
+
+def test_ballast_force_refuses_a_response_that_does_not_fit():
+    r = parametric_response(TABLE1, WHEEL, 20.0, n_harmonics=2)
+    given, plain = ballast_force(TABLE1, WHEEL, 20.0, n_harmonics=2, response=r), ballast_force(TABLE1, WHEEL, 20.0, n_harmonics=2)
+    assert abs(given - plain) <= 1e-12 * abs(plain)  # the same solution x (eagerly; jit and grad: the test above)
+    with pytest.raises(TypeError, match="response"):
+        ballast_force(TABLE1, WHEEL, 20.0, response=r.x)
+    with pytest.raises(ValueError, match=r"response.x has shape \(5,\).*needs \(9,\)"):
+        ballast_force(TABLE1, WHEEL, 20.0, response=r)  # n_harmonics 4 (the default) against 2
+    with pytest.raises(ValueError, match=r"needs \(2, 5\)"):
+        ballast_force(TABLE1, vehicles.bogie(WHEEL, 2.5), 20.0, n_harmonics=2, response=r)  # one wheel's response for a bogie
+    # Inside jit the speed is checked as when the system is solved here: a bad one raises.
+    with pytest.raises(Exception, match="speed must be finite and > 0"):
+        jax.block_until_ready(jax.jit(lambda v: ballast_force(TABLE1, WHEEL, v, n_harmonics=2, response=r))(-1.0))
+
+
+@pytest.mark.slow
 def test_gradient_with_respect_to_axle_spacing_matches_finite_differences():
     def objective(a):
         return jnp.sum(sleeper_passing_amplitude(SOFT, vehicles.bogie(WHEEL, a), 50.0))
