@@ -92,9 +92,9 @@ def ballast_force(track, vehicle, speed, *, n_harmonics: int = DEFAULT_HARMONICS
 
     ``response`` (keyword): the :func:`parametric_response` of the same ``track``, ``vehicle``,
     ``speed`` and ``n_harmonics``, when it is computed anyway: its wheel/rail solution ``x`` is
-    used instead of solving the system (eq. 15) a second time, which halves the cost of asking
-    for both (the same numbers to rounding).  Its shape is checked; that it belongs to these
-    inputs is the caller's promise (inside ``jit`` it cannot be checked).  A response computed
+    used instead of solving the system (eq. 15) a second time (the same numbers to rounding).
+    Its shape is checked; that it belongs to these inputs is the caller's promise (inside
+    ``jit`` it cannot be checked).  A response computed
     with ``low_velocity=False`` gives the ballast force of the velocity-dependent solution.
     """
     check_parametric("ballast_force", track, vehicle, speed, n_harmonics)
