@@ -8,7 +8,7 @@ own timers on (``TF_CPP_VMODULE=cpu_compiler=2,ir_compiler=2``) and its LLVM mod
 * the wall time of the compile and its LLVM part: CPU seconds per LLVM module (XLA compiles
   the loop fusions in ``part_NN`` modules and every other kernel in a module of its own, on a
   thread pool), the largest modules, and the count of modules;
-* the LLVM instructions (before optimisation) per module and the largest functions (fused
+* the LLVM instructions (before optimisation) in all, and the largest functions (fused
   kernels) by instruction count, with their share of the whole.
 
 Instructions, not bytes: every module's text carries a copy of the program's constant arrays
@@ -20,7 +20,6 @@ of the dumped IR overstates the code and misleads comparisons.
 
 from __future__ import annotations
 
-import collections
 import json
 import os
 import pathlib
@@ -55,7 +54,7 @@ _STEP = "jit_projected_adam_step"
 
 
 def _instructions(path: pathlib.Path):
-    """``(instructions in the module, {function: instructions})`` of one ``.ll`` file."""
+    """``{function: instructions}`` of one ``.ll`` file."""
     per_function, name, count = {}, None, 0
     for line in path.read_text(errors="replace").splitlines():
         if line.startswith("define "):
@@ -65,7 +64,7 @@ def _instructions(path: pathlib.Path):
         elif name is not None and line.startswith("}"):
             per_function[name] = count
             name = None
-    return sum(per_function.values()), per_function
+    return per_function
 
 
 def main():
@@ -78,18 +77,15 @@ def main():
         # The step is the last program compiled: its LLVM modules are compiled after XLA's last
         # "Compile LLVM module with N kernels" line (earlier lines belong to the set-up's programs).
         step_log = run.stderr[run.stderr.rfind("Compile LLVM module with"):]
-        times = collections.OrderedDict()
+        step_times = {}
         for module, us in _MODULE_TIME.findall(step_log):
-            times[module] = times.get(module, 0.0) + int(us) * 1e-6
-        files = sorted(pathlib.Path(dump).glob(f"*.{_STEP}.*ir-no-opt.ll"))
-        sizes, functions = {}, []
-        for path in files:
+            module = module.removesuffix("_elemental_kernel_module")
+            step_times[module] = step_times.get(module, 0.0) + int(us) * 1e-6
+        functions = []
+        for path in sorted(pathlib.Path(dump).glob(f"*.{_STEP}.*ir-no-opt.ll")):
             module = path.name.split(f".{_STEP}.", 1)[1].removesuffix(".ir-no-opt.ll").removesuffix("_elemental_kernel_module")
-            total, per_function = _instructions(path)
-            sizes[module] = total
-            functions += [(count, name, module) for name, count in per_function.items()]
-    step_times = {m.removesuffix("_elemental_kernel_module"): s for m, s in times.items()}
-    total_instructions = sum(sizes.values())
+            functions += [(count, name, module) for name, count in _instructions(path).items()]
+    total_instructions = sum(c for c, _, _ in functions)
     functions.sort(reverse=True)
     llvm_cpu_s = sum(step_times.values())
     parts = {m: s for m, s in step_times.items() if m.startswith("part_")}

@@ -27,8 +27,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from . import _checks, _green
-from ._parametric import DEFAULT_HARMONICS, ParametricResponse, _traced_checks, check_parametric, solve
+from . import _green
+from ._parametric import DEFAULT_HARMONICS, ParametricResponse, check_parametric, solve, traced_checks
 from ._supports import _bed_impedance, support_receptance_scalar
 from ._velocity import transform_scalar
 from .vehicles import Train
@@ -48,9 +48,8 @@ def ballast_force_harmonics(track, vehicle, speed, n_harmonics: int = DEFAULT_HA
     harmonics = tuple(range(p_max + 1)) if harmonics is None else tuple(harmonics)
     if x is None:
         x = solve(track, vehicle, speed, n).x
-    else:  # the checks solve() makes on traced values
-        track = _checks.traced_track("ballast_force", track)
-        speed = _traced_checks(track, vehicle, speed, n)
+    else:  # the run-time checks solve() makes
+        track, speed = traced_checks(track, vehicle, speed, n)
     l = track.sleeper_spacing
     w1 = 2.0 * jnp.pi * speed / l
     m = np.arange(-n, n + 1)
@@ -94,8 +93,8 @@ def ballast_force(track, vehicle, speed, *, n_harmonics: int = DEFAULT_HARMONICS
     ``speed`` and ``n_harmonics``, when it is computed anyway: its wheel/rail solution ``x`` is
     used instead of solving the system (eq. 15) a second time (the same numbers to rounding).
     Its shape is checked; that it belongs to these inputs is the caller's promise (inside
-    ``jit`` it cannot be checked).  A response computed
-    with ``low_velocity=False`` gives the ballast force of the velocity-dependent solution.
+    ``jit`` it cannot be checked).  A response computed with ``low_velocity=False`` gives the
+    ballast force of the velocity-dependent solution.
     """
     check_parametric("ballast_force", track, vehicle, speed, n_harmonics)
     x = None

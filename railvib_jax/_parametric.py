@@ -155,12 +155,15 @@ def _iterate(amat, b, max_iterations, tolerance):
     return x, converged, iterations
 
 
-def _traced_checks(track, vehicle, speed, n_harmonics):
-    """Speed finite and > 0, every harmonic ``N f_s`` inside the valid range (survives tracing)."""
+def traced_checks(track, vehicle, speed, n_harmonics):
+    """``(track, speed)`` checked at run time (survives tracing): the track's fields in range,
+    the speed finite and > 0, every harmonic ``N f_s`` inside the valid range.  Thread both
+    into the computation (the solve and the ballast force from a given solution)."""
+    track = _checks.traced_track("parametric_response", track)
     top_hz = n_harmonics * speed / track.sleeper_spacing
     limit_hz = jnp.minimum(_checks.max_frequency(track), vehicle.max_frequency_hz())
     ok = jnp.isfinite(speed) & (speed > 0) & (top_hz <= limit_hz)
-    return _checks.traced(
+    return track, _checks.traced(
         speed,
         ok,
         f"parametric_response: speed must be finite and > 0 m/s, and n_harmonics={n_harmonics} times the "
@@ -219,8 +222,7 @@ def solve(track, vehicle, speed, n_harmonics, solver="direct", low_velocity=True
           max_iterations=200, tolerance=1e-12, n_kappa=0) -> ParametricResponse:
     """The kernel of :func:`parametric_response` for one speed (pure; no eager checks)."""
     n = n_harmonics
-    track = _checks.traced_track("parametric_response", track)
-    speed = _traced_checks(track, vehicle, speed, n)
+    track, speed = traced_checks(track, vehicle, speed, n)
     if isinstance(vehicle, Train):
         return _solve_train(track, vehicle, speed, n, solver, low_velocity, diagnostics, max_iterations, tolerance, n_kappa)
     w1 = 2.0 * jnp.pi * speed / track.sleeper_spacing
