@@ -67,6 +67,7 @@ def test_doppler_energy_against_trapezoid_near_pinned_pinned():
     assert seed > 10 * exact  # the low-velocity ESD is far off here (docs/theory.md section 9)
 
 
+@pytest.mark.slow
 def test_doppler_energy_low_speed_limit():
     """As v -> 0 the exact energy tends to the cross-term energy (1/v) int |F0|^2 |G|^2 dx, a
     spatial integral computed without any transform (T14): O(v) apart, at most the relative

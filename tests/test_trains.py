@@ -161,6 +161,9 @@ def test_ballast_force_from_a_given_response_is_the_ballast_force():
     harmonic: the identity does not depend on the truncation, and the programs stay small."""
     n, train = 1, vehicles.bogie(WHEEL, 2.5)
     speeds = jnp.array([20.0, 60.0])
+    r = parametric_response(SOFT, train, 40.0, n_harmonics=n)  # eagerly
+    given, plain = ballast_force(SOFT, train, 40.0, n_harmonics=n, response=r), ballast_force(SOFT, train, 40.0, n_harmonics=n)
+    assert abs(given - plain) <= 1e-12 * abs(plain)
     given = jax.jit(jax.vmap(lambda v: ballast_force(SOFT, train, v, n_harmonics=n, response=parametric_response(SOFT, train, v, n_harmonics=n))))(speeds)
     plain = jax.jit(jax.vmap(lambda v: ballast_force(SOFT, train, v, n_harmonics=n)))(speeds)
     np.testing.assert_allclose(given, plain, rtol=1e-12)
@@ -176,9 +179,13 @@ def test_ballast_force_from_a_given_response_is_the_ballast_force():
 
 
 def test_ballast_force_refuses_a_response_that_does_not_fit():
-    r = parametric_response(TABLE1, WHEEL, 20.0, n_harmonics=2)
-    given, plain = ballast_force(TABLE1, WHEEL, 20.0, n_harmonics=2, response=r), ballast_force(TABLE1, WHEEL, 20.0, n_harmonics=2)
-    assert abs(given - plain) <= 1e-12 * abs(plain)  # the same solution x (eagerly; jit and grad: the test above)
+    """Refused before any work: a response of the wrong type, or whose ``x`` does not fit the
+    vehicle and ``n_harmonics``.  The checks look at the type and shapes only, so the response
+    here is one of the right structure with zeros (no solve to compile: the inner loop); the
+    identity with a solved response is the slow test above."""
+    shapes = jax.eval_shape(lambda: parametric_response(TABLE1, WHEEL, 20.0, n_harmonics=2))
+    r = jax.tree_util.tree_map(lambda s: jnp.zeros(s.shape, s.dtype), shapes)
+    assert isinstance(r, type(shapes)) and r.x.shape == (5,)
     with pytest.raises(TypeError, match="response"):
         ballast_force(TABLE1, WHEEL, 20.0, response=r.x)
     with pytest.raises(ValueError, match=r"response.x has shape \(5,\).*needs \(9,\)"):

@@ -123,6 +123,7 @@ def _soft_lossless():
     return rv.tracks.table1(sleeper_model="mass", pad_stiffness=60e6, pad_loss_factor=0.0, pad_damping=0.15 * 60e6 / w0, rail_loss_factor=0.0)
 
 
+@pytest.mark.slow
 def test_integrand_poles_are_where_the_integrand_peaks():
     """The poles the (T12) rule clusters its nodes at, against the integrand itself on a dense
     uniform grid (steps of a tenth of the pole's half-width): with soft pads on a lossless rail at
