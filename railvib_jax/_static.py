@@ -37,7 +37,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ._quadrature import gauss_legendre
-from ._supports import support_receptance_scalar
+from ._supports import static_support_receptance
 
 __all__ = ["N_THETA", "lattice_matrix", "shape_functions", "static_point_receptance", "static_half_coefficients"]
 
@@ -60,7 +60,7 @@ def lattice_matrix(track):
     m(xi)^T H m(xi) + xi^3 (1 - xi)^3 l^3 / (3 EI)`` with ``m = (N1, N2, N3, N4)`` [m/N],
     (4, 4) real symmetric.  Euler rail only."""
     l, ei = track.sleeper_spacing, track.rail_bending_stiffness
-    k = 1.0 / support_receptance_scalar(track, 0.0).real  # static support stiffness [N/m]
+    k = 1.0 / static_support_receptance(track)  # static support stiffness [N/m]
     c = ei / l**3
     s_ww = c * (24.0 - 24.0 * _COS) + k
     s_wt = 12j * c * l * _SIN

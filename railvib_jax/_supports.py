@@ -13,7 +13,7 @@ import jax.numpy as jnp
 
 from . import _cmath as cmath
 
-__all__ = ["SleeperModel", "SLEEPER_MODELS", "ELASTOMER_TRANSITION_HZ", "zener_factor", "bed_impedance", "pad_dynamic_stiffness", "sleeper_receptance", "support_receptance_scalar", "hysteretic"]
+__all__ = ["SleeperModel", "SLEEPER_MODELS", "ELASTOMER_TRANSITION_HZ", "zener_factor", "bed_impedance", "pad_dynamic_stiffness", "sleeper_receptance", "support_receptance_scalar", "static_support_receptance", "hysteretic"]
 
 
 def hysteretic(stiffness, loss_factor, omega):
@@ -110,17 +110,16 @@ def _beam_sleeper(track, omega):
     q = cmath.sqrt(cmath.sqrt(lam.astype(jnp.complex128)))  # principal fourth root, arg in (-pi/4, pi/4]
     # The two roots with Im >= 0, kept as two scalars: under vmap a stacked (2,) axis made this
     # function 2.4x slower (684 against 280 ns per frequency, measured).
-    kappa = (jnp.where(q.imag >= 0, q, -q), 1j * q)
-    inv_k = [1.0 / k for k in kappa]
+    flip, inv_q = q.imag < 0, 1.0 / q
+    kappa = (jnp.where(flip, -q, q), 1j * q)
+    inv_k = (jnp.where(flip, -inv_q, inv_q), -1j * inv_q)  # one division for both
     z0 = track.rail_seat
     at_seat_left = [jnp.exp(1j * k * (z0 + half)) for k in kappa]  # e^{i k (z0 + L/2)}: left-end waves at z0
     at_seat_right = [jnp.exp(1j * k * (half - z0)) for k in kappa]  # right-end waves at z0; also source -z0 seen from z = -L/2
     decay = [a * b for a, b in zip(at_seat_left, at_seat_right)]  # e^{i k L}
-    # e^{i k |2 z0|} as the ratio of the two (the smaller over the larger: no overflow).
-    between = [jnp.where(z0 <= 0.0, b / a, a / b) for a, b in zip(at_seat_left, at_seat_right)]
     scale = 1.0 / (8.0 * bend)
 
-    def pair(sign):
+    def free_waves(sign):
         # Loads 1/2 at z0 and sign/2 at -z0.  The infinite beam's Green's function is
         # g(z) = sum_j amp_j e^{i k_j |z|}, amp_j = i / (4 B k_j^3); the free waves are
         # C_j (e^{i k_j (z + L/2)} + sign e^{i k_j (L/2 - z)}).  Zero moment and shear at the
@@ -130,19 +129,26 @@ def _beam_sleeper(track, omega):
         # (d_j = e^{i k_j L}, A_j the free-wave pair at the seat), solved by Cramer's rule with
         # the common factors k_0^2 k_1^2 and 1/(8 B) taken out: every remaining term is bounded
         # (|d_j| <= 1, |A_j| <= 2), so the solve is well conditioned at any frequency.
+        #     C_0 = (k_1 F_1 s_1 + E_1 s_0) / (k_0^2 den),  C_1 = (E_0 s_0 + k_0 F_0 s_1) / (k_0^2 den)
+        # (k_1 = +-i k_0, so 1/k_1^2 = -1/k_0^2): one complex division for the pair.
         a = [l + sign * r for l, r in zip(at_seat_left, at_seat_right)]
         e = [1.0 + sign * d for d in decay]
         f = [1.0 - sign * d for d in decay]
         s0, s1 = a[0] + a[1], a[0] * inv_k[0] + a[1] * inv_k[1]
         den = 1j * (kappa[1] * e[0] * f[1] - kappa[0] * e[1] * f[0])
-        c0 = (kappa[1] * f[1] * s1 + e[1] * s0) * (inv_k[0] * inv_k[0]) / den
-        c1 = -(e[0] * s0 + kappa[0] * f[0] * s1) * (inv_k[1] * inv_k[1]) / den
-        direct = 1j * sum((1.0 + sign * b) * (ik * ik * ik) for b, ik in zip(between, inv_k))  # sum_j amp_j (1 + sign b_j) / (2 scale)
-        return scale * (direct + c0 * a[0] + c1 * a[1])
+        numerator = (kappa[1] * f[1] * s1 + e[1] * s0) * a[0] + (e[0] * s0 + kappa[0] * f[0] * s1) * a[1]
+        return (inv_k[0] * inv_k[0]) * numerator / den
 
-    if track.sleeper_loading == "both-rails":
-        return 2.0 * pair(1.0)  # alpha(z0|z0) + alpha(z0|-z0): the symmetric pair with unit loads
-    return pair(1.0) + pair(-1.0)
+    # The pair's direct term (the infinite beam's, both loads) is 1j sum_j (1 + sign b_j) / k_j^3
+    # (= sum_j amp_j (1 + sign b_j) / (2 scale)), b_j = e^{i k_j |2 z0|}.
+    if track.sleeper_loading == "both-rails":  # alpha(z0|z0) + alpha(z0|-z0): the symmetric pair with unit loads
+        # e^{i k |2 z0|} as the ratio of the two (the smaller over the larger: no overflow).
+        between = [jnp.where(z0 <= 0.0, b / a, a / b) for a, b in zip(at_seat_left, at_seat_right)]
+        direct = 1j * sum((1.0 + b) * (ik * ik * ik) for b, ik in zip(between, inv_k))
+        return 2.0 * scale * (direct + free_waves(1.0))
+    # One rail: the two pairs' b_j terms cancel in their sum.
+    direct = 2j * sum(ik * ik * ik for ik in inv_k)
+    return scale * (direct + free_waves(1.0) + free_waves(-1.0))
 
 
 def _rigid_sleeper(track, omega, roll: bool):
@@ -217,3 +223,60 @@ def sleeper_receptance(track, omega):
 def support_receptance_scalar(track, omega):
     """Pad in series with the sleeper: ``1/K_pad* + alpha_sleeper`` [m/N]."""
     return 1.0 / pad_dynamic_stiffness(track, omega) + sleeper_receptance(track, omega)
+
+
+def _beam_sleeper_static(track):
+    """:func:`_beam_sleeper` at ``omega = 0`` [m/N], real, in half the operations (T2s).
+
+    At ``omega = 0`` the bed is real (``k = k_b / (1 + k_b (c_u + c_f))``: no loss, no damping,
+    Zener factor 1) and ``lam = -k / B``, so the roots are ``kappa_0 = beta (1 + i)`` and
+    ``kappa_1 = i kappa_0 = -conj(kappa_0)``, ``beta = (k / 4 B)^(1/4)``.  Every quantity of
+    wave 1 is then minus or plus the conjugate of wave 0's (``e^{i kappa_1 x} =
+    conj(e^{i kappa_0 x})``, ``1/kappa_1 = -conj(1/kappa_0)``), and the Cramer solution has
+    ``C_1 = conj(C_0)``: the receptance is ``(1/(8B)) (-2 Im((1 + sign b_0) / kappa_0^3) + 2 Re(C_0
+    A_0))`` per load pair, with ``C_0 = N / (4 beta^2 Re X)``, ``X = kappa_0 conj(E_0) F_0``,
+    ``N = conj(E_0) s_0 - conj(kappa_0 F_0) s_1`` (the symbols of :func:`_beam_sleeper`).  For
+    one loaded rail the two pairs' direct terms add to ``1 / beta^3``, the infinite beam's
+    ``beta / 2k`` times ``8 B``.  The same conditioning as the general form: every wave decays
+    from its end, so no term grows with the sleeper's length.
+    """
+    half = 0.5 * track.sleeper_length
+    bed = _bed_static(track)
+    bend = track.sleeper_bending_stiffness
+    beta = (bed / (4.0 * bend)) ** 0.25
+    k0 = beta * (1.0 + 1.0j)
+    z0 = track.rail_seat
+    left, right = jnp.exp(1j * k0 * (z0 + half)), jnp.exp(1j * k0 * (half - z0))  # waves from the left and right ends at z0
+    decay = left * right  # e^{i kappa_0 L}
+    inv_k0 = 1.0 / k0
+
+    def waves(sign):  # 2 Re(C_0 A_0) of the load pair (1/2 at z0, sign/2 at -z0)
+        a = left + sign * right
+        e, f = 1.0 + sign * decay, 1.0 - sign * decay
+        s0, s1 = 2.0 * a.real, 2.0j * (a * inv_k0).imag
+        x = (k0 * jnp.conj(e) * f).real
+        n = jnp.conj(e) * s0 - jnp.conj(k0 * f) * s1
+        return 2.0 * (n * a).real / (4.0 * beta**2 * x)
+
+    scale = 1.0 / (8.0 * bend)
+    if track.sleeper_loading == "both-rails":  # 2 x the symmetric pair, with its direct term
+        between = jnp.where(z0 <= 0.0, right / left, left / right)  # e^{i kappa_0 |2 z0|}
+        direct = -2.0 * ((1.0 + between) * inv_k0**3).imag
+        return 2.0 * scale * (direct + waves(1.0))
+    return scale * (1.0 / beta**3 + waves(1.0) + waves(-1.0))
+
+
+def _bed_static(track):
+    """:func:`_bed_impedance` at ``omega = 0`` [N/m^2], real: ``k_b / (1 + k_b (c_u + c_f))``."""
+    return track.ballast_stiffness / (1.0 + track.ballast_stiffness * (track.usp_compliance + track.subgrade_compliance))
+
+
+def static_support_receptance(track):
+    """:func:`support_receptance_scalar` at ``omega = 0`` [m/N], real: the static pad
+    ``r_p / K_p`` in series with the sleeper on its static bed.  The beam sleeper's closed form
+    takes about half the operations of the general one (:func:`_beam_sleeper_static`); the
+    static lattice (railvib_jax._static) differentiates it in every optimiser step."""
+    pad = track.pad_dynamic_ratio / track.pad_stiffness
+    if track.sleeper_model == "beam":
+        return pad + _beam_sleeper_static(track)
+    return pad + sleeper_receptance(track, 0.0).real

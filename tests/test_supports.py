@@ -96,3 +96,60 @@ def test_complex_sqrt_against_numpy():
     w = jnp.asarray(z[:1000])
     _, tangent = jax.jvp(_cmath.sqrt, (w,), (jnp.ones_like(w),))
     assert np.allclose(np.asarray(tangent), 0.5 / np.sqrt(z[:1000]), rtol=1e-13, atol=0)
+
+
+#: Tracks for the static form: every test track, the rail seat at the sleeper's end and at its
+#: centre, a short sleeper on a soft bed (beta L = 0.3: nearly rigid, the free waves cancel
+#: most of the direct term), a long one on a stiff bed (beta L = 75: the ends' waves vanish at
+#: the seat), both rails with the seat left of the centre, and a USP with subgrade compliance.
+def _static_tracks():
+    from conftest import all_test_tracks
+
+    out = dict(all_test_tracks())
+    out.update({
+        "seat at the end": rv.tracks.table1(rail_seat=1.25),
+        "both rails, seat at the centre": rv.Track(sleeper_loading="both-rails", rail_seat=0.0),
+        "both rails, seat left": rv.Track(sleeper_loading="both-rails", rail_seat=-0.3),
+        "short sleeper, soft bed": rv.tracks.table1(sleeper_length=0.5, rail_seat=0.2, ballast_stiffness=1e5),
+        "long sleeper, stiff bed": rv.tracks.table1(sleeper_length=50.0, ballast_stiffness=1e12),
+        "usp and subgrade": rv.tracks.table1(usp_compliance=2e-8, subgrade_compliance=1e-8, ballast_mass_per_length=500.0),
+    })
+    return out
+
+
+def test_static_support_receptance_is_the_general_form_at_rest():
+    """The static form (real, the beam sleeper's waves 0 and 1 conjugate at omega = 0) against
+    the general complex form at omega = 0, value and gradient w.r.t. every float field.  The
+    same algebra in two orders of operations: both round at a few eps of the terms, which the
+    near-rigid short sleeper (beta L = 0.3) amplifies by its cancellation (measured 4e-14):
+    1e-12."""
+    import jax
+
+    from railvib_jax._supports import static_support_receptance, support_receptance_scalar
+
+    static = jax.jit(jax.value_and_grad(static_support_receptance))
+    general = jax.jit(jax.value_and_grad(lambda t: support_receptance_scalar(t, 0.0).real))
+    for name, track in _static_tracks().items():
+        (v_s, g_s), (v_g, g_g) = static(track), general(track)
+        assert abs(float(v_s) - float(v_g)) <= 1e-12 * abs(float(v_g)), name
+        for field in rv.tracks.FLOAT_FIELDS:
+            a, b = float(getattr(g_s, field)), float(getattr(g_g, field))
+            # alpha / |field|: a derivative of relative sensitivity one.  Rounding errs at a
+            # few eps of that scale however small the derivative (the short sleeper's d/dB is
+            # 1e-6 of it, a cancellation: measured 3e-14 of the scale).
+            scale = abs(float(v_g)) / max(abs(float(getattr(track, field))), 1e-30)
+            assert abs(a - b) <= 1e-10 * abs(b) + 1e-12 * scale, (name, field, a, b)
+
+
+@pytest.mark.parametrize("loading", ["one-rail", "both-rails"])
+def test_static_support_receptance_against_finite_elements(loading):
+    """The static form against the Hermite FE sleeper at omega = 0 (the error estimate of
+    test_beam_sleeper_against_finite_elements; the FE bed is the ballast alone), less the pad:
+    an independent check of the closed form."""
+    from railvib_jax._supports import static_support_receptance
+
+    track = rv.Track(sleeper_loading=loading)
+    ours = float(static_support_receptance(track)) - track.pad_dynamic_ratio / track.pad_stiffness
+    coarse, fine = (ref.fe_sleeper_receptance(track, 0.0, n) for n in (40, 80))
+    fe_error = abs(fine - coarse) / 15.0
+    assert abs(ours - fine) <= 1.5 * fe_error + 1e-9 * abs(fine), (ours, fine, fe_error)
