@@ -445,10 +445,47 @@ def traced_track(function_name: str, track):
     every transformation, as eagerly; all fields' values are compared at once (one small vector
     program instead of one per field).
     """
+    check = track_check(function_name, track)
+    if check is None:
+        return track  # checked by check_track
+    arrays = [leaf for leaf in jax.tree_util.tree_leaves(track) if isinstance(leaf, jax.Array)]
+    checked = eqx.branched_error_if(arrays, *check)
+    it = iter(checked)
+    return jax.tree_util.tree_map(lambda leaf: next(it) if isinstance(leaf, jax.Array) else leaf, track)
+
+
+def traced_with_track(function_name: str, track, value, ok=None, message: str = ""):
+    """``value`` carrying the run-time check of ``track``'s traced fields (as
+    :func:`traced_track`, same messages) instead of the track's leaves, and with ``ok`` also
+    that ``ok`` holds (``message`` if not; the track's message first).
+
+    For a kernel whose every result depends on ``value`` (thread the returned value in).  A
+    check on the track's leaves makes each leaf depend on every field's flag: under ``vmap``
+    over designs the fields that are the same for all of them become batched like the rest,
+    and the optimiser step compiled 51 more kernels (about 1 s of its 6 s).  Only ``ok`` is
+    checked if every field is concrete (those are checked eagerly by :func:`check_track`)."""
+    value = jnp.asarray(value)
+    check = track_check(function_name, track)
+    if check is None:
+        return value if ok is None else traced(value, ok, message)
+    bad, index, messages = check
+    if ok is None:
+        return eqx.branched_error_if(value, bad, index, messages)
+    fail = ~jnp.asarray(ok)
+    # Under vmap equinox reports the largest index of the batch: 0 where nothing fails, so a
+    # failing element's message wins.
+    index = jnp.where(bad, index, jnp.where(fail, len(messages), 0))
+    return eqx.branched_error_if(value, bad | fail, index, messages + (message,))
+
+
+def track_check(function_name: str, track):
+    """``(bad, index, messages)`` of ``track``'s traced fields for ``equinox.branched_error_if``
+    (``bad`` a boolean, ``index`` the first field out of range), or None if every field is
+    concrete."""
     rules = _track_rules()
     leaves = {name: getattr(track, name) for name in rules}
     if all(is_concrete(v) for v in leaves.values()):
-        return track  # checked by check_track
+        return None
     messages = [f"{function_name}: track.{name} is not finite or outside its allowed range {interval(lo, lo_inc, hi, hi_inc)} {unit}"
                 for name, (unit, lo, lo_inc, hi, hi_inc) in rules.items()]
     messages.append(f"{function_name}: track.rail_seat lies outside the sleeper: |rail_seat| <= sleeper_length/2")
@@ -464,11 +501,7 @@ def traced_track(function_name: str, track):
     seat = _order_key(jnp.abs(jnp.asarray(track.rail_seat, dtype=jnp.float64)))
     outside = jnp.any(seat > _order_key(0.5 * jnp.asarray(track.sleeper_length, dtype=jnp.float64)))
     bad = jnp.concatenate([bad, outside[None]])
-    index = jnp.argmax(bad)
-    arrays = [leaf for leaf in jax.tree_util.tree_leaves(track) if isinstance(leaf, jax.Array)]
-    checked = eqx.branched_error_if(arrays, jnp.any(bad), index, tuple(messages))
-    it = iter(checked)
-    return jax.tree_util.tree_map(lambda leaf: next(it) if isinstance(leaf, jax.Array) else leaf, track)
+    return jnp.any(bad), jnp.argmax(bad), tuple(messages)
 
 
 _OVERFLOW = ("the result is not finite (NaN or inf): the inputs are beyond what the model can represent in float64 "

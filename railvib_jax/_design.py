@@ -215,13 +215,14 @@ def static_deflection(track, load):
     """
     name = "static_deflection"
     _checks.check_track(name, track)
-    track = _checks.traced_track(name, track)
     if isinstance(load, Train):
         _checks.check_vehicle(name, load)
-        return _train_static_deflection(track, load)
+        return _train_static_deflection(_checks.traced_track(name, track), load)
     _checks.reject_low_precision(name, load=load)
     _checks.positive(name, "load", load, "N")
-    load = _checks.traced(load, jnp.all(jnp.isfinite(jnp.asarray(load)) & (jnp.asarray(load) > 0)), f"{name}: load must be finite and > 0 N")
+    # The track's fields and the load checked on the load, which the result is proportional to.
+    load = _checks.traced_with_track(name, track, load, jnp.all(jnp.isfinite(jnp.asarray(load)) & (jnp.asarray(load) > 0)),
+                                     f"{name}: load must be finite and > 0 N")
     return _static_deflection(track, load)
 
 

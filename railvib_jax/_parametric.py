@@ -159,17 +159,14 @@ def traced_checks(track, vehicle, speed, n_harmonics):
     """``(track, speed)`` checked at run time (survives tracing): the track's fields in range,
     the speed finite and > 0, every harmonic ``N f_s`` inside the valid range.  Thread both
     into the computation (the solve and the ballast force from a given solution)."""
-    track = _checks.traced_track("parametric_response", track)
     top_hz = n_harmonics * speed / track.sleeper_spacing
     limit_hz = jnp.minimum(_checks.max_frequency(track), vehicle.max_frequency_hz())
     ok = jnp.isfinite(speed) & (speed > 0) & (top_hz <= limit_hz)
-    return track, _checks.traced(
-        speed,
-        ok,
-        f"parametric_response: speed must be finite and > 0 m/s, and n_harmonics={n_harmonics} times the "
-        "sleeper-passing frequency speed/sleeper_spacing must stay within the valid range of the track "
-        "(railvib_jax.max_frequency) and of the vehicle",
-    )
+    message = (f"parametric_response: speed must be finite and > 0 m/s, and n_harmonics={n_harmonics} times the "
+               "sleeper-passing frequency speed/sleeper_spacing must stay within the valid range of the track "
+               "(railvib_jax.max_frequency) and of the vehicle")
+    # One check on the speed, which every result depends on: the track's fields, then the speed.
+    return track, _checks.traced_with_track("parametric_response", track, speed, ok, message)
 
 
 def _diagnose_and_iterate(amat, b, solver, diagnostics, max_iterations, tolerance):
