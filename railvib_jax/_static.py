@@ -44,7 +44,7 @@ __all__ = ["N_THETA", "lattice_matrix", "shape_functions", "static_point_recepta
 #: Trapezoidal nodes in the Bloch phase ``theta`` (T26).
 N_THETA = 256
 _THETA = 2.0 * np.pi * (np.arange(N_THETA) + 0.5) / N_THETA - np.pi
-_COS, _SIN, _PHASE = np.cos(_THETA), np.sin(_THETA), np.exp(1j * _THETA)
+_COS, _SIN = np.cos(_THETA), np.sin(_THETA)
 
 
 def shape_functions(xi):
@@ -63,15 +63,17 @@ def lattice_matrix(track):
     k = 1.0 / static_support_receptance(track)  # static support stiffness [N/m]
     c = ei / l**3
     s_ww = c * (24.0 - 24.0 * _COS) + k
-    s_wt = 12j * c * l * _SIN
+    s_wt = 12.0 * c * l * _SIN  # S_wt / i: the off-diagonal entry is imaginary
     s_tt = c * l**2 * (8.0 + 4.0 * _COS)
-    det = s_ww * s_tt - jnp.abs(s_wt) ** 2
-    # S^-1 with the rotation row and column scaled by l: [[g_ww, g_wt], [conj(g_wt), g_tt]].
-    g_ww, g_wt, g_tt = s_tt / det, -l * s_wt / det, l**2 * s_ww / det
-    own = jnp.stack([jnp.stack([jnp.mean(g_ww), jnp.mean(g_wt)]), jnp.stack([jnp.mean(jnp.conj(g_wt)), jnp.mean(g_tt)])]).real
-    phase = jnp.conj(_PHASE)  # e^{-i theta}: the block (support 0, support 1)
-    cross = jnp.stack([jnp.stack([jnp.mean(g_ww * phase), jnp.mean(g_wt * phase)]),
-                       jnp.stack([jnp.mean(jnp.conj(g_wt) * phase), jnp.mean(g_tt * phase)])]).real
+    det = s_ww * s_tt - s_wt * s_wt
+    # S^-1 with the rotation row and column scaled by l: [[g_ww, i g], [-i g, g_tt]], g real.
+    g_ww, g, g_tt = s_tt / det, -l * s_wt / det, l**2 * s_ww / det
+    # Real parts of the theta means, in real arithmetic: mean(i g) = 0 (g is odd in theta), and
+    # Re(i g e^{-i theta}) = g sin(theta) for the block (support 0, support 1).
+    zero = jnp.zeros_like(k)
+    own = jnp.stack([jnp.stack([jnp.mean(g_ww), zero]), jnp.stack([zero, jnp.mean(g_tt)])])
+    off = jnp.mean(g * _SIN)
+    cross = jnp.stack([jnp.stack([jnp.mean(g_ww * _COS), off]), jnp.stack([-off, jnp.mean(g_tt * _COS)])])
     return jnp.concatenate([jnp.concatenate([own, cross], axis=1), jnp.concatenate([cross.T, own], axis=1)], axis=0)
 
 
