@@ -454,10 +454,10 @@ def traced_track(function_name: str, track):
     return jax.tree_util.tree_map(lambda leaf: next(it) if isinstance(leaf, jax.Array) else leaf, track)
 
 
-def traced_with_track(function_name: str, track, value, ok=None, message: str = ""):
+def traced_with_track(function_name: str, track, value, ok, message: str):
     """``value`` carrying the run-time check of ``track``'s traced fields (as
-    :func:`traced_track`, same messages) instead of the track's leaves, and with ``ok`` also
-    that ``ok`` holds (``message`` if not; the track's message first).
+    :func:`traced_track`, same messages) instead of the track's leaves, and that ``ok`` holds
+    (``message`` if not; the track's message first).
 
     For a kernel whose every result depends on ``value`` (thread the returned value in).  A
     check on the track's leaves makes each leaf depend on every field's flag: under ``vmap``
@@ -467,10 +467,8 @@ def traced_with_track(function_name: str, track, value, ok=None, message: str = 
     value = jnp.asarray(value)
     check = track_check(function_name, track)
     if check is None:
-        return value if ok is None else traced(value, ok, message)
+        return traced(value, ok, message)
     bad, index, messages = check
-    if ok is None:
-        return eqx.branched_error_if(value, bad, index, messages)
     fail = ~jnp.asarray(ok)
     # Under vmap equinox reports the largest index of the batch: 0 where nothing fails, so a
     # failing element's message wins.
