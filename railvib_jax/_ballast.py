@@ -49,7 +49,7 @@ def ballast_force_harmonics(track, vehicle, speed, n_harmonics: int = DEFAULT_HA
     if x is None:
         x = solve(track, vehicle, speed, n).x
     else:  # the run-time checks solve() makes
-        track, speed = traced_checks(track, vehicle, speed, n)
+        speed = traced_checks(track, vehicle, speed, n)
     l = track.sleeper_spacing
     w1 = 2.0 * jnp.pi * speed / l
     m = np.arange(-n, n + 1)

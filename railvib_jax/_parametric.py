@@ -156,9 +156,10 @@ def _iterate(amat, b, max_iterations, tolerance):
 
 
 def traced_checks(track, vehicle, speed, n_harmonics):
-    """``(track, speed)`` checked at run time (survives tracing): the track's fields in range,
-    the speed finite and > 0, every harmonic ``N f_s`` inside the valid range.  Thread both
-    into the computation (the solve and the ballast force from a given solution)."""
+    """``speed`` carrying the run-time checks (they survive tracing): the track's fields in
+    range, the speed finite and > 0, every harmonic ``N f_s`` inside the valid range.  Every
+    result depends on the speed, so threading the returned speed into the computation (the
+    solve and the ballast force from a given solution) is enough; the track is not changed."""
     top_hz = n_harmonics * speed / track.sleeper_spacing
     limit_hz = jnp.minimum(_checks.max_frequency(track), vehicle.max_frequency_hz())
     ok = jnp.isfinite(speed) & (speed > 0) & (top_hz <= limit_hz)
@@ -166,7 +167,7 @@ def traced_checks(track, vehicle, speed, n_harmonics):
                "sleeper-passing frequency speed/sleeper_spacing must stay within the valid range of the track "
                "(railvib_jax.max_frequency) and of the vehicle")
     # One check on the speed, which every result depends on: the track's fields, then the speed.
-    return track, _checks.traced_with_track("parametric_response", track, speed, ok, message)
+    return _checks.traced_with_track("parametric_response", track, speed, ok, message)
 
 
 def _diagnose_and_iterate(amat, b, solver, diagnostics, max_iterations, tolerance):
@@ -219,7 +220,7 @@ def solve(track, vehicle, speed, n_harmonics, solver="direct", low_velocity=True
           max_iterations=200, tolerance=1e-12, n_kappa=0) -> ParametricResponse:
     """The kernel of :func:`parametric_response` for one speed (pure; no eager checks)."""
     n = n_harmonics
-    track, speed = traced_checks(track, vehicle, speed, n)
+    speed = traced_checks(track, vehicle, speed, n)
     if isinstance(vehicle, Train):
         return _solve_train(track, vehicle, speed, n, solver, low_velocity, diagnostics, max_iterations, tolerance, n_kappa)
     w1 = 2.0 * jnp.pi * speed / track.sleeper_spacing

@@ -90,8 +90,6 @@ def _bed_impedance(track, omega):
     return ballast / (1.0 + ballast * (usp + below))
 
 
-
-
 def _beam_sleeper(track, omega):
     """Free-free Euler beam on a Winkler bed, loaded at the rail seat(s) (T1, T2).
 
