@@ -19,7 +19,7 @@ import tomllib
 __all__ = [
     "Rail", "Pad", "Sleeper", "UnderSleeperPad", "Catalogue", "Site", "Construction",
     "load_catalogue", "build_track", "cost_per_km", "combinations", "EULER_SHEAR_FACTOR",
-    "SHIPPED", "NO_USP",
+    "SHIPPED", "NO_USP", "specified_pad", "specified_usp",
 ]
 
 SHIPPED = pathlib.Path(__file__).parent / "catalogue"
@@ -54,6 +54,7 @@ class Pad:
     loss_factor: float  # -
     max_compression: float  # m
     cost: float  # per pad
+    specified: bool = False  # a product ordered by its static stiffness (--custom-pad), not a catalogue item
 
     @property
     def dynamic_stiffness(self) -> float:
@@ -81,6 +82,7 @@ class UnderSleeperPad:
     dynamic_ratio: float
     loss_factor: float
     cost: float  # per sleeper
+    specified: bool = False  # a product ordered by its bedding modulus (--custom-usp), not a catalogue item
 
 
 # (key, unit, required, lower, upper) per kind; every value a finite number within (lower, upper].
@@ -292,6 +294,16 @@ def cost_per_km(catalogue: Catalogue, construction: Construction) -> float:
     if construction.usp != NO_USP:
         per_sleeper += catalogue.usps[construction.usp].cost
     return 2000.0 * catalogue.rails[construction.rail].cost + 1000.0 / construction.spacing * per_sleeper
+
+
+def specified_pad(like: Pad, static_stiffness: float) -> Pad:
+    """A pad ordered by its static stiffness [N/m], its other properties those of ``like``."""
+    return dataclasses.replace(like, name=f"custom-{static_stiffness / 1e6:.4g}MN", static_stiffness=float(static_stiffness), specified=True)
+
+
+def specified_usp(like: UnderSleeperPad, bedding_modulus: float) -> UnderSleeperPad:
+    """An under-sleeper pad ordered by its static bedding modulus [N/m^3], the rest from ``like``."""
+    return dataclasses.replace(like, name=f"custom-{bedding_modulus / 1e9:.4g}Nmm3", bedding_modulus=float(bedding_modulus), specified=True)
 
 
 #: The command-line option that restricts each kind.

@@ -260,6 +260,18 @@ def _ranking_table(report) -> str:
         lines.append(f"ballast force reduction{' (the fleet' + chr(39) + 's first vehicle)' if report.get('fleet') else ''}: train {r['train']:.2f} dB = {r['wheels_without_interference']:.2f} dB of the wheels' own "
                      f"+ {r['from_interference']:.2f} dB from interference between them (the fleet's expected energy at the worst laid spacing); "
                      f"one wheel alone {r['one_wheel']:.2f} dB")
+    g = report.get("ground")
+    if g:
+        w = g["worst_band_rise"]
+        lines.append(f"force into the ground at rank 1 ({g['band_centres_hz'][0]:.3g}-{g['band_centres_hz'][-1]:.3g} Hz bands"
+                     f"{', constrained by --band-margin' if g['constrained'] else ', not constrained'}): the worst band "
+                     f"{w['band_centre_hz']:.3g} Hz, {w['rise_db']:+.2f} dB against the baseline (site scenario x{w['scenario']:g})")
+        if g["warning"]:
+            lines.append(f"warning: {g['warning']}")
+    if report.get("fleet"):
+        lines.append("each vehicle's level change at rank 1, per site scenario: " + "; ".join(
+            f"vehicle {i + 1} ({f['share']:.0%} of the traffic) {', '.join(f'{d:+.2f}' for d in f['level_change_db'])} dB"
+            for i, f in enumerate(report["fleet"])))
     lines.append("constraints of rank 1 (worst site scenario / limit):")
     for x in rec["constraints"]:
         if x["name"] == "spacing_bounds":
@@ -399,7 +411,8 @@ def _optimise(args) -> int:
     if args.objective in GROUND_OBJECTIVES:
         raise ValueError(f"--objective {args.objective} applies to construction mode (without --vary)")
     for flag, default in (("roughness", None), ("bands", "4:250"), ("band_margin", None), ("axle_tolerance", 3.0), ("bogie_tolerance", 3.0),
-                          ("spacing_tolerance", 10.0), ("weighting", "none")):
+                          ("spacing_tolerance", 10.0), ("weighting", "none"), ("custom_pad", None), ("custom_pad_like", "medium-rubber"),
+                          ("custom_usp", None), ("custom_usp_like", "medium")):
         if getattr(args, flag) != default:
             raise ValueError(f"--{flag.replace('_', '-')} applies to construction mode (without --vary)")
     variables = tuple(v.strip() for v in args.vary.split(",") if v.strip())

@@ -11,6 +11,7 @@ import pathlib
 
 import numpy as np
 
+from .catalogue import specified_pad, specified_usp
 from .choices import AGGREGATIONS, ALL_OBJECTIVES, DEFAULT_VARIABLES, GROUND_OBJECTIVES, NOISE_MODELS, OBJECTIVES, check_plausible
 
 # No JAX or railvib_jax at import: the parser is built before the library is imported (the
@@ -271,8 +272,10 @@ def add_optimise_parser(sub, parents=()):
     g.add_argument("--rails", default=None, help="comma-separated rail sections to choose from (default: all in the catalogue rated for the top speed)")
     g.add_argument("--pads", default=None, help="comma-separated rail pads to choose from (default: all)")
     g.add_argument("--sleepers", default=None, help="comma-separated sleepers to choose from (default: all rated for the top speed)")
-    g.add_argument("--custom-pad", default=None, help="LOW:HIGH [MN/m]: also allow a custom pad whose static stiffness is chosen in this range (log grid of 15 %% steps, the stiffness tolerance of a pad specification); its other properties from --custom-pad-like")
+    g.add_argument("--custom-pad", default=None, help="LOW:HIGH [MN/m = kN/mm]: also allow a specified pad whose static stiffness is chosen in this range: screened on a log grid of 15 %% steps, then by the gradient, rounded to two significant figures and checked over +-15 %%; its other properties from --custom-pad-like")
     g.add_argument("--custom-pad-like", default="medium-rubber", help="catalogue pad whose dynamic ratio, loss factor, compression limit and cost the custom pad takes (default medium-rubber)")
+    g.add_argument("--custom-usp", default=None, help="LOW:HIGH [N/mm^3]: also allow a specified under-sleeper pad whose static bedding modulus (EN 16730) is chosen in this range, as --custom-pad; its other properties from --custom-usp-like")
+    g.add_argument("--custom-usp-like", default="medium", help="catalogue USP whose dynamic ratio, loss factor and cost the custom USP takes (default medium)")
     g.add_argument("--usps", default=None, help="comma-separated under-sleeper pads to choose from, 'none' for none (default: all and none)")
     g.add_argument("--baseline", default="54E1,stiff-eva,B70,none,0.65", help="the existing or reference construction RAIL,PAD,SLEEPER,USP,SPACING_m (default 54E1,stiff-eva,B70,none,0.65: close to the seed's Table 1)")
     g.add_argument("--spacing", default="0.55:0.70", help="sleeper spacing range LOW:HIGH [m] (default 0.55:0.70: a crib wide enough to tamp, to a wide main-line spacing)")
@@ -374,6 +377,8 @@ def construction_inputs(args, vehicle, speeds):
     catalogue = dataclasses.replace(load_catalogue(args.catalogue), rail_model=args.rail_model)
     if args.custom_pad is not None:
         catalogue = _with_custom_pads(catalogue, args.custom_pad, args.custom_pad_like)
+    if args.custom_usp is not None:
+        catalogue = _with_custom_usps(catalogue, args.custom_usp, args.custom_usp_like)
     scenarios = tuple(_number_list(args.site_scenarios, "--site-scenarios", "-"))
     if len(scenarios) > 8:
         raise ValueError(f"--site-scenarios {args.site_scenarios!r}: at most 8 scenarios")
@@ -413,7 +418,9 @@ def construction_inputs(args, vehicle, speeds):
         raise ValueError(f"--top {args.top} must be in [1, 20]")
     pick = lambda text: None if text is None else tuple(v.strip() for v in text.split(",") if v.strip())  # noqa: E731
     if args.custom_pad is not None and args.pads is not None:
-        args.pads = ",".join(list(pick(args.pads)) + [n for n in catalogue.pads if n.startswith("custom-")])
+        args.pads = ",".join(list(pick(args.pads)) + [n for n, p in catalogue.pads.items() if p.specified])
+    if args.custom_usp is not None and args.usps is not None:
+        args.usps = ",".join(list(pick(args.usps)) + [n for n, u in catalogue.usps.items() if u.specified])
     top_kmh = float(np.max(speeds)) * 3.6
     combos, excluded = combinations(catalogue, pick(args.rails), pick(args.pads), pick(args.sleepers), pick(args.usps), top_speed_kmh=top_kmh)
     if len(combos) > 4096:
@@ -603,25 +610,40 @@ def _check_construction_range(catalogue, site, combos, spacing_lo, baseline_spac
                 raise ValueError(f"--rails: the rolling-noise constraint needs the {rail} track up to {NOISE_TOP_HZ:g} Hz; its valid range ends at {f_max:.6g} Hz")
 
 
-#: Ratio between neighbouring custom pad stiffnesses: the +-7 % tolerance of a pad's specified
-#: static stiffness spans it (EN 13481-2 / EN 13146-9 specifications state about +-10-15 %).
-CUSTOM_PAD_STEP = 1.15
+def _custom_grid(option, text, unit, lower, upper, scale, example):
+    """LOW:HIGH of ``option`` [``unit``] as a log grid of SI values in CUSTOM_STEP ratios."""
+    from .construction import CUSTOM_STEP
 
-
-def _with_custom_pads(catalogue, text, like):
-    """The catalogue plus custom pads ``custom-<MN/m>`` on a log grid of static stiffness."""
     try:
         lo, hi = (float(v) for v in text.split(":"))
     except ValueError:
-        raise ValueError(f"--custom-pad {text!r}: expected LOW:HIGH static stiffness in MN/m, e.g. 40:300") from None
-    if not (math.isfinite(lo) and math.isfinite(hi) and 1.0 <= lo < hi <= 1e4):
-        raise ValueError(f"--custom-pad {text!r}: need 1 <= LOW < HIGH <= 10000 MN/m")
+        raise ValueError(f"{option} {text!r}: expected LOW:HIGH in {unit}, e.g. {example}") from None
+    if not (math.isfinite(lo) and math.isfinite(hi) and lower <= lo < hi <= upper):
+        raise ValueError(f"{option} {text!r}: need {lower:g} <= LOW < HIGH <= {upper:g} {unit}")
+    n = int(math.ceil(math.log(hi / lo) / math.log(CUSTOM_STEP)))
+    return np.geomspace(lo, hi, n + 1) * scale
+
+
+def _with_custom_pads(catalogue, text, like):
+    """The catalogue plus specified pads ``custom-<MN/m>`` on a log grid of static stiffness: the
+    screen's start for the gradient, which then chooses the stiffness continuously."""
+    values = _custom_grid("--custom-pad", text, "MN/m", 1.0, 1e4, 1e6, "40:300")
     if like not in catalogue.pads:
         raise ValueError(f"--custom-pad-like {like!r} is not in the catalogue; choose from {', '.join(catalogue.pads)}")
-    n = int(math.ceil(math.log(hi / lo) / math.log(CUSTOM_PAD_STEP)))
-    base = catalogue.pads[like]
     pads = dict(catalogue.pads)
-    for value in np.geomspace(lo, hi, n + 1):
-        name = f"custom-{value:.4g}MN"
-        pads[name] = dataclasses.replace(base, name=name, static_stiffness=float(value) * 1e6)
+    for value in values:
+        pad = specified_pad(catalogue.pads[like], value)
+        pads[pad.name] = pad
     return dataclasses.replace(catalogue, pads=pads)
+
+
+def _with_custom_usps(catalogue, text, like):
+    """The catalogue plus specified under-sleeper pads on a log grid of static bedding modulus."""
+    values = _custom_grid("--custom-usp", text, "N/mm^3", 0.01, 2.0, 1e9, "0.05:0.25")
+    if like not in catalogue.usps:
+        raise ValueError(f"--custom-usp-like {like!r} is not in the catalogue; choose from {', '.join(catalogue.usps) or '(none)'}")
+    usps = dict(catalogue.usps)
+    for value in values:
+        usp = specified_usp(catalogue.usps[like], value)
+        usps[usp.name] = usp
+    return dataclasses.replace(catalogue, usps=usps)

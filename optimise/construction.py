@@ -36,7 +36,7 @@ import numpy as np
 import railvib_jax as rv
 
 from . import aot
-from .catalogue import Catalogue, Construction, Site, cost_per_km, track_fields
+from .catalogue import Catalogue, Construction, Site, cost_per_km, specified_pad, specified_usp, track_fields
 from .choices import GROUND_OBJECTIVES, N_HARMONICS, OBJECTIVES
 from .problem import level_db
 
@@ -61,8 +61,9 @@ LIMIT_SOURCES = {
     "decay": ("dB/m", "minimum EN 15461 track decay rate per third-octave band from --min-decay (a CSV, or iso3095: "
                       "ISO 3095:2013 Figure 3, vertical; off by default)"),
     "cost": ("relative per km", "25 % above the baseline construction's cost per km: --max-cost"),
-    "level_vs_baseline": ("dB", "the objective's level (over the speeds) in each site scenario not above the baseline's: "
-                                "a recommendation improves every scenario, not only the robust maximum"),
+    "level_vs_baseline": ("dB", "the objective's level (over the speeds) in each site scenario, and for a fleet also each "
+                                "vehicle's, not above the baseline's: a recommendation improves every scenario and every "
+                                "vehicle type, not only the robust maximum or the fleet mean"),
     "ground_bands": ("dB", "no third-octave band of the force into the ground (roughness and sleeper-passing lines, "
                            "--bands; each band's energy mean over the speeds) above the baseline's by more than --band-margin "
                            "(off unless given)"),
@@ -136,6 +137,7 @@ class Evaluation:
     amplitudes: Any = None  # per level vehicle: (per-wheel (C, E, S, 3, W), ballast terms (C, E, S, W), chi (C, W, W))
     baseline: Any = None  # the baseline's Evaluation, evaluated in the same batch
     ground_ms: Any = None  # (C, E x M, S, B) band mean squares of the force into the ground [N^2]
+    vehicle_levels_db: Any = None  # a fleet's: each vehicle's levels (C, M x E, S), one block of E scenarios per vehicle
 
 
 def _stack_tracks(catalogue, site, constructions, scenarios):
@@ -297,11 +299,12 @@ class LineCoherence:
     def energy(self, terms):
         """E|sum|^2 (C, ...) of ``terms`` (C, ..., W) [N^2]: the fleet's expected energy at the
         worst laid spacing (railvib_jax laid_spacing_energy, docs/theory.md T29)."""
-        out = []
-        for c in range(terms.shape[0]):
-            chi = np.asarray(self.chi[c])
-            out.append(np.asarray(rv.laid_spacing_energy(jnp.asarray(terms[c]), self.positions, float(self.spacing[c]), self.half_width, chi)))
-        return np.stack(out)
+        if terms.shape[0] == 0:
+            return np.zeros(terms.shape[:-1])
+        # One vmapped call, every construction at the densest sampling any of them needs.
+        n = max(rv.spacing_samples(self.positions, float(x), self.half_width) for x in np.asarray(self.spacing))
+        one = lambda t, x, chi: rv.laid_spacing_energy(t, self.positions, x, self.half_width, chi, n_samples=n)  # noqa: E731
+        return np.asarray(jax.vmap(one)(jnp.asarray(terms), jnp.asarray(self.spacing), jnp.asarray(self.chi)))
 
 
 def metric_levels(per_wheel, ballast_terms, coherence: LineCoherence, metric, load_scale):
@@ -382,27 +385,32 @@ def evaluate(catalogue: Catalogue, site: Site, constructions, vehicle, speeds, *
     load_scale = np.ones(speeds.size) if load_scale is None else np.asarray(load_scale)
     weights = np.full(speeds.size, 1.0 / speeds.size) if weights is None else np.asarray(weights)
     tracks = _stack_tracks(catalogue, site, constructions, scenarios)
-    amplitudes = ground_ms = None
+    amplitudes = ground_ms = per_vehicle = None
     level_vehicles = level_vehicles or [vehicle]
 
     def combine(parts, energy_unit=False):
         """The level vehicles' levels (C, E, S) side by side (variants: the robust maximum over
-        them), or with ``shares`` a fleet's traffic: the share-weighted energy mean."""
+        them), or with ``shares`` a fleet's traffic: the share-weighted energy mean (each
+        vehicle's levels kept in ``per_vehicle``)."""
+        nonlocal per_vehicle
         if shares is None:
             return np.concatenate(parts, axis=1)
         w = np.asarray(shares, dtype=np.float64) / np.sum(shares)
         if energy_unit:
             return sum(wi * p for wi, p in zip(w, parts))
+        per_vehicle = np.concatenate(parts, axis=1)
         return 10.0 * np.log10(sum(wi * 10.0 ** (p / 10.0) for wi, p in zip(w, parts)))
 
     wants_bands = objective in GROUND_OBJECTIVES or (all_metrics and limits.band_margin_db is not None)
     if with_levels and ground is not None and wants_bands:
         scale2 = np.asarray(load_scale)[None, None, :, None] ** 2  # the lines scale with the static load, the roughness force does not
-        parts = [ground_levels(tracks, v, speeds, ground) for v in level_vehicles]
-        ground_ms = combine([g[..., 0, :] + scale2 * g[..., 1, :] for g in parts], energy_unit=True)
+        parts = [g[..., 0, :] + scale2 * g[..., 1, :] for g in (ground_levels(tracks, v, speeds, ground) for v in level_vehicles)]
+        ground_ms = combine(parts, energy_unit=True)
     if with_levels and objective in GROUND_OBJECTIVES:
         lv = ground_objective_levels(ground_ms, objective, band_weights=ground.band_weights())
         objective_db = aggregate(lv, weights, aggregation)
+        if shares is not None:
+            per_vehicle = np.concatenate([ground_objective_levels(p, objective, band_weights=ground.band_weights()) for p in parts], axis=1)
     if with_levels and all_metrics:
         program = functools.partial(_amplitudes, n_harmonics=n_harmonics)
         amplitudes = [tuple(jax.tree_util.tree_map(np.asarray, aot.call(program, "construction_amplitudes", (tracks, as_train(v), jnp.asarray(speeds)), _PAIR, key=f"n_harmonics={n_harmonics}")))
@@ -424,7 +432,7 @@ def evaluate(catalogue: Catalogue, site: Site, constructions, vehicle, speeds, *
         values = {k: np.concatenate([v[idx], base_ev.values[k]]) for k, v in constraints_from.values.items()}
         limit = {k: np.concatenate([v[idx], base_ev.limits[k]]) for k, v in constraints_from.limits.items()}
         feasible = np.concatenate([constraints_from.feasible[idx], base_ev.feasible]) & np.isfinite(objective_db)
-        ev = Evaluation(constructions, lv, objective_db, values, limit, feasible, amplitudes, None, ground_ms)
+        ev = Evaluation(constructions, lv, objective_db, values, limit, feasible, amplitudes, None, ground_ms, per_vehicle)
         return _subset(ev, range(len(constructions) - 1)), _subset(ev, [len(constructions) - 1])
     stat = None
     for v in constraint_vehicles or [vehicle]:  # every vehicle of a fleet: the worst of each static quantity
@@ -480,7 +488,7 @@ def evaluate(catalogue: Catalogue, site: Site, constructions, vehicle, speeds, *
         limit["decay"] = full(0.0)
     feasible = holds(list(values))
     feasible &= np.isfinite(objective_db)
-    ev = Evaluation(constructions, lv, objective_db, values, limit, feasible, amplitudes, None, ground_ms)
+    ev = Evaluation(constructions, lv, objective_db, values, limit, feasible, amplitudes, None, ground_ms, per_vehicle)
     out, base = _subset(ev, range(n - 1)), _subset(ev, [n - 1])
     return dataclasses.replace(out, baseline=base), base
 
@@ -494,18 +502,37 @@ def _robust_db(lv, weights, aggregation, tau=1.0):
     return tau * (jax.scipy.special.logsumexp(per / tau) - jnp.log(per.shape[0]))
 
 
+#: Units of the continuous variables in the gradient step: one 1 cm spacing step, and one
+#: factor ``CUSTOM_STEP`` of a specified product's stiffness (a pad's static stiffness, a USP's
+#: bedding modulus), so that one unit of each changes the level by a similar amount.
+SPACING_UNIT = 0.01
+CUSTOM_STEP = 1.15
+#: The longest step of one gradient iteration, in those units (also the step where the
+#: objective is not convex along the direction): the best point seen is kept, so a step that
+#: overshoots costs one evaluation.
+MAX_STEP = 4.0
+
+
+def _at(tracks, u):
+    """``tracks`` (E,) at the continuous choices ``u`` (3,): spacing / SPACING_UNIT, and the pad's
+    and the USP's log stiffness factors in units of ``ln CUSTOM_STEP`` (0: as built)."""
+    factor = jnp.exp(jnp.log(CUSTOM_STEP) * u[1:])
+    return dataclasses.replace(tracks, sleeper_spacing=jnp.ones_like(tracks.sleeper_spacing) * (SPACING_UNIT * u[0]),
+                               pad_stiffness=tracks.pad_stiffness * factor[0], usp_compliance=tracks.usp_compliance / factor[1])
+
+
 def _slope_program(objective, aggregation, n_harmonics):
-    """``(J, dJ/dl)`` (C,), (C,) of the screen's robust objective for a (C, E) batch at spacings
-    ``l`` (C,) [m]: one construction per row, its scenarios E, the speeds."""
+    """``(J, dJ/du)`` (C,), (C, 3) of the screen's robust objective for a (C, E) batch at the
+    continuous choices ``u`` (C, 3) (:func:`_at`): one construction per row, its scenarios E,
+    the speeds."""
 
     @jax.jit
-    def run(tracks, spacing, vehicle, speeds, load_scale, weights):
-        def robust(l, tracks_c):
-            t = dataclasses.replace(tracks_c, sleeper_spacing=jnp.full(tracks_c.sleeper_spacing.shape, 1.0) * l)
+    def run(tracks, u, vehicle, speeds, load_scale, weights):
+        def robust(u_c, tracks_c):
             one = lambda te: jax.vmap(lambda v, s: level_db(te, vehicle, v, objective, n_harmonics=n_harmonics, load_scale=s))(speeds, load_scale)  # noqa: E731
-            return _robust_db(jax.vmap(one)(t), weights, aggregation)
+            return _robust_db(jax.vmap(one)(_at(tracks_c, u_c)), weights, aggregation)
 
-        return jax.vmap(jax.value_and_grad(robust))(spacing, tracks)
+        return jax.vmap(jax.value_and_grad(robust))(u, tracks)
 
     return run
 
@@ -515,16 +542,14 @@ def _ground_slope_program(objective, aggregation, points_per_band):
     baseline's band levels for ``insertion-loss``)."""
 
     @jax.jit
-    def run(tracks, spacing, wheel, speeds, load_scale, weights, roughness, bands, spread, half_width, radius, base_db, band_weights):
-        def robust(l, tracks_c):
-            t = dataclasses.replace(tracks_c, sleeper_spacing=jnp.full(tracks_c.sleeper_spacing.shape, 1.0) * l)
-
+    def run(tracks, u, wheel, speeds, load_scale, weights, roughness, bands, spread, half_width, radius, base_db, band_weights):
+        def robust(u_c, tracks_c):
             def one(te):
                 r = rv.ground_force_bands(te, wheel, roughness, speeds, bands, spread=spread, spacing_half_width=half_width,
                                           contact_radius=radius, n_harmonics=N_HARMONICS, points_per_band=points_per_band)
                 return r.roughness + load_scale[:, None] ** 2 * r.lines  # (S, B)
 
-            ms = jax.vmap(one)(t)  # (E, S, B)
+            ms = jax.vmap(one)(_at(tracks_c, u_c))  # (E, S, B)
             if objective == "ground-force":
                 lv = 10.0 * jnp.log10(jnp.sum(ms * band_weights[None, None, :], axis=-1))
             else:
@@ -532,7 +557,7 @@ def _ground_slope_program(objective, aggregation, points_per_band):
                 lv = 0.1 * jax.scipy.special.logsumexp(rise / 0.1, axis=-1)
             return _robust_db(lv, weights, aggregation)
 
-        return jax.vmap(jax.value_and_grad(robust))(spacing, tracks)
+        return jax.vmap(jax.value_and_grad(robust))(u, tracks)
 
     return run
 
@@ -540,17 +565,57 @@ def _ground_slope_program(objective, aggregation, points_per_band):
 _SLOPE_PROGRAMS: dict = {}
 
 
-def polish_spacing(catalogue, site, combos_spacings, vehicle, speeds, *, objective, aggregation, weights, load_scale,
-                   n_harmonics=N_HARMONICS, iterations=4, ground: Ground | None = None, base_db=None):
-    """The continuous optimum of each combination's spacing [m], driven by the gradient of the
-    screen's robust objective (the heaviest wheel, every scenario and speed): a safeguarded
-    secant method on ``dJ/dl`` from the best screened spacing, projected onto the combination's
-    feasible interval ``[lo, hi]``.  ``combos_spacings``: ``[(combo, l0, lo, hi)]``.  Returns
-    ``(spacings (C,), objective (C,) [dB], slope (C,) [dB/m])``."""
-    constructions = [Construction(*combo, float(l0)) for combo, l0, _, _ in combos_spacings]
+@dataclasses.dataclass(frozen=True)
+class Start:
+    """Where the gradient step of one combination starts and the box it stays in: the spacing
+    ``spacing`` [m] in ``spacing_range`` [m]; where the pad (the USP) is a specified product, the
+    range of its static stiffness ``pad_range`` [N/m] (bedding modulus ``usp_range`` [N/m^3])
+    around the combination's own."""
+
+    combo: tuple
+    spacing: float
+    spacing_range: tuple
+    pad_range: tuple | None = None
+    usp_range: tuple | None = None
+
+
+@dataclasses.dataclass(frozen=True)
+class Polished:
+    """The continuous optimum of each combination: ``spacing`` (C,) [m], the specified pad's
+    static stiffness ``pad_static_stiffness`` (C,) [N/m] and the USP's ``usp_bedding_modulus``
+    (C,) [N/m^3] (NaN where not free), the objective there (C,) [dB] and its slopes
+    ``slope_spacing`` [dB/m], ``slope_pad`` and ``slope_usp`` [dB per factor CUSTOM_STEP]."""
+
+    spacing: np.ndarray
+    pad_static_stiffness: np.ndarray
+    usp_bedding_modulus: np.ndarray
+    objective_db: np.ndarray
+    slope_spacing: np.ndarray
+    slope_pad: np.ndarray
+    slope_usp: np.ndarray
+
+
+def polish_continuous(catalogue, site, starts, vehicle, speeds, *, objective, aggregation, weights, load_scale,
+           n_harmonics=N_HARMONICS, iterations=4, ground: Ground | None = None, base_db=None) -> Polished:
+    """The continuous optimum of each combination's spacing and, where it is a specified product
+    (``Start.pad_range``, ``Start.usp_range``), of its pad's static stiffness and its USP's bedding
+    modulus, driven by the gradient of the screen's robust objective (the heaviest wheel, every
+    scenario and speed).
+
+    Projected steepest descent with a Newton step along the direction: the gradient in the units
+    of :func:`_at` (1 cm, a factor 1.15), its components pushing out of the box dropped; the
+    curvature along it from a probe 0.2 units downhill; ``MAX_STEP`` units where the objective is
+    not convex, at most that per iteration; the best point seen is kept.  With the spacing alone this
+    is the secant-Newton method on ``dJ/dl``.  The box is not the feasible set: the constraints
+    are checked exactly at the rounded result (:func:`search`)."""
+    constructions = [Construction(*s.combo, float(s.spacing)) for s in starts]
     tracks = _stack_tracks(catalogue, site, constructions, tuple(site.scenarios))
-    lo = np.array([a for _, _, a, _ in combos_spacings])
-    hi = np.array([b for _, _, _, b in combos_spacings])
+    k0 = np.array([catalogue.pads[s.combo[1]].static_stiffness for s in starts])
+    c0 = np.array([catalogue.usps[s.combo[3]].bedding_modulus if s.usp_range else 1.0 for s in starts])
+    log_step = math.log(CUSTOM_STEP)
+    box = lambda r, x0: (0.0, 0.0) if r is None else (math.log(r[0] / x0) / log_step, math.log(r[1] / x0) / log_step)  # noqa: E731
+    lo = np.array([[s.spacing_range[0] / SPACING_UNIT, box(s.pad_range, k)[0], box(s.usp_range, c)[0]] for s, k, c in zip(starts, k0, c0)])
+    hi = np.array([[s.spacing_range[1] / SPACING_UNIT, box(s.pad_range, k)[1], box(s.usp_range, c)[1]] for s, k, c in zip(starts, k0, c0)])
     args = (tracks, vehicle, jnp.asarray(speeds), jnp.asarray(load_scale), jnp.asarray(weights))
     if objective in GROUND_OBJECTIVES:
         key = ("ground", objective, aggregation, ground.points_per_band)
@@ -566,26 +631,137 @@ def polish_spacing(catalogue, site, combos_spacings, vehicle, speeds, *, objecti
             _SLOPE_PROGRAMS[key] = _slope_program(*key)
     program = _SLOPE_PROGRAMS[key]
 
-    def evaluate_at(l):
-        value, slope = program(args[0], jnp.asarray(l), *args[1:])
+    def evaluate_at(u):
+        value, slope = program(args[0], jnp.asarray(u), *args[1:])
         return np.asarray(value), np.asarray(slope)
 
-    x = np.array([l0 for _, l0, _, _ in combos_spacings])
-    fx, gx = evaluate_at(x)
+    u = np.clip(np.stack([np.array([s.spacing for s in starts]) / SPACING_UNIT, np.zeros(len(starts)), np.zeros(len(starts))], axis=-1), lo, hi)
+    fu, gu = evaluate_at(u)
     for _ in range(iterations):
-        # Newton on dJ/dl with the curvature from a 2 mm probe downhill; a 1 cm step where J is
-        # not convex; at most 2 cm per iteration; the best point seen is kept.
-        probe = np.clip(x - np.sign(gx) * 2e-3, lo, hi)
+        d = -gu * (hi > lo)
+        d[((u <= lo + 1e-12) & (d < 0)) | ((u >= hi - 1e-12) & (d > 0))] = 0.0
+        norm = np.linalg.norm(d, axis=-1, keepdims=True)
+        dh = d / np.where(norm > 0, norm, 1.0)
+        probe = np.clip(u + 0.2 * dh, lo, hi)
         fp, gp = evaluate_at(probe)
-        moved = np.abs(probe - x) > 1e-9
-        curvature = np.where(moved, (gp - gx) / np.where(moved, probe - x, 1.0), -1.0)
-        newton = np.where(curvature > 0, x - gx / np.where(curvature > 0, curvature, 1.0), x - np.sign(gx) * 0.01)
-        cand = np.clip(np.clip(newton, x - 0.02, x + 0.02), lo, hi)
+        s = probe - u
+        ss = np.sum(s * s, axis=-1)
+        curvature = np.where(ss > 1e-18, np.sum((gp - gu) * s, axis=-1) / np.where(ss > 1e-18, ss, 1.0), -1.0)
+        descent = -np.sum(gu * dh, axis=-1)
+        t = np.where(curvature > 0, descent / np.where(curvature > 0, curvature, 1.0), MAX_STEP)
+        cand = np.clip(u + np.minimum(t, MAX_STEP)[:, None] * dh, lo, hi)
         fc, gc = evaluate_at(cand)
-        for f_new, g_new, x_new in ((fp, gp, probe), (fc, gc, cand)):
-            better = f_new < fx
-            x, fx, gx = np.where(better, x_new, x), np.where(better, f_new, fx), np.where(better, g_new, gx)
-    return x, fx, gx
+        for f_new, g_new, u_new in ((fp, gp, probe), (fc, gc, cand)):
+            better = f_new < fu
+            u, fu, gu = np.where(better[:, None], u_new, u), np.where(better, f_new, fu), np.where(better[:, None], g_new, gu)
+    free_pad = np.array([s.pad_range is not None for s in starts])
+    free_usp = np.array([s.usp_range is not None for s in starts])
+    return Polished(spacing=SPACING_UNIT * u[:, 0], pad_static_stiffness=np.where(free_pad, k0 * CUSTOM_STEP ** u[:, 1], np.nan),
+                    usp_bedding_modulus=np.where(free_usp, c0 * CUSTOM_STEP ** u[:, 2], np.nan), objective_db=fu,
+                    slope_spacing=gu[:, 0] / SPACING_UNIT, slope_pad=gu[:, 1], slope_usp=gu[:, 2])
+
+
+#: Tolerance of a specified product's stiffness (a pad's static stiffness, a USP's bedding
+#: modulus) that the constraints are checked over: +-15 %, the span usually written into a
+#: specification of either (an assumption of this tool, not a standard's figure: state your
+#: supplier's).
+SPECIFIED_TOLERANCE = 0.15
+
+
+def _family(catalogue, key):
+    """A combination's family: specified pads (USPs) of any stiffness are one."""
+    rail, pad, sleeper, usp = key
+    usp_specified = usp != "none" and catalogue.usps[usp].specified
+    return (rail, "specified" if catalogue.pads[pad].specified else pad, sleeper, "specified" if usp_specified else usp)
+
+
+def _start(catalogue, key, x0, feasible) -> Start:
+    """The gradient's start at ``key`` and spacing ``x0`` [m], in the box of its family's feasible
+    spacings and specified stiffnesses."""
+    members = [k for k in feasible if _family(catalogue, k) == _family(catalogue, key)]
+    spacings = [x for k in members for x in feasible[k]]
+    pad_range = usp_range = None
+    if catalogue.pads[key[1]].specified:
+        k = [catalogue.pads[m[1]].static_stiffness for m in members]
+        pad_range = (min(k), max(k))
+    if key[3] != "none" and catalogue.usps[key[3]].specified:
+        c = [catalogue.usps[m[3]].bedding_modulus for m in members]
+        usp_range = (min(c), max(c))
+    return Start(key, float(x0), (min(spacings), max(spacings)), pad_range, usp_range)
+
+
+def _over_laying_tolerance(xs, grid, reach, step):
+    """The spacings of ``xs`` whose every neighbour within ``reach`` steps that lies on ``grid``
+    is in ``xs`` too: the constraints hold however the sleepers are laid within the tolerance."""
+    have = {round(float(x), 6) for x in xs}
+    on_grid = {round(float(x), 6) for x in grid}
+    return [x for x in xs if all(round(x + j * step, 6) in have or round(x + j * step, 6) not in on_grid for j in range(-reach, reach + 1))]
+
+
+def _specified(catalogue, chosen, starts, pol: Polished, feasible, fine, screen_step, reach, check):
+    """Round each polished specified product to what can be ordered (two significant figures,
+    inside its family's range) and keep it where the constraints hold over its tolerance
+    (x (1 -+ SPECIFIED_TOLERANCE), every combination of the pad's and the USP's) and the laying
+    tolerance; elsewhere the family is not ranked.  ``check(catalogue, constructions)``: their
+    constraints (an Evaluation).  Returns ``(catalogue, chosen, continuous, extra constraints)``."""
+    fine_step = float(fine[1] - fine[0]) if fine.size > 1 else 1.0
+    def two(x, r):  # two significant figures, inside the range r
+        step = lambda v: 10.0 ** (math.floor(math.log10(v)) - 1)  # noqa: E731
+        v = float(f"{x:.2g}")
+        if v > r[1]:
+            v = math.floor(r[1] / step(r[1]) + 1e-9) * step(r[1])
+        if v < r[0]:
+            v = math.ceil(r[0] / step(r[0]) - 1e-9) * step(r[0])
+        return float(f"{v:.2g}") if r[0] <= float(f"{v:.2g}") <= r[1] else v
+
+    variants = lambda x: (x, x * (1.0 - SPECIFIED_TOLERANCE), x * (1.0 + SPECIFIED_TOLERANCE))  # noqa: E731
+    pads, usps = dict(catalogue.pads), dict(catalogue.usps)
+    continuous, out, plans = {}, [], []
+    for i, ((key, (score, x0)), st) in enumerate(zip(chosen, starts)):
+        rail, pad, sleeper, usp = key
+        entry = {"spacing_m": float(pol.spacing[i]), "objective_db": float(pol.objective_db[i]), "slope_db_per_m": float(pol.slope_spacing[i])}
+        if st.pad_range is None and st.usp_range is None:
+            continuous[key] = entry
+            out.append((key, (score, float(pol.spacing[i]))))
+            continue
+        pad_items, usp_items = [catalogue.pads[pad]], [usp]
+        if st.pad_range is not None:
+            entry.update(pad_static_stiffness_N_per_m=float(pol.pad_static_stiffness[i]), slope_db_per_pad_step=float(pol.slope_pad[i]))
+            pad_items = [specified_pad(catalogue.pads[pad], k) for k in variants(two(pol.pad_static_stiffness[i], st.pad_range))]
+        if st.usp_range is not None:
+            entry.update(usp_bedding_modulus_N_per_m3=float(pol.usp_bedding_modulus[i]), slope_db_per_usp_step=float(pol.slope_usp[i]))
+            usp_items = [specified_usp(catalogue.usps[usp], c) for c in variants(two(pol.usp_bedding_modulus[i], st.usp_range))]
+        pads.update({p.name: p for p in pad_items})
+        usps.update({u.name: u for u in usp_items if not isinstance(u, str)})
+        usp_names = [u if isinstance(u, str) else u.name for u in usp_items]
+        new_key = (rail, pad_items[0].name, sleeper, usp_names[0])
+        spacings = [float(x) for x in fine if abs(x - pol.spacing[i]) <= screen_step + reach * fine_step + 1e-9]
+        cs = [Construction(rail, p.name, sleeper, u, x) for p in pad_items for u in usp_names for x in spacings]
+        plans.append((key, score, x0, entry, new_key, spacings, cs))
+    catalogue = dataclasses.replace(catalogue, pads=pads, usps=usps)
+    extra = None
+    if plans:
+        extra = check(catalogue, [c for plan in plans for c in plan[-1]])
+        where = {c: bool(ok) for c, ok in zip(extra.constructions, extra.feasible)}
+        for _, score, _, entry, new_key, spacings, cs in plans:
+            nominal = [c for c in cs if (c.rail, c.pad, c.sleeper, c.usp) == new_key]
+            holds = [x for x, c in zip(spacings, nominal) if all(where[d] for d in cs if abs(d.spacing - x) < 1e-9)]
+            xs = _over_laying_tolerance(holds, fine, reach, fine_step)
+            if xs:
+                feasible[new_key] = xs
+                continuous[new_key] = dict(entry, specified_tolerance=SPECIFIED_TOLERANCE)
+                out.append((new_key, (score, entry["spacing_m"])))
+            # else: the rounded product fails a constraint within its tolerance, and so is not ranked
+            # (its grid neighbours were not checked over the tolerance either).
+    return catalogue, out, continuous, extra
+
+
+def _concat(a: Evaluation, b: Evaluation) -> Evaluation:
+    """The constraints of two Evaluations' constructions (``a``'s baseline)."""
+    return Evaluation(list(a.constructions) + list(b.constructions), np.concatenate([a.levels_db, b.levels_db]),
+                      np.concatenate([a.objective_db, b.objective_db]), {k: np.concatenate([v, b.values[k]]) for k, v in a.values.items()},
+                      {k: np.concatenate([v, b.limits[k]]) for k, v in a.limits.items()}, np.concatenate([a.feasible, b.feasible]),
+                      None, a.baseline, None)
 
 
 def _heaviest(vehicle):
@@ -642,10 +818,7 @@ def search(catalogue, site, vehicle, speeds, *, combos, baseline: Construction, 
     # within +- the tolerance of it (inside --spacing) is feasible too.
     reach = 0 if ground is None else int(round(ground.spacing_half_width / fine_step + 1e-9))
     if reach:
-        grid = {round(float(x), 6) for x in fine}
-        robust = lambda x, xs: all(round(x + j * fine_step, 6) in xs or round(x + j * fine_step, 6) not in grid  # noqa: E731
-                                   for j in range(-reach, reach + 1))
-        feasible = {k: [x for x in xs if robust(x, {round(y, 6) for y in xs})] for k, xs in feasible.items()}
+        feasible = {k: _over_laying_tolerance(xs, fine, reach, fine_step) for k, xs in feasible.items()}
         feasible = {k: xs for k, xs in feasible.items() if xs}
     info = {"constraint_checked": len(every), "feasible_constructions": int(np.sum(ev0.feasible)), "constraints": ev0,
             "feasible_over_laying_tolerance": sum(len(xs) for xs in feasible.values())}
@@ -662,23 +835,29 @@ def search(catalogue, site, vehicle, speeds, *, combos, baseline: Construction, 
         if key(c) not in best or score < best[key(c)][0]:
             best[key(c)] = (score, c.spacing)
     n_refine = n_refine or max(4 * top_k, 16)
-    chosen = sorted(best.items(), key=lambda kv: kv[1][0])[:n_refine]
+    ranked = sorted(best.items(), key=lambda kv: kv[1][0])
+    if polish:  # one start per family of specified products: the gradient moves along the family
+        seen = set()
+        ranked = [kv for kv in ranked if not (_family(catalogue, kv[0]) in seen or seen.add(_family(catalogue, kv[0])))]
+    chosen = ranked[:n_refine]
     continuous = {}
     if polish:
-        # Gradients drive the spacing: each chosen combination's continuous optimum of the screen's
-        # objective (projected onto its feasible spacings' interval); the refine grid centres on it.
+        # Gradients drive the continuous choices: each chosen combination's spacing and, where the
+        # pad or the USP is a specified product, its stiffness (one start per family of them).
         if progress:
-            progress(f"gradient: the continuous spacing optimum of {len(chosen)} combinations (one wheel)")
+            progress(f"gradient: the continuous optimum of {len(chosen)} combinations (one wheel)")
         w = np.full(np.size(speeds), 1.0 / np.size(speeds)) if weights is None else np.asarray(weights)
         scale = np.ones(np.size(speeds)) if load_scale is None else np.asarray(load_scale)
         base_db = None
         if objective == "insertion-loss":  # the baseline's band levels with the same wheel (the screen's last row)
             base_db = 10.0 * np.log10(base1.ground_ms[0, : len(site.scenarios)])
-        x, fx, gx = polish_spacing(catalogue, site, [(k, x0, min(feasible[k]), max(feasible[k])) for k, (_, x0) in chosen],
-                                   _heaviest(vehicles[0]), speeds, objective=objective, aggregation=aggregation, weights=w, load_scale=scale,
-                                   ground=ground, base_db=base_db)
-        continuous = {k: (float(x[i]), float(fx[i]), float(gx[i])) for i, (k, _) in enumerate(chosen)}
-        chosen = [(k, (score, continuous[k][0])) for k, (score, _) in chosen]
+        starts = [_start(catalogue, k, x0, feasible) for k, (_, x0) in chosen]
+        pol = polish_continuous(catalogue, site, starts, _heaviest(vehicles[0]), speeds, objective=objective, aggregation=aggregation, weights=w,
+                     load_scale=scale, ground=ground, base_db=base_db)
+        check = lambda cat, cs: evaluate(cat, site, cs, vehicle, speeds, with_levels=False, **kwargs)[0]  # noqa: E731
+        catalogue, chosen, continuous, extra = _specified(catalogue, chosen, starts, pol, feasible, fine, screen_step, reach, check)
+        if extra is not None:
+            ev0 = _concat(ev0, extra)
     refine = [Construction(*k, float(x)) for k, (_, x0) in chosen for x in feasible[k] if abs(x - x0) <= screen_step + 1e-9]
     if progress:
         progress(f"refine: the best {len(chosen)} combinations at {len(refine)} feasible spacings ({fine_step * 100:g} cm grid) with the whole train")
@@ -687,10 +866,12 @@ def search(catalogue, site, vehicle, speeds, *, combos, baseline: Construction, 
     # mass), not only the robust maximum: the rise over the baseline is a constraint too.
     w = np.full(np.size(speeds), 1.0 / np.size(speeds)) if weights is None else np.asarray(weights)
     rise = over_speeds(ev2.levels_db, w, aggregation) - over_speeds(base.levels_db, w, aggregation)
+    if ev2.vehicle_levels_db is not None:  # a fleet: no vehicle type louder than on the baseline either
+        rise = np.concatenate([rise, over_speeds(ev2.vehicle_levels_db, w, aggregation) - over_speeds(base.vehicle_levels_db, w, aggregation)], axis=-1)
     ev2.values["level_vs_baseline"] = rise
     ev2.limits["level_vs_baseline"] = np.zeros(len(refine))
     ev2.feasible[:] &= np.all(rise <= 1e-9, axis=-1)
-    base.values["level_vs_baseline"] = np.zeros_like(base.levels_db[..., 0])
+    base.values["level_vs_baseline"] = np.zeros_like(rise[:1])
     base.limits["level_vs_baseline"] = np.zeros(1)
     if ground is not None and limits.band_margin_db is not None:  # no band of the force into the ground above the baseline's
         # Each band's energy mean over the speeds (the traffic's weights with --aggregate traffic): ground-borne
@@ -702,7 +883,7 @@ def search(catalogue, site, vehicle, speeds, *, combos, baseline: Construction, 
         ev2.feasible[:] &= np.all(band_rise <= limits.band_margin_db + 1e-9, axis=-1)
         base.values["ground_bands"] = np.zeros_like(band_rise[:1])
         base.limits["ground_bands"] = np.full(1, limits.band_margin_db)
-    info.update(screened=len(screen), refined=len(refine), stage1=ev1, stage2=ev2, continuous=continuous)
+    info.update(screened=len(screen), refined=len(refine), stage1=ev1, stage2=ev2, continuous=continuous, catalogue=catalogue)
     per_combo = {}
     for i, c in enumerate(refine):
         score = ev2.objective_db[i] if ev2.feasible[i] else math.inf
@@ -719,4 +900,5 @@ def _subset(ev: Evaluation, idx) -> Evaluation:
         [ev.constructions[i] for i in idx], ev.levels_db[idx], ev.objective_db[idx],
         {k: v[idx] for k, v in ev.values.items()}, {k: v[idx] for k, v in ev.limits.items()}, ev.feasible[idx], amps, ev.baseline,
         None if ev.ground_ms is None else ev.ground_ms[idx],
+        None if ev.vehicle_levels_db is None else ev.vehicle_levels_db[idx],
     )

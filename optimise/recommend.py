@@ -22,7 +22,7 @@ import numpy as np
 
 from .catalogue import NO_USP, Catalogue, Construction, Site, build_track, cost_per_km
 from .choices import ALL_OBJECTIVES, OBJECTIVES
-from .construction import LIMIT_SOURCES, Evaluation, Limits, metric_levels, search
+from .construction import LIMIT_SOURCES, Evaluation, Limits, evaluate, metric_levels, search
 from .tracks_io import vehicle_to_dict
 
 __all__ = ["run_recommendation", "METRICS", "NoFeasibleConstruction"]
@@ -117,31 +117,54 @@ def _wheel_gains(catalogue, site, ranking: Evaluation, base: Evaluation, vehicle
 
 def _specification(catalogue, rec: Construction, continuous: dict, spacing_bounds, ground) -> dict:
     """What to order and lay for rank 1: the spacing (the gradient's continuous optimum of the
-    screen objective, the whole train's best on the 1 cm grid, the laying tolerance) and the
-    pad's static stiffness with its specification tolerance."""
+    screen objective, the whole train's best on the 1 cm grid, the laying tolerance), the pad's
+    static stiffness and, where fitted, the USP's bedding modulus, each with its tolerance (a
+    specified product: the gradient's optimum, rounded; the constraints hold over its tolerance)."""
+    from .construction import SPECIFIED_TOLERANCE
+
     key = (rec.rail, rec.pad, rec.sleeper, rec.usp)
     tol = None if ground is None else ground.spacing_half_width
     spec = {"sleeper_spacing_m": rec.spacing, "sleeper_spacing_tolerance_m": tol}
-    if key in continuous:
-        x, fx, gx = continuous[key]
-        spec.update(continuous_optimum_m=x, continuous_objective_db_one_wheel=fx, slope_db_per_m=gx,
+    c = continuous.get(key)
+    if c is not None:
+        x = c["spacing_m"]
+        spec.update(continuous_optimum_m=x, continuous_objective_db_one_wheel=c["objective_db"], slope_db_per_m=c["slope_db_per_m"],
                     at_bound=bool(x <= spacing_bounds[0] + 1e-6 or x >= spacing_bounds[1] - 1e-6),
-                    method="projected safeguarded Newton on the gradient of the screen's robust objective (heaviest wheel), "
-                           "then the whole train on the 1 cm grid around it")
+                    method="projected steepest descent with a Newton step on the gradient of the screen's robust objective "
+                           "(heaviest wheel), then the whole train on the 1 cm grid around it")
     pad = catalogue.pads[rec.pad]
+    text = [f"sleeper spacing {rec.spacing:.2f} m" + (f" +- {tol * 1e3:.0f} mm (constraints checked over it)" if tol else "")
+            + (f" (the one-wheel screen's continuous optimum {c['spacing_m']:.3f} m{', at the bound' if spec.get('at_bound') else ''}; "
+               "the whole train's best on the 1 cm grid is the spacing given)" if c is not None else "")]
     spec["pad_static_stiffness_kN_per_mm"] = pad.static_stiffness / 1e6
-    spec["pad_static_stiffness_tolerance"] = "+-15 % (the step of --custom-pad's grid; a usual tolerance of a pad specification)"
-    x = spec.get("continuous_optimum_m")
-    spec["text"] = (f"sleeper spacing {rec.spacing:.2f} m" + (f" +- {tol * 1e3:.0f} mm (constraints checked over it)" if tol else "")
-                    + (f" (the one-wheel screen's continuous optimum {x:.3f} m{', at the bound' if spec.get('at_bound') else ''}; "
-                       "the whole train's best on the 1 cm grid is the spacing given)" if x is not None else "")
-                    + f"; rail pad static stiffness {pad.static_stiffness / 1e6:.0f} kN/mm +- 15 %")
+    if pad.specified:
+        spec["pad_static_stiffness_tolerance"] = (f"+-{SPECIFIED_TOLERANCE:.0%} (constraints checked at both ends; an assumed usual "
+                                                  "specification tolerance: state your supplier's)")
+        optimum = None if c is None else c.get("pad_static_stiffness_N_per_m")
+        spec["pad_continuous_optimum_kN_per_mm"] = None if optimum is None else optimum / 1e6
+        text.append(f"rail pad static stiffness {pad.static_stiffness / 1e6:.3g} kN/mm +- {SPECIFIED_TOLERANCE:.0%}"
+                    + (f" (the gradient's optimum {optimum / 1e6:.1f} kN/mm, rounded to order)" if optimum else "")
+                    + " (its other properties those of --custom-pad-like)")
+    else:
+        spec["pad_static_stiffness_tolerance"] = "the catalogue product's own"
+        text.append(f"rail pad {rec.pad} (static stiffness {pad.static_stiffness / 1e6:.0f} kN/mm, the catalogue product)")
+    if rec.usp != "none":
+        usp = catalogue.usps[rec.usp]
+        spec["usp_bedding_modulus_N_per_mm3"] = usp.bedding_modulus / 1e9
+        if usp.specified:
+            optimum = None if c is None else c.get("usp_bedding_modulus_N_per_m3")
+            spec["usp_bedding_modulus_tolerance"] = f"+-{SPECIFIED_TOLERANCE:.0%} (constraints checked at both ends)"
+            spec["usp_continuous_optimum_N_per_mm3"] = None if optimum is None else optimum / 1e9
+            text.append(f"under-sleeper pad static bedding modulus {usp.bedding_modulus / 1e9:.2g} N/mm^3 +- {SPECIFIED_TOLERANCE:.0%}"
+                        + (f" (the gradient's optimum {optimum / 1e9:.3f} N/mm^3, rounded to order)" if optimum else ""))
+    spec["text"] = "; ".join(text)
     return spec
 
 
-def _ground_report(ground, ranking: Evaluation, base: Evaluation, speeds, weights, scenarios):
+def _ground_report(ground, ranking: Evaluation, base: Evaluation, speeds, weights, scenarios, constrained: bool):
     """The force into the ground per band (energy mean over the speeds) for the baseline and
-    rank 1 in each site scenario [dB re 1 N], where the search computed it."""
+    rank 1 in each site scenario [dB re 1 N], and rank 1's worst band rise over the baseline's
+    (a warning where it rises and --band-margin does not constrain it)."""
     if ground is None or ranking.ground_ms is None:
         return None
     from .construction import over_speeds
@@ -149,14 +172,35 @@ def _ground_report(ground, ranking: Evaluation, base: Evaluation, speeds, weight
     w = np.full(speeds.size, 1.0 / speeds.size) if weights is None else np.asarray(weights)
     bands_db = lambda ms: over_speeds(np.moveaxis(10.0 * np.log10(ms), -1, -2), w, "energy")  # noqa: E731
     edges = np.asarray(ground.bands_hz)
-    return {"band_centres_hz": np.sqrt(edges[:, 0] * edges[:, 1]).tolist(), "scenarios": list(scenarios), "unit": "dB re 1 N",
-            "baseline_db": bands_db(base.ground_ms[:1])[0].tolist(), "recommended_db": bands_db(ranking.ground_ms[:1])[0].tolist(),
+    centres = np.sqrt(edges[:, 0] * edges[:, 1])
+    before, after = bands_db(base.ground_ms[:1])[0], bands_db(ranking.ground_ms[:1])[0]  # (E, B)
+    rise = after - before
+    e, b = np.unravel_index(int(np.argmax(rise)), rise.shape)
+    worst = {"rise_db": float(rise[e, b]), "band_centre_hz": float(centres[b]), "scenario": float(list(scenarios)[e % len(scenarios)])}
+    warning = None
+    if not constrained and worst["rise_db"] > 0:
+        warning = (f"rank 1 raises the force into the ground in the {centres[b]:.3g} Hz band by {rise[e, b]:.2f} dB over the baseline's "
+                   f"(site scenario x{worst['scenario']:g}); that is not constrained: --band-margin 0 makes it a constraint")
+    return {"band_centres_hz": centres.tolist(), "scenarios": list(scenarios), "unit": "dB re 1 N",
+            "baseline_db": before.tolist(), "recommended_db": after.tolist(), "worst_band_rise": worst, "constrained": constrained,
+            "warning": warning,
             "tolerances": {"axle_relative": ground.axle_tolerance, "bogie_relative": ground.bogie_tolerance,
                            "laid_spacing_m": ground.spacing_half_width},
             "contact_radius_m": ground.contact_radius,
             "weighting": ground.weighting if ground.weighting == "none" else "KB, DIN 4150-2:1999 (|H|^2 = 1/(1 + (5.6 Hz/f)^2))",
             "note": "bay mean of the force of all sleepers on the bed: roughness (contact filtered) and sleeper-passing lines, "
                     "each band's energy mean over the speeds; docs/theory.md section 15"}
+
+
+def _fleet_report(vehicles, shares, ranking: Evaluation, base: Evaluation, speeds, weights, aggregation, n_scenarios):
+    """Each vehicle type of a fleet with its share and rank 1's change of its level over the
+    speeds in each site scenario [dB] (every one <= 0: the search's constraint)."""
+    from .construction import over_speeds
+
+    w = np.full(speeds.size, 1.0 / speeds.size) if weights is None else np.asarray(weights)
+    change = over_speeds(ranking.vehicle_levels_db[:1], w, aggregation)[0] - over_speeds(base.vehicle_levels_db[:1], w, aggregation)[0]
+    return [{"share": float(s), "vehicle": vehicle_to_dict(v), "level_change_db": change[m * n_scenarios:(m + 1) * n_scenarios].tolist()}
+            for m, (v, s) in enumerate(zip(vehicles, shares))]
 
 
 def _same_combo(a: Construction, b: Construction) -> bool:
@@ -289,6 +333,7 @@ def run_recommendation(catalogue: Catalogue, site: Site, baseline: Construction,
         objective=objective, weights=weights, load_scale=load_scale, aggregation=aggregation, top_k=top_k, progress=progress,
         vehicles=vehicles, ground=ground, shares=shares,
     )
+    catalogue = info.get("catalogue", catalogue)  # with the specified products the gradient chose
     if ranking is not None and not len(ranking.constructions):
         stage2 = info["stage2"]
         failing = {name: int(np.sum(~np.all(stage2.values[name] <= stage2.limits[name][:, None] + 1e-9, axis=-1)))
@@ -339,6 +384,13 @@ def run_recommendation(catalogue: Catalogue, site: Site, baseline: Construction,
             "track_nominal_scenario": build_track(catalogue, site, c).as_dict(),
         })
     rec = ranking.constructions[0]
+    banded = (ranking, base)
+    if ground is not None and ranking.ground_ms is None:  # the bands of rank 1 and the baseline for the report (not constrained)
+        if progress:
+            progress("the force into the ground in bands of the baseline and rank 1")
+        banded = evaluate(catalogue, site, ranking.constructions[:1], vehicle, speeds, baseline=baseline, objective="ground-force",
+                          limits=limits, weights=weights, load_scale=load_scale, aggregation=aggregation, level_vehicles=vehicles,
+                          constraints_from=dataclasses.replace(info["stage2"], baseline=base), ground=ground, shares=shares)
     decision = _decision(catalogue, ranking, info["stage2"], top, spacing_bounds, tie_db, baseline)
     report = {
         "mode": "construction",
@@ -347,7 +399,7 @@ def run_recommendation(catalogue: Catalogue, site: Site, baseline: Construction,
                  "note": "site properties, not design choices: the bed damping follows the bed stiffness (c_b = damping_time x k_b)"},
         "vehicle": vehicle_to_dict(vehicle),
         "unsprung_mass_variants": None if shares is not None or not vehicles or len(vehicles) < 2 else [vehicle_to_dict(v) for v in vehicles],
-        "fleet": None if shares is None else [{"share": float(w), "vehicle": vehicle_to_dict(v)} for v, w in zip(vehicles, shares)],
+        "fleet": None if shares is None else _fleet_report(vehicles, shares, ranking, base, speeds, weights, aggregation, len(scenarios)),
         "speeds_km_per_h": (speeds * 3.6).tolist(),
         "objective": {"quantity": objective, "description": ALL_OBJECTIVES[objective][0], "unit": unit, "aggregation": aggregation,
                       "weighting": None if ground is None or objective != "ground-force" or ground.weighting == "none" else "KB (DIN 4150-2:1999)",
@@ -364,7 +416,7 @@ def run_recommendation(catalogue: Catalogue, site: Site, baseline: Construction,
         "decision": decision,
         "specification": _specification(catalogue, rec, info.get("continuous", {}), spacing_bounds, ground),
         "wheels": wheels,
-        "ground": _ground_report(ground, ranking, base, speeds, weights, scenarios),
+        "ground": _ground_report(ground, *banded, speeds, weights, scenarios, limits.band_margin_db is not None),
         "metrics": {name: {"description": d, "unit": u,
                            "baseline_db": metric_db[name][0].tolist(), "recommended_db": metric_db[name][1].tolist(),
                            "max_over_speeds_baseline_db": np.max(metric_db[name][0], axis=-1).tolist(),

@@ -24,7 +24,7 @@ from ._precision import PrecisionError
 from ._velocity import moving_receptance_coefficients, moving_transfer_coefficients, receptance_transform
 from ._transfer import transfer_coefficients
 from ._decay import en15461_decay_rate
-from ._ground import GroundForceBands, GroundTransfer, PositionSpread, coherence as position_coherence, expected_energy, ground_force_bands, laid_spacing_energy, train_spread
+from ._ground import GroundForceBands, GroundTransfer, PositionSpread, coherence as position_coherence, expected_energy, ground_force_bands, laid_spacing_energy, spacing_samples, train_spread
 from ._receptance import (
     decay_rate,
     floquet_waves,
@@ -114,6 +114,7 @@ __all__ = [
     "position_coherence",
     "expected_energy",
     "laid_spacing_energy",
+    "spacing_samples",
     "train_spread",
 ]
 

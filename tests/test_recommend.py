@@ -308,11 +308,11 @@ def test_train_ballast_force_no_longer_gains_from_one_exact_geometry():
 
 @pytest.mark.slow
 def test_gradient_spacing_optimum_against_a_dense_grid(small_catalogue):
-    """The gradient-driven continuous spacing optimum (polish_spacing) of the screen objective
+    """The gradient-driven continuous spacing optimum (polish_continuous) of the screen objective
     against a dense 1 mm grid of the same objective through public functions (sleeper_passing
     amplitude of the heaviest wheel, 1 dB smooth maxima over speeds and scenarios), and its slope
     against central finite differences (step 0.1 mm: error ~ h^2 J''' / 6 < 1e-6 dB/m)."""
-    from optimise.construction import polish_spacing
+    from optimise.construction import Start, polish_continuous
 
     cat = load_catalogue(small_catalogue)
     site = Site()
@@ -333,17 +333,86 @@ def test_gradient_spacing_optimum_against_a_dense_grid(small_catalogue):
     w, scale = np.full(3, 1 / 3), np.ones(3)
     coarse = np.round(np.arange(lo, hi + 1e-9, 0.05), 6)  # the search starts from the best screened (5 cm) spacing
     start = float(coarse[np.argmin([objective(x) for x in coarse])])
-    x, fx, gx = polish_spacing(cat, site, [(combo, start, lo, hi)], wheel, speeds, objective="displacement", aggregation="smoothmax",
-                               weights=w, load_scale=scale)
+    p = polish_continuous(cat, site, [Start(combo, start, (lo, hi))], wheel, speeds, objective="displacement", aggregation="smoothmax",
+                          weights=w, load_scale=scale)
+    x, fx = p.spacing, p.objective_db
     assert fx[0] == pytest.approx(objective(x[0]), abs=1e-9)
     assert fx[0] <= values.min() + 1e-3  # as good as the 1 mm grid's best, to its resolution
     assert abs(x[0] - x_grid) <= 2e-3 or min(abs(x[0] - lo), abs(x[0] - hi)) < 1e-9
+    assert np.isnan(p.pad_static_stiffness[0]) and np.isnan(p.usp_bedding_modulus[0])  # catalogue products: not free
     h = 1e-4
     x0 = 0.62
-    _, _, g = polish_spacing(cat, site, [(combo, x0, x0, x0)], wheel, speeds, objective="displacement", aggregation="smoothmax",
-                             weights=w, load_scale=scale, iterations=0)
+    g = polish_continuous(cat, site, [Start(combo, x0, (x0, x0))], wheel, speeds, objective="displacement", aggregation="smoothmax",
+                          weights=w, load_scale=scale, iterations=0).slope_spacing
     fd = (objective(x0 + h) - objective(x0 - h)) / (2 * h)
     assert g[0] == pytest.approx(fd, rel=1e-5, abs=1e-4)
+
+
+@pytest.mark.slow
+def test_gradient_pad_stiffness_and_spacing_against_a_dense_grid():
+    """A specified pad's static stiffness and the spacing chosen together by the gradient
+    (polish_continuous) against a brute-force grid of the same objective (2 mm x 4 % over the
+    box, then 0.25 mm x 0.5 % around its best), built through the catalogue and public functions.
+    At 80-120 km/h the displacement at f_s has an interior optimum in the pad stiffness (a flat
+    one: the location is checked against the grid's set within 5 mdB of its best).  The slopes
+    against central finite differences (step 1e-4: error ~1e-8)."""
+    import dataclasses
+
+    from optimise.catalogue import specified_pad
+    from optimise.construction import CUSTOM_STEP, Start, polish_continuous
+
+    cat = load_catalogue()
+    pad = lambda k: specified_pad(cat.pads["soft-rubber"], k)  # noqa: E731
+    start_pad, other = pad(150e6), pad(80e6)
+    cat = dataclasses.replace(cat, pads={**cat.pads, start_pad.name: start_pad, other.name: other})
+    site = Site()
+    wheel = rv.vehicles.seed_wheel()
+    speeds = np.array([80.0, 100.0, 120.0]) / 3.6
+    combo = ("60E1", start_pad.name, "B70", "none")
+    box_l, box_k = (0.64, 0.70), (40e6, 600e6)
+    bases = [build_track(cat, site, Construction(*combo, 0.6), e) for e in site.scenarios]
+    amp = jax.jit(jax.vmap(lambda l, k, t: jax.vmap(lambda v: rv.sleeper_passing_amplitude(
+        dataclasses.replace(t, sleeper_spacing=l, pad_stiffness=k * start_pad.dynamic_ratio), wheel, v, n_harmonics=3))(jnp.asarray(speeds)),
+        in_axes=(0, 0, None)))
+    smax = lambda x, axis: np.log(np.mean(np.exp(x), axis=axis))  # noqa: E731
+
+    def objective(ls, ks):
+        per = np.stack([smax(20 * np.log10(np.asarray(amp(jnp.asarray(ls), jnp.asarray(ks), t)) / 1e-6), -1) for t in bases], axis=-1)
+        return smax(per, -1)
+
+    # One grid point as a construction of its own through the catalogue: the field replacement is that construction.
+    direct = [np.asarray(jax.vmap(lambda v: rv.sleeper_passing_amplitude(build_track(cat, site, Construction("60E1", other.name, "B70", "none", 0.63), e),
+                                                                          wheel, v, n_harmonics=3))(jnp.asarray(speeds))) for e in site.scenarios]
+    expected = smax(np.stack([smax(20 * np.log10(d / 1e-6), -1) for d in direct]), 0)
+    assert objective(np.array([0.63]), np.array([80e6]))[0] == pytest.approx(expected, abs=1e-9)
+    L, K = np.meshgrid(np.arange(box_l[0], box_l[1] + 1e-9, 0.002), np.geomspace(*box_k, 60), indexing="ij")
+    coarse = objective(L.ravel(), K.ravel())
+    i = int(np.argmin(coarse))
+    l0, k0 = L.ravel()[i], K.ravel()[i]
+    L, K = np.meshgrid(np.clip(l0 + 0.00025 * np.arange(-8, 9), *box_l), np.clip(k0 * 1.005 ** np.arange(-16, 17), *box_k), indexing="ij")
+    fine = objective(L.ravel(), K.ravel())
+    f_grid = fine.min()
+    near = fine <= f_grid + 5e-3
+    k_near, l_near = K.ravel()[near], L.ravel()[near]
+    assert box_k[0] * 1.2 < k_near.min() and k_near.max() < box_k[1] / 1.2  # the optimum in the stiffness is interior
+    w, scale = np.full(3, 1 / 3), np.ones(3)
+    # The start as the screen gives it (a 5 cm spacing, a 15 % grid pad): 0.65 m, 150 MN/m.
+    p = polish_continuous(cat, site, [Start(combo, 0.65, box_l, box_k)], wheel, speeds, objective="displacement", aggregation="smoothmax",
+                          weights=w, load_scale=scale, iterations=8)
+    assert p.objective_db[0] == pytest.approx(objective(p.spacing, p.pad_static_stiffness)[0], abs=1e-9)
+    assert p.objective_db[0] <= f_grid + 2e-3  # as good as the grid's best, to its resolution
+    assert k_near.min() / 1.005 <= p.pad_static_stiffness[0] <= k_near.max() * 1.005
+    assert l_near.min() - 2.5e-4 <= p.spacing[0] <= l_near.max() + 2.5e-4
+    # The slopes at an interior point against central differences (the pad's per factor CUSTOM_STEP).
+    x0, k_0 = 0.63, 80e6
+    q = polish_continuous(cat, site, [Start(("60E1", other.name, "B70", "none"), x0, (0.5, 0.8), (k_0 / 10, k_0 * 10))], wheel, speeds,
+                          objective="displacement", aggregation="smoothmax", weights=w, load_scale=scale, iterations=0)
+    h = 1e-4
+    fd_l = (objective(np.array([x0 + h]), np.array([k_0]))[0] - objective(np.array([x0 - h]), np.array([k_0]))[0]) / (2 * h)
+    f_k = objective(np.array([x0, x0]), k_0 * np.exp(np.array([h, -h])))
+    fd_k = (f_k[0] - f_k[1]) / (2 * h) * math.log(CUSTOM_STEP)
+    assert q.slope_spacing[0] == pytest.approx(fd_l, rel=1e-5, abs=1e-4)
+    assert q.slope_pad[0] == pytest.approx(fd_k, rel=1e-5, abs=1e-6)
 
 
 FLEET = """
@@ -394,7 +463,8 @@ def test_fleet_file_refusals_name_the_vehicle_and_key(tmp_path, text, match):
 @pytest.mark.slow
 def test_fleet_levels_are_the_share_weighted_energy_mean_and_constraints_hold_for_each(small_catalogue, tmp_path):
     """evaluate() with a fleet against each vehicle alone: the levels combine as the energy mean
-    weighted by the shares, and each static constraint is the worse of the two vehicles'."""
+    weighted by the shares, each vehicle's levels are kept, and each static constraint is the
+    worse of the two vehicles'."""
     from optimise.cli_optimise import read_fleet
     from optimise.construction import evaluate
 
@@ -413,6 +483,8 @@ def test_fleet_levels_are_the_share_weighted_energy_mean_and_constraints_hold_fo
     alone = [evaluate(cat, site, cs, v, speeds, baseline=base, limits=limits)[0] for v in vehicles]
     expected = 10 * np.log10(0.7 * 10 ** (alone[0].levels_db / 10) + 0.3 * 10 ** (alone[1].levels_db / 10))
     np.testing.assert_allclose(both.levels_db, expected, rtol=0, atol=1e-10)
+    # Each vehicle's own levels are kept (one block of scenarios per vehicle): the search's check that none gets louder.
+    np.testing.assert_allclose(both.vehicle_levels_db, np.concatenate([a.levels_db for a in alone], axis=1), rtol=0, atol=1e-10)
     for name in ("deflection", "rail_seat_load", "ballast_pressure", "rail_stress"):
         np.testing.assert_allclose(both.values[name], np.maximum(alone[0].values[name], alone[1].values[name]), rtol=1e-13)
 
@@ -425,3 +497,66 @@ def test_kb_weighting_is_din_4150_2s():
     db = 10 * np.log10(g.band_weights())
     assert db[0] == pytest.approx(-3.0103, abs=1e-3) and db[1] == pytest.approx(-10 * np.log10(1 + (5.6 / 50) ** 2), abs=1e-6)
     assert np.all(Ground(roughness=None, bands_hz=g.bands_hz).band_weights() == 1.0)
+
+
+@pytest.mark.slow
+def test_cli_fleet_and_specified_products(small_catalogue, tmp_path, capsys):
+    """The CLI with a fleet and with a specified pad and USP (--custom-pad, --custom-usp): no
+    vehicle type of the fleet gets louder at rank 1 (each one's level change per scenario is
+    reported and <= 0), and every ranked specified product is what can be ordered (two
+    significant figures) and meets the static limits at both ends of its +-15 % tolerance and of
+    the +-10 mm laying tolerance (the public static response of the named track, every vehicle)."""
+    import dataclasses
+
+    from optimise.catalogue import specified_pad, specified_usp
+    from optimise.cli_optimise import read_fleet
+    from optimise.construction import SPECIFIED_TOLERANCE
+
+    fleet = tmp_path / "fleet.toml"
+    fleet.write_text(FLEET)
+    out = tmp_path / "run"
+    argv = ["optimise", "--catalogue", str(small_catalogue), "--speeds", "60:100:20", "--out", str(out), "--json", "--fleet", str(fleet),
+            "--rails", "60E1", "--pads", "stiff-eva", "--custom-pad", "80:300", "--custom-pad-like", "soft-rubber",
+            "--usps", "none", "--custom-usp", "0.1:0.2", "--custom-usp-like", "soft", "--noise-margin", "3", "--max-cost", "1e9"]
+    assert main(argv) == 0
+    report = json.loads(capsys.readouterr().out)
+    fleet_rows = report["fleet"]
+    assert [f["share"] for f in fleet_rows] == pytest.approx([0.7, 0.3])
+    assert all(d <= 1e-9 for f in fleet_rows for d in f["level_change_db"]) and len(fleet_rows[0]["level_change_db"]) == 3
+    rise = [x for x in report["recommendation"]["constraints"] if x["name"] == "level_vs_baseline"][0]
+    assert rise["value"] == pytest.approx(max(max(f["level_change_db"]) for f in fleet_rows), abs=1e-9) or rise["value"] <= 0
+    vehicles, _ = read_fleet(_fleet_args(), str(fleet))
+    cat = load_catalogue(small_catalogue)
+    specified = 0
+    for t in report["ranking"]:
+        c = t["construction"]
+        pad, usp = c["rail_pad"], c["under_sleeper_pad"]
+        pads = [cat.pads[pad["name"]]] if pad["name"] in cat.pads else None
+        if pads is None:
+            k = pad["static_stiffness"]
+            assert float(f"{k:.2g}") == pytest.approx(k, rel=1e-12)  # what can be ordered
+            pads = [specified_pad(cat.pads["soft-rubber"], k * f) for f in (1 - SPECIFIED_TOLERANCE, 1 + SPECIFIED_TOLERANCE)]
+            specified += 1
+        usps = [None] if usp is None else [cat.usps[usp["name"]]] if usp["name"] in cat.usps else None
+        if usps is None:
+            m = usp["bedding_modulus"]
+            assert float(f"{m:.2g}") == pytest.approx(m, rel=1e-12)
+            usps = [specified_usp(cat.usps["soft"], m * f) for f in (1 - SPECIFIED_TOLERANCE, 1 + SPECIFIED_TOLERANCE)]
+            specified += 1
+        for p in pads:
+            for u in usps:
+                extra = {p.name: p}
+                cat2 = dataclasses.replace(cat, pads={**cat.pads, **extra}, usps={**cat.usps, **({} if u is None else {u.name: u})})
+                for dx in (-0.01, 0.0, 0.01):
+                    x = round(c["sleeper_spacing_m"] + dx, 6)
+                    if not 0.55 - 1e-9 <= x <= 0.70 + 1e-9:
+                        continue
+                    construction = Construction("60E1", p.name, "B70", "none" if u is None else u.name, x)
+                    for e in (0.5, 1.0, 2.0):
+                        for v in vehicles:
+                            r = rv.static_response(build_track(cat2, Site(), construction, e), v)
+                            assert float(r.deflection) <= 2e-3 * (1 + 1e-9)
+                            assert report["dynamic_factor"] * float(r.rail_seat_load) <= cat.sleepers["B70"].max_rail_seat_load * (1 + 1e-9)
+    assert specified, "no specified product ranked: the case does not test them"
+    spec = report["specification"]
+    assert "kN/mm" in spec["text"] and "sleeper spacing" in spec["text"]
