@@ -13,6 +13,7 @@ from __future__ import annotations
 import dataclasses
 import itertools
 import math
+import os
 import pathlib
 import tomllib
 
@@ -85,6 +86,8 @@ class UnderSleeperPad:
     specified: bool = False  # a product ordered by its bedding modulus (--custom-usp), not a catalogue item
 
 
+#: The lower bound that admits zero and refuses negatives (loss factors, costs).
+_ZERO = -1e-300
 # (key, unit, required, lower, upper) per kind; every value a finite number within (lower, upper].
 _SCHEMA = {
     "rails": (Rail, {
@@ -93,7 +96,7 @@ _SCHEMA = {
         "foot_section_modulus": ("m^3", True, 0.0, 1e-2),
         "youngs_modulus": ("Pa", False, 0.0, 1e13),
         "max_speed": ("km/h", False, 0.0, 1e3),
-        "cost": ("relative, per metre of rail", False, -1.0, 1e9),
+        "cost": ("relative, per metre of rail", False, _ZERO, 1e9),
         "shear_modulus": ("Pa", False, 0.0, 1e13),
         "shear_coefficient": ("-", False, 0.0, 1.0),
         "density": ("kg/m^3", False, 0.0, 3e4),
@@ -103,7 +106,7 @@ _SCHEMA = {
         "dynamic_ratio": ("-", False, 0.999999, 10.0),
         "loss_factor": ("-", True, -1e-300, 1.0),
         "max_compression": ("m", False, 0.0, 0.1),
-        "cost": ("relative, per pad", False, -1.0, 1e9),
+        "cost": ("relative, per pad", False, _ZERO, 1e9),
         "transition_hz": ("Hz", False, 0.0, 1e3),
     }, {"dynamic_ratio": 1.0, "max_compression": math.inf, "cost": 0.0, "transition_hz": 1.0}),
     "sleepers": (Sleeper, {
@@ -115,16 +118,63 @@ _SCHEMA = {
         "loss_factor": ("-", False, -1e-300, 1.0),
         "max_rail_seat_load": ("N", False, 0.0, 1e8),
         "max_speed": ("km/h", False, 0.0, 1e3),
-        "cost": ("relative, per sleeper", False, -1.0, 1e9),
+        "cost": ("relative, per sleeper", False, _ZERO, 1e9),
     }, {"loss_factor": 0.01, "max_rail_seat_load": math.inf, "max_speed": math.inf, "cost": 0.0}),
     "usps": (UnderSleeperPad, {
         "bedding_modulus": ("N/m^3", True, 0.0, 1e12),
         "dynamic_ratio": ("-", False, 0.999999, 10.0),
         "loss_factor": ("-", True, -1e-300, 1.0),
-        "cost": ("relative, per sleeper", False, -1.0, 1e9),
+        "cost": ("relative, per sleeper", False, _ZERO, 1e9),
     }, {"dynamic_ratio": 1.0, "cost": 0.0}),
 }
 KINDS = tuple(_SCHEMA)
+
+#: What real items span, in the schema's units, with room (lower, upper), and the unit mistakes
+#: that a factor would explain (factor to SI, the unit it suggests): a value outside is refused
+#: when the file is read, naming the unit that would make it plausible.  Sources: EN 13674-1
+#: rail sections (49E1 to 60E1: 49-60 kg/m, 1.8e-5 to 3.0e-5 m^4, foot 2.4e-4 to 3.8e-4 m^3) and
+#: heavier AREMA 136RE / R65 sections; rail pads of 20-2000 kN/mm (very soft cellular to HDPE,
+#: EN 13481-2 categories); concrete and timber sleepers of 70-450 kg with 1-7 MN m^2 bending
+#: stiffness and 0.5-1 m^2 bearing area (EN 13230); USP bedding moduli of 0.05-0.35 N/mm^3
+#: (EN 16730 classes).
+PLAUSIBLE = {
+    "rails": {
+        "mass_per_length": (15.0, 100.0, ()),
+        "second_moment": (2e-6, 1e-4, ((1e-8, "cm^4"), (1e-12, "mm^4"))),
+        "foot_section_modulus": (5e-5, 2e-3, ((1e-6, "cm^3"), (1e-9, "mm^3"))),
+        "youngs_modulus": (1.5e11, 2.5e11, ((1e9, "GPa"), (1e6, "MPa (N/mm^2)"))),
+        "shear_modulus": (5e10, 1.2e11, ((1e9, "GPa"), (1e6, "MPa (N/mm^2)"))),
+        "shear_coefficient": (0.1, 1.0, ()),
+        "density": (7000.0, 8500.0, ((1e3, "t/m^3 (g/cm^3)"),)),
+    },
+    "pads": {
+        "static_stiffness": (5e6, 5e9, ((1e6, "MN/m (kN/mm)"), (1e3, "kN/m"))),
+        "max_compression": (1e-4, 2e-2, ((1e-3, "mm"),)),
+    },
+    "sleepers": {
+        "mass": (30.0, 1000.0, ((1e3, "t"),)),
+        "bending_stiffness": (1e5, 5e7, ((1e6, "MN m^2"), (1e3, "kN m^2"))),
+        "bearing_area": (0.1, 2.0, ((1e-4, "cm^2"), (1e-6, "mm^2"))),
+        "max_rail_seat_load": (2e4, 2e6, ((1e3, "kN"),)),
+    },
+    "usps": {
+        "bedding_modulus": (5e6, 5e9, ((1e9, "N/mm^3"), (1e6, "N/cm^3"))),
+    },
+}
+#: A catalogue file larger than this is refused before it is parsed [bytes] (the shipped ones
+#: are about 3 kB; 1 MB holds thousands of items).
+MAX_FILE_BYTES = 1_000_000
+
+
+def name_list(names, limit: int = 12) -> str:
+    """``names`` joined by commas, the first ``limit`` of them and a count of the rest."""
+    names = list(names)
+    more = len(names) - limit
+    return ", ".join(names[:limit]) + (f", ... ({more} more)" if more > 0 else "")
+
+
+def _range_text(lo, hi) -> str:
+    return f"[0, {hi:g}]" if lo == _ZERO else f"({lo:g}, {hi:g}]"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -163,7 +213,12 @@ def _item(kind, name, table, where):
             values[key] = value
             continue
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or not lo < value <= hi:
-            raise ValueError(f"{where}: [{name}]: {key}={value!r} must be a number in ({lo:g}, {hi:g}] {unit}")
+            raise ValueError(f"{where}: [{name}]: {key}={value!r} must be a number in {_range_text(lo, hi)} {unit}")
+        plausible = PLAUSIBLE.get(kind, {}).get(key)
+        if plausible is not None and not plausible[0] <= value <= plausible[1]:
+            hints = [u for factor, u in plausible[2] if plausible[0] <= value * factor <= plausible[1]]
+            raise ValueError(f"{where}: [{name}]: {key}={value:g} {unit} is outside {plausible[0]:g}-{plausible[1]:g} {unit}, the range of "
+                             f"real {kind}" + (f"; did you give {hints[0]}? (the catalogue is in SI: {unit})" if hints else ""))
         values[key] = float(value)
     values.pop("transition_hz", None)  # read for the record; the library's transition is fixed
     return cls(name=name, **values)
@@ -172,6 +227,9 @@ def _item(kind, name, table, where):
 def _read(path: pathlib.Path, kind: str, option: str = "catalogue") -> dict:
     where = f"{option} {str(path)!r}"
     try:
+        size = path.stat().st_size
+        if size > MAX_FILE_BYTES:
+            raise ValueError(f"{where}: {size} bytes; a catalogue file may hold at most {MAX_FILE_BYTES} bytes")
         data = tomllib.loads(path.read_bytes().decode("utf-8"))
     except OSError as exc:
         raise ValueError(f"{where}: cannot read the file ({exc.strerror or exc})") from None
@@ -192,11 +250,11 @@ def load_catalogue(folder=None) -> Catalogue:
     user = None if folder is None else pathlib.Path(folder)
     if user is not None and not user.is_dir():
         raise ValueError(f"--catalogue {str(user)!r} is not a folder (it may hold {', '.join(k + '.toml' for k in KINDS)})")
-    if user is not None and not any((user / f"{k}.toml").exists() for k in KINDS):
+    if user is not None and not any(os.path.lexists(user / f"{k}.toml") for k in KINDS):
         raise ValueError(f"--catalogue {str(user)!r} holds none of {', '.join(k + '.toml' for k in KINDS)}")
     for kind in KINDS:
         path = SHIPPED / f"{kind}.toml"
-        if user is not None and (user / f"{kind}.toml").exists():
+        if user is not None and os.path.lexists(user / f"{kind}.toml"):  # a broken link or a loop is the user's file too: refused by name
             path = user / f"{kind}.toml"
         parts[kind] = _read(path, kind, "catalogue" if path.parent == SHIPPED else "--catalogue")
     return Catalogue(**parts)
@@ -322,7 +380,7 @@ def combinations(catalogue: Catalogue, rails=None, pads=None, sleepers=None, usp
         names = available if names is None else tuple(names)
         for n in names:
             if n not in available:
-                raise ValueError(f"{OPTION[kind]} {n!r} is not in the catalogue; choose from {', '.join(available)}")
+                raise ValueError(f"{OPTION[kind]} {n!r} is not in the catalogue; choose from {name_list(available)}")
         if kind in ("rails", "sleepers"):
             items = getattr(catalogue, kind)
             slow = [n for n in names if items[n].max_speed < top_speed_kmh]

@@ -2,6 +2,8 @@
 variables and bounds (with their reasoning).  Plain Python, no JAX: the command line builds its
 parser from them before the library is imported."""
 
+import math
+
 __all__ = [
     "DEFAULT_VARIABLES",
     "DEFAULT_BOUNDS",
@@ -118,4 +120,18 @@ def check_plausible(option: str, name: str, value: float) -> None:
     if name in PLAUSIBLE:
         lo, hi, unit = PLAUSIBLE[name]
         if not (lo <= value <= hi):
-            raise ValueError(f"{option}: {name}={value:g} {unit} is outside the range the command line accepts, [{lo:g}, {hi:g}] {unit}")
+            raise ValueError(f"{option}: {name}={value:g} {unit} is outside the range the command line accepts, [{lo:g}, {hi:g}] {unit}"
+                             + si_hint(value, lo, hi, unit))
+
+
+def si_hint(value: float, lo: float, hi: float, unit: str) -> str:
+    """"; did you give MN/m?" where an SI prefix's factor would bring ``value`` into [lo, hi]
+    (k, M, G for units of force, pressure and mass; mm for lengths), else ""."""
+    if unit in ("m", "m^2", "m^3", "m^4"):
+        prefixes = ((10.0 ** (-3 * int(unit[-1] if unit[-1].isdigit() else 1)), "mm" + unit[1:]),)
+    elif unit.startswith(("N", "Pa", "kg")):
+        prefixes = ((1e3, "k" + unit), (1e6, "M" + unit), (1e9, "G" + unit)) if not unit.startswith("kg") else ((1e3, "t" + unit[2:]),)
+    else:
+        return ""
+    hints = [u for f, u in prefixes if math.isfinite(value) and lo <= value * f <= hi]
+    return f"; did you give {hints[0]}? (in {unit})" if hints else ""

@@ -46,9 +46,26 @@ FLAGS = {
 
 
 def cache_dir() -> pathlib.Path:
-    """``$XDG_CACHE_HOME/railvib-jax/jax`` (``~/.cache/railvib-jax/jax`` when unset)."""
-    root = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    return pathlib.Path(root) / "railvib-jax" / "jax"
+    """``$XDG_CACHE_HOME/railvib-jax/jax``, by the XDG Base Directory rules: a relative or empty
+    ``XDG_CACHE_HOME`` is ignored, and the default is ``$HOME/.cache``; a relative or empty
+    ``HOME`` gives way to the user's home from the password database, and without one to a
+    folder of this user in the system's temporary directory."""
+    xdg = os.environ.get("XDG_CACHE_HOME", "")
+    if os.path.isabs(xdg):
+        return pathlib.Path(xdg) / "railvib-jax" / "jax"
+    home = os.environ.get("HOME", "")
+    if not os.path.isabs(home):
+        try:
+            import pwd
+
+            home = pwd.getpwuid(os.getuid()).pw_dir
+        except (ImportError, KeyError, OSError):
+            home = ""
+    if not os.path.isabs(home) or home == "/":
+        import tempfile
+
+        return pathlib.Path(tempfile.gettempdir()) / f"railvib-jax-{os.getuid() if hasattr(os, 'getuid') else 'user'}" / "jax"
+    return pathlib.Path(home) / ".cache" / "railvib-jax" / "jax"
 
 
 def enable_compilation_cache(path=None):
@@ -59,10 +76,16 @@ def enable_compilation_cache(path=None):
     cannot be created."""
     import jax
 
+    import tempfile
+
     path = pathlib.Path(path) if path is not None else cache_dir()
     try:
         path.mkdir(parents=True, exist_ok=True)
-    except OSError:
+        with tempfile.TemporaryFile(dir=path):  # writable: else JAX warns once per program
+            pass
+    except OSError as exc:
+        print(f"railvib: note: the compilation cache {str(path)!r} cannot be written ({exc.strerror or exc}); running without it "
+              "(--no-cache or RAILVIB_NO_CACHE=1 skips it)", file=sys.stderr)
         return None
     jax.config.update("jax_compilation_cache_dir", str(path))
     jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
@@ -372,24 +395,25 @@ def _construction(args, vehicle, speeds, weights, load_scale) -> int:
 
 
 def _optimise(args) -> int:
-    from .cli_optimise import build_vehicle, parse_bounds, parse_speeds, read_traffic
+    from .cli_optimise import build_vehicle, check_mode_options, parse_bounds, parse_speeds, read_traffic
     from .problem import design_load, make_problem
     from .run import OUTPUT_NAMES, PARETO_NAMES, run_optimisation
     from .tracks_io import load_track
 
+    check_mode_options(args)
     base = load_track(args.track)
     vehicle = build_vehicle(args)
     if args.fleet is not None:  # the fleet's heaviest vehicle stands for it where one vehicle is needed (loads, the report)
         from .cli_optimise import read_fleet
 
-        if args.vary is not None:
-            raise ValueError("--fleet applies to construction mode (without --vary)")
         vehicle = max(read_fleet(args, args.fleet)[0], key=design_load)
     speeds = parse_speeds(args.speeds)
     weights = load_scale = None
     if args.aggregate == "traffic":
         if args.traffic is None:
             raise ValueError("--aggregate traffic needs --traffic FILE.csv")
+        if args.speeds != args.speeds_default:
+            raise ValueError(f"--speeds {args.speeds} and --aggregate traffic: the speeds are --traffic's speed_km_per_h column; leave --speeds out")
         speeds, weights, loads = read_traffic(args.traffic)
         load_scale = None if loads is None else loads / design_load(vehicle)
     elif args.traffic is not None:
@@ -410,11 +434,6 @@ def _optimise(args) -> int:
 
     if args.objective in GROUND_OBJECTIVES:
         raise ValueError(f"--objective {args.objective} applies to construction mode (without --vary)")
-    for flag, default in (("roughness", None), ("bands", "4:250"), ("band_margin", None), ("axle_tolerance", 3.0), ("bogie_tolerance", 3.0),
-                          ("spacing_tolerance", 10.0), ("weighting", "none"), ("custom_pad", None), ("custom_pad_like", "medium-rubber"),
-                          ("custom_usp", None), ("custom_usp_like", "medium")):
-        if getattr(args, flag) != default:
-            raise ValueError(f"--{flag.replace('_', '-')} applies to construction mode (without --vary)")
     variables = tuple(v.strip() for v in args.vary.split(",") if v.strip())
     bounds = parse_bounds(args.bounds)
     for name in bounds:

@@ -11,7 +11,7 @@ import pathlib
 
 import numpy as np
 
-from .catalogue import specified_pad, specified_usp
+from .catalogue import name_list, specified_pad, specified_usp
 from .choices import AGGREGATIONS, ALL_OBJECTIVES, DEFAULT_VARIABLES, GROUND_OBJECTIVES, NOISE_MODELS, OBJECTIVES, check_plausible
 
 # No JAX or railvib_jax at import: the parser is built before the library is imported (the
@@ -33,8 +33,20 @@ def check_wheel_option(option: str, value: float) -> float:
     """``value`` finite and within :data:`WHEEL_RANGES` of ``option`` (ValueError otherwise)."""
     lo, hi, unit = WHEEL_RANGES[option]
     if not (math.isfinite(value) and lo <= value <= hi):
-        raise ValueError(f"{option} {value:g} {unit} is outside the allowed range [{lo:g}, {hi:g}] {unit}")
+        raise ValueError(f"{option} {value:g} {unit} is outside the allowed range [{lo:g}, {hi:g}] {unit}{unit_hint(option, value)}")
     return value
+
+
+#: Per option, the unit mistakes a factor would explain (factor to the option's unit, unit).
+UNIT_HINTS = {"--load": ((1e3, "kN"),), "--wheel-mass": ((1e3, "t"),), "--contact-stiffness": ((1e6, "MN/m (kN/mm)"), (1e9, "GN/m")),
+              "--axle-spacing": ((1e-3, "mm"),), "--bogie-spacing": ((1e-3, "mm"),)}
+
+
+def unit_hint(option: str, value: float) -> str:
+    """"; did you give kN?" where a unit factor would bring ``value`` into ``option``'s range."""
+    lo, hi, unit = WHEEL_RANGES[option]
+    hints = [u for f, u in UNIT_HINTS.get(option, ()) if math.isfinite(value) and lo <= value * f <= hi]
+    return f"; did you give {hints[0]}? ({option} is in {unit})" if hints else ""
 
 
 def parse_speeds(text: str) -> np.ndarray:
@@ -126,7 +138,12 @@ def parse_axis(text: str):
 
 def _csv_rows(path: str, option: str, required: set, header: str) -> list:
     """The rows (dicts) of a CSV file whose header holds ``required``; ValueError naming ``option``."""
+    from .tracks_io import MAX_INPUT_BYTES
+
     try:
+        size = os.stat(path).st_size
+        if size > MAX_INPUT_BYTES:
+            raise ValueError(f"{option} {path!r}: {size} bytes; a table may hold at most {MAX_INPUT_BYTES} bytes")
         with pathlib.Path(path).open(newline="", encoding="utf-8") as fh:
             reader = csv.DictReader(fh)
             if reader.fieldnames is None or not required <= set(reader.fieldnames):
@@ -320,7 +337,29 @@ def add_optimise_parser(sub, parents=()):
     p.add_argument("--steps", type=int, default=150, help="field mode: maximum optimiser steps (default 150)")
     p.add_argument("--out", default="railvib-out", help="output folder for report.json, ranking.csv, levels.csv and plots (default railvib-out)")
     p.add_argument("--json", action="store_true", help="print report.json on stdout instead of the table")
+    # Which options apply to one mode only: the other mode refuses them (nothing is ignored).
+    by_flag = {a.option_strings[0]: a for a in p._actions if a.option_strings}
+    construction_only = [a for grp in p._action_groups if grp.title and grp.title.startswith(("construction", "the force into the ground"))
+                         for a in grp._group_actions]
+    field_only = [by_flag[f] for f in ("--bounds", "--starts", "--steps", "--noise", "--track")]
+    p.set_defaults(mode_options=tuple(tuple((a.dest, a.option_strings[0], a.default) for a in group) for group in (construction_only, field_only)),
+                   speeds_default=p.get_default("speeds"))
     return p
+
+
+def check_mode_options(args) -> None:
+    """Refuse an option of the other mode that was given (differs from its default): construction
+    mode builds its tracks from the catalogue (no --track, --bounds, --starts, --steps, --noise);
+    field mode varies Track fields (no catalogue, site, constraint-of-construction or ground option)."""
+    construction_only, field_only = args.mode_options
+    if args.vary is None:
+        for dest, flag, default in field_only:
+            if getattr(args, dest) != default:
+                raise ValueError(f"{flag} applies to field mode (--vary); construction mode (without --vary) builds its tracks from the catalogue and does not use it")
+    else:
+        for dest, flag, default in construction_only:
+            if getattr(args, dest) != default:
+                raise ValueError(f"{flag} applies to construction mode (without --vary)")
 
 
 def _number_list(text, option, unit):
@@ -407,7 +446,7 @@ def construction_inputs(args, vehicle, speeds):
     baseline = Construction(parts[0].strip(), parts[1].strip(), parts[2].strip(), parts[3].strip(), spacing)
     for kind, name in (("rails", baseline.rail), ("pads", baseline.pad), ("sleepers", baseline.sleeper), ("usps", baseline.usp)):
         if name not in catalogue.choices(kind):
-            raise ValueError(f"--baseline {args.baseline!r}: {name!r} is not among the catalogue's {kind} ({', '.join(catalogue.choices(kind))})")
+            raise ValueError(f"--baseline {args.baseline!r}: {name!r} is not among the catalogue's {kind} ({name_list(catalogue.choices(kind))})")
     try:
         lo, hi = (float(v) for v in args.spacing.split(":"))
     except ValueError:
@@ -629,7 +668,7 @@ def _with_custom_pads(catalogue, text, like):
     screen's start for the gradient, which then chooses the stiffness continuously."""
     values = _custom_grid("--custom-pad", text, "MN/m", 1.0, 1e4, 1e6, "40:300")
     if like not in catalogue.pads:
-        raise ValueError(f"--custom-pad-like {like!r} is not in the catalogue; choose from {', '.join(catalogue.pads)}")
+        raise ValueError(f"--custom-pad-like {like!r} is not in the catalogue; choose from {name_list(catalogue.pads)}")
     pads = dict(catalogue.pads)
     for value in values:
         pad = specified_pad(catalogue.pads[like], value)
@@ -641,7 +680,7 @@ def _with_custom_usps(catalogue, text, like):
     """The catalogue plus specified under-sleeper pads on a log grid of static bedding modulus."""
     values = _custom_grid("--custom-usp", text, "N/mm^3", 0.01, 2.0, 1e9, "0.05:0.25")
     if like not in catalogue.usps:
-        raise ValueError(f"--custom-usp-like {like!r} is not in the catalogue; choose from {', '.join(catalogue.usps) or '(none)'}")
+        raise ValueError(f"--custom-usp-like {like!r} is not in the catalogue; choose from {name_list(catalogue.usps) or '(none)'}")
     usps = dict(catalogue.usps)
     for value in values:
         usp = specified_usp(catalogue.usps[like], value)

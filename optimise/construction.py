@@ -858,7 +858,10 @@ def search(catalogue, site, vehicle, speeds, *, combos, baseline: Construction, 
         catalogue, chosen, continuous, extra = _specified(catalogue, chosen, starts, pol, feasible, fine, screen_step, reach, check)
         if extra is not None:
             ev0 = _concat(ev0, extra)
-    refine = [Construction(*k, float(x)) for k, (_, x0) in chosen for x in feasible[k] if abs(x - x0) <= screen_step + 1e-9]
+    # Within one screen step of the best spacing; with the ground-band constraint, every feasible
+    # spacing: the screen does not see the bands, and a wider spacing may keep them down.
+    window = math.inf if ground is not None and limits.band_margin_db is not None else screen_step + 1e-9
+    refine = [Construction(*k, float(x)) for k, (_, x0) in chosen for x in feasible[k] if abs(x - x0) <= window]
     if progress:
         progress(f"refine: the best {len(chosen)} combinations at {len(refine)} feasible spacings ({fine_step * 100:g} cm grid) with the whole train")
     ev2, base = evaluate(catalogue, site, refine, vehicle, speeds, level_vehicles=vehicles, constraints_from=ev0, all_metrics=True, **kwargs)

@@ -4,6 +4,7 @@ command line, and plain dicts of both for report.json and sweep stores."""
 from __future__ import annotations
 
 import dataclasses
+import os
 import pathlib
 import tomllib
 
@@ -93,6 +94,12 @@ def vehicle_to_dict(vehicle) -> dict:
     return out
 
 
+#: The most wheels of a train file: one per axle on one rail (a 60-wagon freight train has 240).
+MAX_WHEELS = 256
+#: An input file (train, CSV table) larger than this is refused before it is parsed [bytes].
+MAX_INPUT_BYTES = 1_000_000
+
+
 def load_train(path) -> "vehicles.Train":
     """A train from a TOML file: one ``[[wheel]]`` table per wheel, leading wheel first, with
 
@@ -115,10 +122,13 @@ def load_train(path) -> "vehicles.Train":
     """
     import tomllib
 
-    from .cli_optimise import WHEEL_RANGES
+    from .cli_optimise import WHEEL_RANGES, unit_hint
 
     name = f"--vehicle {str(path)!r}"
     try:
+        size = os.stat(path).st_size
+        if size > MAX_INPUT_BYTES:
+            raise ValueError(f"{name}: {size} bytes; a train file may hold at most {MAX_INPUT_BYTES} bytes")
         with open(path, "rb") as fh:
             data = tomllib.load(fh)
     except OSError as exc:
@@ -133,6 +143,9 @@ def load_train(path) -> "vehicles.Train":
         raise ValueError(f"{name}: unknown top-level key(s) {sorted(unknown)}; list wheels as [[wheel]] tables")
     if not isinstance(rows, list) or not rows or not all(isinstance(r, dict) for r in rows):
         raise ValueError(f"{name}: needs one [[wheel]] table per wheel (position [m], mass [kg], static_load [N], contact_stiffness [N/m] optional)")
+    if len(rows) > MAX_WHEELS:
+        raise ValueError(f"{name}: {len(rows)} wheels; a train has at most {MAX_WHEELS} wheels (one per axle on one rail: a "
+                         "60-wagon freight train has 240), since the wheels' coupled system grows as the square of their count")
     wheels, positions = [], []
     for k, row in enumerate(rows):
         extra = set(row) - {"position", "mass", "static_load", "contact_stiffness"}
@@ -144,7 +157,8 @@ def load_train(path) -> "vehicles.Train":
                 raise ValueError(f"{name}: wheel {k + 1}: {key} must be a number [{unit}], got {value!r:.40}")
             lo, hi, _ = WHEEL_RANGES[option] if option else (0.0, 1e3, unit)
             if not (np.isfinite(value) and lo <= value <= hi):
-                raise ValueError(f"{name}: wheel {k + 1}: {key}={value:g} {unit} is outside the allowed range [{lo:g}, {hi:g}] {unit}")
+                raise ValueError(f"{name}: wheel {k + 1}: {key}={value:g} {unit} is outside the allowed range [{lo:g}, {hi:g}] {unit}"
+                                 + (unit_hint(option, value).replace(f" ({option} is in", f" ({key} is in") if option else ""))
         contact = row.get("contact_stiffness")
         if contact == "hertz":
             contact = float(vehicles.hertz_contact_stiffness(float(row["static_load"])))

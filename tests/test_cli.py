@@ -2,6 +2,7 @@
 
 import json
 import os
+import pathlib
 import subprocess
 import sys
 
@@ -88,6 +89,33 @@ def test_cache_dir(monkeypatch, tmp_path):
     monkeypatch.delenv("XDG_CACHE_HOME")
     monkeypatch.setenv("HOME", str(tmp_path))
     assert cli.cache_dir() == tmp_path / ".cache" / "railvib-jax" / "jax"
+    # The XDG Base Directory rules: a relative or empty XDG_CACHE_HOME is ignored.
+    for value in ("relative/cache", "", "."):
+        monkeypatch.setenv("XDG_CACHE_HOME", value)
+        assert cli.cache_dir() == tmp_path / ".cache" / "railvib-jax" / "jax"
+    # An empty or relative HOME: the password database's home, never the working directory or /.
+    import pwd
+
+    for value in ("", "relative"):
+        monkeypatch.setenv("HOME", value)
+        path = cli.cache_dir()
+        assert path.is_absolute() and path != pathlib.Path("/.cache/railvib-jax/jax")
+        home = pwd.getpwuid(os.getuid()).pw_dir
+        if os.path.isabs(home) and home != "/":
+            assert path == pathlib.Path(home) / ".cache" / "railvib-jax" / "jax"
+
+
+@pytest.mark.slow
+def test_unwritable_cache_is_one_line_once(tmp_path):
+    """A cache folder that cannot be created or written: one note, the command still runs."""
+    blocker = tmp_path / "file"
+    blocker.write_text("not a folder\n")
+    env = {k: v for k, v in os.environ.items() if k != "RAILVIB_NO_CACHE"}
+    env["XDG_CACHE_HOME"] = str(blocker / "cache")
+    out = subprocess.run([sys.executable, "-m", "optimise.cli", "targets"], capture_output=True, text=True, env=env, timeout=300)
+    assert out.returncode == 0 and "pinned-pinned" in out.stdout
+    lines = [x for x in out.stderr.splitlines() if x.strip()]
+    assert len(lines) == 1 and lines[0].startswith("railvib: note: the compilation cache"), out.stderr
 
 
 @pytest.mark.slow

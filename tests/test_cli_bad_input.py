@@ -51,6 +51,10 @@ WORKERS = 4
 DIR = object()  # in a case's files: create a folder
 
 
+class Link(str):
+    """In a case's files: a symbolic link to this target."""
+
+
 # ------------------------------------------------------------------------------ running railvib
 def _env(cache=None) -> dict:
     """The subprocess environment: no compilation cache (every bad-input case starts cold
@@ -95,6 +99,9 @@ def _make_files(root: pathlib.Path, files: dict) -> None:
             path.mkdir(parents=True, exist_ok=True)
             continue
         path.parent.mkdir(parents=True, exist_ok=True)
+        if isinstance(content, Link):
+            path.symlink_to(str(content))
+            continue
         if isinstance(content, bytes):
             path.write_bytes(content)
         else:
@@ -487,6 +494,29 @@ QUICK = [
     (FIELD + ["--out", "file.txt/sub"], {"file.txt": "a file\n"}, "--out"),  # output below a regular file
 ]
 
+# A careless or hurried user: wrong units, negative costs, huge files, options of the other mode.
+_SLEEPER = ('[s]\nmodel = "beam"\nmass = 280.0\nlength = 2.6\nbending_stiffness = {b}\nbearing_area = 0.78\n'
+            "max_rail_seat_load = 250e3\ncost = 1.0\n")
+CARELESS = [
+    (OPT + ["--catalogue", "cat"], {"cat/pads.toml": _PAD.format(k="100")}, "did you give MN/m"),  # a pad stiffness in MN/m
+    (OPT + ["--catalogue", "cat"], {"cat/sleepers.toml": _SLEEPER.format(b="4.6")}, "did you give MN m^2"),  # bending stiffness in MN m^2
+    (OPT + ["--catalogue", "cat"], {"cat/usps.toml": "[u]\nbedding_modulus = 0.15\nloss_factor = 0.1\n"}, "did you give N/mm^3"),
+    (OPT + ["--catalogue", "cat"], {"cat/pads.toml": _PAD.format(k="1e8").replace("cost = 0.05", "cost = -1")}, "cost=-1"),  # a negative cost
+    (OPT + ["--catalogue", "cat"], {"cat/pads.toml": "".join(f"[p{i}]\nstatic_stiffness = 1e8\nloss_factor = 0.2\n" for i in range(40_000))},
+     "bytes"),  # a catalogue of megabytes: refused before parsing
+    (OPT + ["--catalogue", "cat"], {"cat/rails.toml": Link("rails.toml")}, "rails.toml"),  # a symlink loop: not the shipped rails
+    (OPT + ["--vehicle", "v.toml"], {"v.toml": _train(*((2.5 * i, 600.0, 1e5) for i in range(10_000)))}, "at most 256 wheels"),
+    (OPT + TRAFFIC, {"traffic.csv": TRAFFIC_HEADER + "100,1,100e3\n" * 100_000}, "bytes"),  # a table of megabytes
+    (OPT + ["--track", "uic60"], {}, "--track applies to field mode"),  # ignored in construction mode before
+    (FIELD + ["--max-cost", "3000"], {}, "--max-cost applies to construction mode"),  # ignored in field mode before
+    (FIELD + ["--custom-usp", "0.1:0.3"], {}, "--custom-usp applies to construction mode"),
+    (OPT + ["--starts", "8"], {}, "--starts applies to field mode"),
+    (OPT + TRAFFIC + ["--speeds", "50:100:10"], {"traffic.csv": TRAFFIC_HEADER + "100,1,100e3\n"}, "--speeds"),  # overridden before
+    (OPT + ["--load", "50"], {}, "did you give kN"),  # a wheel load in kN
+    (OPT + ["--custom-usp", "0.3:0.1"], {}, "--custom-usp"),  # reversed range
+    (OPT + ["--custom-usp", "0.1:0.3", "--custom-usp-like", "nope"], {}, "--custom-usp-like"),
+]
+
 
 # ------------------------------------------------------------------------------ the tests
 def test_cli_module_runs():
@@ -501,7 +531,7 @@ def test_bad_input_quick(tmp_path, record_property):
 
 
 TABLES = ("SPEEDS", "VEHICLE_NUMBERS", "CONSTRUCTION_NUMBERS", "FIELD_NUMBERS", "SWEEP_AXES", "TARGETS_NUMBERS",
-          "TRACK_FILES", "VEHICLE_FILES", "TRAFFIC_FILES", "MIN_DECAY_FILES", "CATALOGUE_FILES", "OUTPUTS")
+          "TRACK_FILES", "VEHICLE_FILES", "TRAFFIC_FILES", "MIN_DECAY_FILES", "CATALOGUE_FILES", "OUTPUTS", "CARELESS")
 
 
 @pytest.fixture(scope="module")
