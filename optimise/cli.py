@@ -484,7 +484,7 @@ def _sweep(args) -> int:
     import jax
 
     from .cli_optimise import build_vehicle, parse_axis, parse_speeds
-    from .sweep import EVALUATIONS_PER_BATCH, HEAT_MAP_RECORD, check_sweep_inputs, plot_sweep, run_sweep
+    from .sweep import EVALUATIONS_PER_BATCH, check_sweep_inputs, heat_map_record, plot_sweep, record_heat_map, run_sweep
     from .tracks_io import load_track
 
     axes = [parse_axis(v) for v in args.vary]
@@ -510,9 +510,9 @@ def _sweep(args) -> int:
     if args.objective in GROUND_OBJECTIVES:
         raise ValueError(f"--objective {args.objective} applies to railvib optimise in construction mode, not to sweep")
     out = outputs.check_store_path("--out", args.out)
-    png, png_record = out.with_suffix(".png"), out / HEAT_MAP_RECORD
+    png = out.with_suffix(".png")
     if shard == (0, 1):
-        outputs.check_own_file("--out", args.out, png, png_record)
+        outputs.check_own_file("--out", args.out, png, heat_map_record(out))
     check_sweep_inputs(base, vehicle, axes, speeds, out, objective=args.objective, shard=shard)
     n_points = math.prod(len(a.values) for a in axes) * speeds.size
     estimate = check_sweep(n_points // shard[1], vehicle, _max_time(args), EVALUATIONS_PER_BATCH)
@@ -521,9 +521,9 @@ def _sweep(args) -> int:
     interrupt.set_message(f"the sweep store {args.out!r} keeps every finished unit: run the same command again to resume")
     summary = run_sweep(base, vehicle, axes, speeds, out, objective=args.objective, shard=shard, progress=lambda m: print(m, file=sys.stderr, flush=True))
     if shard == (0, 1):
-        outputs.check_own_file("--out", args.out, png, png_record)  # nothing of the user's took its place meanwhile
+        outputs.check_own_file("--out", args.out, png, heat_map_record(out))  # nothing of the user's took its place meanwhile
         if plot_sweep(out, png):
-            outputs.record_own_file(png, png_record)
+            record_heat_map(out, png)
             print(f"heat map: {png}")
     print(f"sweep store: {out} ({summary['computed']} units computed this run; xarray.open_zarr('{out}'))")
     return 0

@@ -34,7 +34,7 @@ import time
 
 from . import interrupt
 
-__all__ = ["stage", "Staged", "check_store_path", "check_own_file", "record_own_file", "MARKER", "write_text_atomic", "sha256"]
+__all__ = ["stage", "Staged", "check_store_path", "check_own_file", "own_file_record", "MARKER", "write_text_atomic", "sha256"]
 
 #: Written into every output folder this module puts in place: what wrote it, when, and the
 #: SHA-256 of each file it wrote (``{"files": {name: [digest, ...]}}``).
@@ -320,26 +320,24 @@ def write_text_atomic(path, text: str) -> None:
     os.replace(tmp, path)
 
 
-def check_own_file(option: str, text, path, record) -> None:
+def check_own_file(option: str, text, path, known) -> None:
     """A file railvib writes beside its store (a sweep's heat map) may take ``path`` only if the
-    place is free or holds the file that railvib wrote there (its digest in the JSON file
-    ``record``); ValueError naming it otherwise, before any work."""
-    path, record = pathlib.Path(path), pathlib.Path(record)
+    place is free or holds the file that railvib wrote there (``known``: its
+    :func:`own_file_record`, or None); ValueError naming it otherwise, before any work."""
+    path = pathlib.Path(path)
     if not os.path.lexists(path):
         return
     kind = _kind(path)
     why = f"a {kind} of yours" if kind != "file" else "a file railvib did not write"
-    if kind == "file":
-        with contextlib.suppress(OSError, ValueError, AttributeError):
-            known = json.loads(record.read_text(encoding="utf-8"))
-            if known.get("file") == path.name:
-                if known.get("sha256") == sha256(path):
-                    return
-                why = "changed since railvib wrote it"
+    if kind == "file" and isinstance(known, dict) and known.get("file") == path.name:
+        with contextlib.suppress(OSError):
+            if known.get("sha256") == sha256(path):
+                return
+        why = "changed since railvib wrote it"
     raise ValueError(f"{option} {os.fspath(text)!r}: {str(path)!r} is {why}, and this run writes it: move it away or choose another --out")
 
 
-def record_own_file(path, record) -> None:
-    """Note in ``record`` that railvib wrote ``path`` as it is now (see :func:`check_own_file`)."""
+def own_file_record(path) -> dict:
+    """What :func:`check_own_file` needs to know that railvib wrote ``path`` as it is now."""
     path = pathlib.Path(path)
-    write_text_atomic(record, json.dumps({"file": path.name, "sha256": sha256(path)}) + "\n")
+    return {"file": path.name, "sha256": sha256(path)}

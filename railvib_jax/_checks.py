@@ -11,13 +11,20 @@ Two tiers (docs/theory.md, "Conventions"):
   a silent NaN or a meaningless number.  They cost one comparison and one reduction.
   The ``traced_*`` rules return their value, to be threaded into the computation; call them
   once on whole arrays, before :func:`~railvib_jax._batching.batched`.
+  :func:`traced_rule` (and :func:`traced_in_range`, :func:`checked_in_range` built on it)
+  also names the offending value, in the eager message's words, and runs under ``grad`` even
+  where the result is linear in the value: the vehicle and roughness constructors use it.
 
 Every rule takes ``function_name`` first so that messages say where they come from.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import decimal
 import math
+import re
+from typing import Callable
 
 import equinox as eqx
 import jax
@@ -52,6 +59,12 @@ __all__ = [
     "traced_frequency",
     "traced_roughness_range",
     "traced_track",
+    "is_traced",
+    "range_message",
+    "traced_rule",
+    "traced_in_range",
+    "checked_in_range",
+    "checked_positive",
     "max_frequency",
     "max_omega",
     "concrete_max_frequency",
@@ -537,3 +550,148 @@ def checked_output(fn):
         return finite_output(name, fn(*args, **kwargs))
 
     return wrapper
+
+
+# --------------------------------------------------------------------------------------------
+# traced, with the eager message: the offending value travels in equinox's message index
+# --------------------------------------------------------------------------------------------
+#
+# ``equinox.branched_error_if`` raises ``msgs[index]`` for a run-time int64 ``index``.  The
+# index below is the bit pattern of the offending float64 value (order-preserving, so that under
+# ``vmap``, where equinox takes the largest index of the batch, it is a bad element's value) and
+# ``msgs`` a small object that writes the message for that value when one is raised: a traced
+# check says what the eager one says, value included, at the cost of one comparison per
+# element, a reduction and one ``lax.cond`` per rule (no host callback unless it fails).
+
+_SIGN_MASK = np.int64(0x7FFFFFFFFFFFFFFF)
+_NO_VALUE = np.iinfo(np.int64).min  # the index of a good element: below every value's key
+_INF_BITS = np.float64(np.inf).view(np.int64)  # larger magnitude bits: NaN
+_NAN_BITS = np.float64(np.nan).view(np.int64)
+
+
+def is_traced(value) -> bool:
+    """True if ``value`` or any leaf of it (a list or tuple of numbers) is a JAX tracer."""
+    return any(isinstance(leaf, jax.core.Tracer) for leaf in jax.tree_util.tree_leaves(value))
+
+
+def _value_key(x):
+    """int64 keys of float64 ``x`` (traced) in the order of the values, every value its own key
+    (-0.0 below 0.0; unlike :func:`_order_key`, which is for comparisons).  NaN is made the
+    one positive quiet NaN first, so that no key is :data:`_NO_VALUE`."""
+    bits = jax.lax.bitcast_convert_type(x, jnp.int64)  # integers from here: no float operation flushes a subnormal
+    bits = jnp.where((bits & _SIGN_MASK) > _INF_BITS, _NAN_BITS, bits)
+    return bits ^ ((bits >> 63) & _SIGN_MASK)
+
+
+def _key_value(key) -> float:
+    """The float64 value of a :func:`_value_key` key (a Python or NumPy int)."""
+    key = np.int64(key)
+    return float(np.array(key ^ ((key >> np.int64(63)) & _SIGN_MASK), dtype=np.int64).view(np.float64))
+
+
+@dataclasses.dataclass(frozen=True)
+class _ValueMessages:
+    """``msgs`` of ``equinox.branched_error_if``: entry ``i`` is ``describe(value, *args)`` for the
+    value whose :func:`_value_key` is ``i``.  Hashable and equal for equal rules (equinox jits
+    its check with ``msgs`` static), so ``describe`` is a module-level function."""
+
+    describe: Callable[..., str]
+    args: tuple
+
+    def __getitem__(self, index) -> str:
+        return self.describe(_Reported(_key_value(index)), *self.args)
+
+
+class _Reported(float):
+    """A value named in a run-time message: formats a subnormal exactly.  The message is
+    written on an XLA thread, whose floating-point unit treats subnormals as zero (so
+    ``f"{5e-324:g}"`` there is ``0``); the decimal module computes with integers."""
+
+    def __format__(self, spec):
+        bits = int(np.float64(self).view(np.int64))  # a copy of the bits: no float operation
+        mantissa = bits & ((1 << 52) - 1)
+        if (bits >> 52) & 0x7FF or not mantissa or not spec.endswith("g"):  # not subnormal ("g" is what messages use)
+            return float.__format__(self, spec)
+        context = decimal.Context(prec=800)  # 2^-1074 has 751 significant digits: exact
+        exact = context.multiply(-mantissa if bits < 0 else mantissa, context.power(2, -1074))
+        text = format(exact, (spec[:-1] or ".6") + "g")
+        return re.sub(r"\.?0+(?=e)", "", text)  # as float's "g": no trailing zeros
+
+
+def range_message(value, function_name, name, unit, lo, lo_inclusive, hi, hi_inclusive) -> str:
+    """The message of :func:`real` and :func:`in_range` for one bad ``value``: ``must be
+    finite`` or ``is outside the allowed range``.  :func:`traced_in_range` writes the same."""
+    if not math.isfinite(value):
+        return f"{function_name}: {name}={value:g} {unit} must be finite"
+    return (f"{function_name}: {name}={value:g} {unit} is outside the allowed range "
+            f"{interval(lo, lo_inclusive, hi, hi_inclusive)} {unit}")
+
+
+@jax.custom_jvp
+def _with_gate(value, gate):
+    """``value``, whose derivative is ``gate`` (exactly 1.0) times the tangent: ``jax.grad``
+    then needs ``gate``, so the check that computes it runs even where it needs no ``value``."""
+    del gate
+    return value
+
+
+@_with_gate.defjvp
+def _with_gate_jvp(primals, tangents):
+    value, gate = primals
+    return value, tangents[0] * gate
+
+
+def traced_rule(function_name: str, value, bad, reported, describe: Callable[..., str], *args):
+    """``value``, checked at run time: if any element of ``bad`` holds, raise the message
+    ``describe(v, function_name, *args)``, ``v`` the element of ``reported`` (``bad``'s shape,
+    float64) at the first bad one (under ``vmap``, the largest such element of the batch).
+
+    One ``equinox.branched_error_if`` on ``value`` (as float64; passed through bit for bit) and
+    on a gate of exactly 1.0 that the derivative of the result is multiplied by: so the check
+    also runs under ``jax.grad`` where the result is linear in ``value`` (a static load, a
+    roughness level): ``grad`` needs no primal value there, and a check threaded through
+    ``value`` alone would be dropped with it.  Thread the returned value into the computation.
+    """
+    require_x64(function_name)
+    value = jnp.asarray(value, dtype=jnp.float64)
+    bad = jnp.ravel(jnp.asarray(bad))
+    if bad.size == 0:
+        return value
+    reported = jnp.ravel(jnp.asarray(reported, dtype=jnp.float64))
+    failed = jnp.any(bad)
+    index = jnp.where(failed, _value_key(reported[jnp.argmax(bad)]), _NO_VALUE)
+    value, gate = eqx.branched_error_if((value, jnp.ones((), dtype=jnp.float64)), failed, index,
+                                        _ValueMessages(describe, (function_name, *args)))
+    return _with_gate(value, gate)
+
+
+def _outside(value, lo, lo_inclusive, hi, hi_inclusive):
+    """Element-wise "not finite or outside the interval", exact (:func:`_order_key`)."""
+    key, lo_key, hi_key = _order_key(value), _order_key(np.float64(lo)), _order_key(np.float64(hi))
+    below = (key < lo_key) if lo_inclusive else (key <= lo_key)
+    above = (key > hi_key) if hi_inclusive else (key >= hi_key)
+    return ~jnp.isfinite(value) | below | above
+
+
+def traced_in_range(function_name, name, value, unit, lo, hi, *, lo_inclusive=True, hi_inclusive=True):
+    """``value`` (traced; float64), every element checked finite and in the interval at run time,
+    with :func:`in_range`'s message naming the first bad element's value (:func:`traced_rule`)."""
+    value = jnp.asarray(value, dtype=jnp.float64)
+    bad = _outside(value, lo, lo_inclusive, hi, hi_inclusive)
+    return traced_rule(function_name, value, bad, value, range_message, name, unit, lo, lo_inclusive, hi, hi_inclusive)
+
+
+def checked_in_range(function_name, name, value, unit, lo, hi, *, lo_inclusive=True, hi_inclusive=True):
+    """``value`` in the interval: checked now if concrete (:func:`in_range`; returned as it is),
+    at run time if traced (:func:`traced_in_range`; returned carrying the check): the same
+    message either way."""
+    if is_traced(value):
+        real(function_name, name, value, unit)  # the dtype of a tracer: real, not bool or complex
+        return traced_in_range(function_name, name, value, unit, lo, hi, lo_inclusive=lo_inclusive, hi_inclusive=hi_inclusive)
+    in_range(function_name, name, value, unit, lo, hi, lo_inclusive=lo_inclusive, hi_inclusive=hi_inclusive)
+    return value
+
+
+def checked_positive(function_name, name, value, unit, *, allow_zero=False):
+    """``value > 0`` (``>= 0`` with ``allow_zero``) and finite, as :func:`checked_in_range`."""
+    return checked_in_range(function_name, name, value, unit, 0.0, math.inf, lo_inclusive=allow_zero, hi_inclusive=False)

@@ -220,8 +220,10 @@ def static_deflection(track, load):
         _checks.check_vehicle(name, load)
         return _train_static_deflection(_checks.traced_track(name, track), load)
     _checks.reject_low_precision(name, load=load)
-    _checks.positive(name, "load", load, "N")
-    # The track's fields and the load checked on the load, which the result is proportional to.
+    # The load checked eagerly or at run time with one message (under grad too: the result is
+    # linear in the load, so its gradient needs the check's gate, railvib_jax._checks), and the
+    # track's fields checked on the load, which the result is proportional to.
+    load = _checks.checked_positive(name, "load", load, "N")
     load = _checks.traced_with_track(name, track, load, jnp.all(jnp.isfinite(jnp.asarray(load)) & (jnp.asarray(load) > 0)),
                                      f"{name}: load must be finite and > 0 N")
     return _static_deflection(track, load)

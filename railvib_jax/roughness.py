@@ -32,6 +32,8 @@ from __future__ import annotations
 import abc
 import csv
 import dataclasses
+import io
+import math
 import pathlib
 from typing import Any
 
@@ -39,7 +41,6 @@ import jax.numpy as jnp
 import numpy as np
 
 from . import _checks
-from ._precision import is_concrete
 from ._quadrature import MAX_NODES, gauss_legendre
 from ._pytree import register_bypassing_init
 
@@ -121,9 +122,12 @@ class PowerLaw(RoughnessSpectrum):
     exponent: Any = -1.83
 
     def __post_init__(self):
-        for name, value, unit in (("level", self.level, "m^3"), ("reference_wavenumber", self.reference_wavenumber, "rad/m")):
-            _checks.positive("PowerLaw", name, value, unit)
-        _checks.real("PowerLaw", "exponent", self.exponent, "-")
+        # Checked now if concrete, at run time (same messages) if traced: the checked value
+        # replaces a traced field.
+        for name, unit in (("level", "m^3"), ("reference_wavenumber", "rad/m")):
+            object.__setattr__(self, name, _checks.checked_positive("PowerLaw", name, getattr(self, name), unit))
+        object.__setattr__(self, "exponent", _checks.checked_in_range("PowerLaw", "exponent", self.exponent, "-", -np.inf, np.inf,
+                                                                      lo_inclusive=False, hi_inclusive=False))
 
     def psd(self, wavenumber):
         """``Phi(k)`` [m^3] at ``wavenumber`` k [rad/m] > 0."""
@@ -154,13 +158,31 @@ class ThirdOctaveSpectrum(RoughnessSpectrum):
     levels_db: Any
 
     def __post_init__(self):
-        lam = _checks.real("ThirdOctaveSpectrum", "wavelengths", self.wavelengths, "m")
-        lev = _checks.real("ThirdOctaveSpectrum", "levels_db", self.levels_db, "dB re 1 um")
-        if lam is not None and lev is not None:
-            if lam.ndim != 1 or lam.size < 2 or lev.shape != lam.shape:
-                raise ValueError("ThirdOctaveSpectrum: need at least 2 bands, wavelengths and levels_db of equal length")
-            if np.any(lam <= 0) or np.unique(lam).size != lam.size:
-                raise ValueError(f"ThirdOctaveSpectrum: wavelengths must be > 0 m and distinct, got {lam}")
+        # Shapes are static (checked at trace time too); values now if concrete, at run time
+        # (same messages) if traced, where the checked value replaces the field.
+        name = "ThirdOctaveSpectrum"
+        lam = _checks.real(name, "wavelengths", self.wavelengths, "m")  # None if traced (its dtype checked)
+        lev = _checks.real(name, "levels_db", self.levels_db, "dB re 1 um")
+        traced_lam, traced_lev = lam is None, lev is None
+        lam = jnp.asarray(self.wavelengths, dtype=jnp.float64) if traced_lam else lam
+        lev = jnp.asarray(self.levels_db, dtype=jnp.float64) if traced_lev else lev
+        if np.ndim(lam) != 1 or np.size(lam) < 2 or np.shape(lev) != np.shape(lam):
+            raise ValueError(f"{name}: need at least 2 bands, and wavelengths and levels_db 1-d of equal length: got shapes "
+                             f"{np.shape(lam)} and {np.shape(lev)}")
+        if traced_lam:
+            lam = _checks.traced_in_range(name, "wavelengths", lam, "m", 0.0, np.inf, lo_inclusive=False, hi_inclusive=False)
+            ordered = jnp.sort(lam)
+            same = _checks._order_key(ordered[1:]) == _checks._order_key(ordered[:-1])
+            object.__setattr__(self, "wavelengths", _checks.traced_rule(name, lam, same, ordered[1:], _repeated_wavelength_message))
+        else:
+            _checks.positive(name, "wavelengths", lam, "m")
+            ordered = np.sort(lam)
+            same = ordered[1:] == ordered[:-1]
+            if np.any(same):
+                raise ValueError(_repeated_wavelength_message(ordered[1:][np.argmax(same)], name))
+        if traced_lev:
+            object.__setattr__(self, "levels_db", _checks.traced_in_range(name, "levels_db", lev, "dB re 1 um", -np.inf, np.inf,
+                                                                          lo_inclusive=False, hi_inclusive=False))
 
     def _table(self):
         lam = jnp.asarray(self.wavelengths)
@@ -190,6 +212,10 @@ class ThirdOctaveSpectrum(RoughnessSpectrum):
 register_bypassing_init(ThirdOctaveSpectrum, ["wavelengths", "levels_db"], [])
 
 
+def _repeated_wavelength_message(value, function_name):
+    return f"{function_name}: wavelengths must be distinct [m]: {value:g} m appears more than once"
+
+
 def third_octave_wavelengths(longest=0.5, shortest=0.005):
     """Standard third-octave band-centre wavelengths [m] from ``longest`` to ``shortest``, both
     read as nominal centres (base-10 series ``10^(n/10)`` m, as in EN 15610; descending).
@@ -211,9 +237,7 @@ def third_octave_levels(spectrum, wavelengths, n_nodes: int = 16):
     """Band levels [dB re 1 um] of ``spectrum`` in the third-octave bands centred on
     ``wavelengths`` [m] (Gauss-Legendre in ``log k`` over each band)."""
     _checks.check_roughness("third_octave_levels", spectrum)
-    _checks.positive("third_octave_levels", "wavelengths", wavelengths, "m")
-    wavelengths = _checks.traced(jnp.asarray(wavelengths), jnp.all(jnp.isfinite(jnp.asarray(wavelengths)) & (jnp.asarray(wavelengths) > 0)),
-                                 "third_octave_levels: wavelengths must be finite and > 0 m")
+    wavelengths = _checks.checked_positive("third_octave_levels", "wavelengths", wavelengths, "m")
     u, w = gauss_legendre(_checks.integer("third_octave_levels", "n_nodes", n_nodes, 1, MAX_NODES))
     k_c = 2.0 * jnp.pi / jnp.atleast_1d(jnp.asarray(wavelengths))
     log_half = np.log(_HALF_BAND)
@@ -242,21 +266,91 @@ def seed_spectrum(amplitude=10e-6, wavelength=0.066, exponent=-1.83) -> PowerLaw
     return PowerLaw(level=level, reference_wavenumber=k_c, exponent=exponent)
 
 
+#: Largest roughness table read [bytes]: a third-octave table has tens of rows of some 20 bytes.
+_MAX_CSV_BYTES = 1_000_000
+#: Band levels accepted from a file [dB re 1 um]: measured rail and wheel roughness lies within
+#: about -20..+30 dB, long-wave track geometry (25 m) reaches +55 dB.
+_LEVEL_RANGE_DB = (-60.0, 60.0)
+#: Longest wavelength accepted from a file [m] (track geometry reaches tens of metres).
+_MAX_WAVELENGTH_M = 1000.0
+
+
 def from_csv(path) -> ThirdOctaveSpectrum:
-    """Read third-octave levels from a CSV with header ``wavelength_m,level_dB_re_1um``."""
+    """Read third-octave levels from a CSV with header ``wavelength_m,level_dB_re_1um`` (other
+    columns are ignored), one row per band, the wavelengths strictly increasing or strictly
+    decreasing down the file.
+
+    Refused with a ``ValueError`` naming the file (and where it applies the row, its line, the
+    column, the value, its unit and the allowed range): a file over 1 MB (checked before it is
+    read), a cell that is no number, a wavelength outside (0, 1000] m, a level outside
+    [-60, 60] dB re 1 um, wavelengths out of order or repeated, fewer than 2 bands.
+    """
     path = pathlib.Path(path)
     need = ("wavelength_m", "level_dB_re_1um")
+    too_big = f"{path}: the file is larger than {_MAX_CSV_BYTES:,} bytes (1 MB), the limit for a roughness table (a third-octave table has tens of rows): is it the right file?"
     try:
-        with path.open(newline="") as fh:
-            reader = csv.DictReader(fh)
-            if reader.fieldnames is None or not set(need) <= set(reader.fieldnames):
-                raise ValueError(f"{path}: the CSV header must contain {', '.join(need)}")
-            rows = [(float(r[need[0]]), float(r[need[1]])) for r in reader]
+        if path.stat().st_size > _MAX_CSV_BYTES:
+            raise ValueError(too_big)
+        with path.open(encoding="utf-8-sig", newline="") as fh:
+            text = fh.read(_MAX_CSV_BYTES + 1)  # bounded also where the size is unknown (a pipe)
     except OSError as exc:
         raise ValueError(f"{path}: cannot read the file ({exc.strerror or exc})") from None
-    except (TypeError, KeyError) as exc:
-        raise ValueError(f"{path}: malformed row ({exc})") from None
-    if len(rows) < 2:
+    except UnicodeDecodeError:
+        raise ValueError(f"{path}: not a UTF-8 text file (expected a CSV with header {','.join(need)})") from None
+    if len(text.encode("utf-8")) > _MAX_CSV_BYTES:
+        raise ValueError(too_big)
+    reader = csv.DictReader(io.StringIO(text, newline=""))
+    try:
+        if reader.fieldnames is None or not set(need) <= set(reader.fieldnames):
+            raise ValueError(f"{path}: the CSV header must contain {', '.join(need)}")
+        lam, lev = [], []
+        for row, record in enumerate(reader, start=1):
+            wavelength, level = (_csv_number(path, row, reader.line_num, record, column, unit)
+                                 for column, unit in zip(need, ("m", "dB re 1 um")))
+            _check_csv_band(path, row, reader.line_num, wavelength, level, lam)
+            lam.append(wavelength)
+            lev.append(level)
+    except csv.Error as exc:
+        raise ValueError(f"{path}: not a readable CSV file (line {reader.line_num}: {exc})") from None
+    if len(lam) < 2:
         raise ValueError(f"{path}: need at least 2 bands")
-    lam, lev = (np.array(c) for c in zip(*rows))
-    return ThirdOctaveSpectrum(wavelengths=lam, levels_db=lev)
+    return ThirdOctaveSpectrum(wavelengths=np.array(lam), levels_db=np.array(lev))
+
+
+def _csv_number(path, row, line, record, column, unit) -> float:
+    text = record.get(column)
+    if text is None or not text.strip():
+        raise ValueError(f"{path}: row {row} (line {line}), column {column}: no value [{unit}]")
+    try:
+        return float(text)
+    except ValueError:
+        raise ValueError(f"{path}: row {row} (line {line}), column {column}: {text.strip()!r:.40} is not a number [{unit}]") from None
+
+
+def _check_csv_band(path, row, line, wavelength, level, previous) -> None:
+    """One band of a roughness file in range and in order after the ``previous`` wavelengths;
+    a unit hint only where the value says which mistake it is."""
+    where = f"{path}: row {row} (line {line})"
+    if not 0.0 < wavelength <= _MAX_WAVELENGTH_M:
+        hint = " (in millimetres? the column is in metres)" if math.isfinite(wavelength) and wavelength > _MAX_WAVELENGTH_M else ""
+        raise ValueError(f"{where}, column wavelength_m: {wavelength:g} m is outside the allowed range "
+                         f"(0, {_MAX_WAVELENGTH_M:g}] m{hint}")
+    lo, hi = _LEVEL_RANGE_DB
+    if not lo <= level <= hi:
+        # re 1 m, a rail's levels are 120 dB lower: -140..-90 dB
+        hint = " (in dB re 1 m? re 1 um the level is 120 dB higher)" if lo - 120.0 <= level < lo else ""
+        raise ValueError(f"{where}, column level_dB_re_1um: {level:g} dB re 1 um is outside the plausible range "
+                         f"[{lo:g}, {hi:g}] dB re 1 um{hint}")
+    if not previous:
+        return
+    last = previous[-1]
+    if len(previous) == 1:
+        if wavelength == last:
+            raise ValueError(f"{where}, column wavelength_m: {wavelength:g} m repeats the wavelength of row {row - 1}: "
+                             "the wavelengths must be distinct, strictly increasing or strictly decreasing down the file")
+        return
+    increasing = previous[1] > previous[0]
+    if not (wavelength > last if increasing else wavelength < last):
+        order = "increasing" if increasing else "decreasing"
+        raise ValueError(f"{where}, column wavelength_m: {wavelength:g} m after {last:g} m in row {row - 1} breaks the {order} "
+                         "order of the rows above: the wavelengths must be strictly increasing or strictly decreasing down the file")

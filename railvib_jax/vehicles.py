@@ -58,8 +58,15 @@ __all__ = [
 GRAVITY = 9.80665
 
 
-def _check_positive(name, value, unit, allow_zero=False):
-    _checks.positive(_OWNER, name, value, unit, allow_zero=allow_zero)
+def _check_fields(obj, fields):
+    """Each ``(field, unit, allow_zero)`` of ``obj`` finite and > 0 (>= 0): checked now if
+    concrete, at run time if traced (the field is replaced by its checked value; same message)."""
+    for name, unit, allow_zero in fields:
+        object.__setattr__(obj, name, _checks.checked_positive(_OWNER, name, getattr(obj, name), unit, allow_zero=allow_zero))
+
+
+def _contact_field(obj):
+    return () if obj.rigid_contact else (("contact_stiffness", "N/m", False),)
 
 
 _OWNER = "vehicles"
@@ -118,10 +125,7 @@ class RigidWheel(Vehicle):
     rigid_contact: bool = True
 
     def __post_init__(self):
-        _check_positive("mass", self.mass, "kg")
-        _check_positive("static_load", self.static_load, "N")
-        if not self.rigid_contact:
-            _check_positive("contact_stiffness", self.contact_stiffness, "N/m")
+        _check_fields(self, (("mass", "kg", False), ("static_load", "N", False), *_contact_field(self)))
 
     def wheel_dynamic_stiffness(self, omega):
         """``1/alpha_wheel`` [N/m] without the contact spring."""
@@ -149,13 +153,8 @@ class WheelBogie(Vehicle):
     rigid_contact: bool = True
 
     def __post_init__(self):
-        _check_positive("wheel_mass", self.wheel_mass, "kg")
-        _check_positive("primary_stiffness", self.primary_stiffness, "N/m")
-        _check_positive("primary_damping", self.primary_damping, "N s/m", allow_zero=True)
-        _check_positive("bogie_mass", self.bogie_mass, "kg")
-        _check_positive("static_load", self.static_load, "N")
-        if not self.rigid_contact:
-            _check_positive("contact_stiffness", self.contact_stiffness, "N/m")
+        _check_fields(self, (("wheel_mass", "kg", False), ("primary_stiffness", "N/m", False), ("primary_damping", "N s/m", True),
+                             ("bogie_mass", "kg", False), ("static_load", "N", False), *_contact_field(self)))
 
     def wheel_dynamic_stiffness(self, omega):
         z1 = self.primary_stiffness - 1j * omega * self.primary_damping
@@ -193,9 +192,7 @@ class TabulatedVehicle(Vehicle):
     rigid_contact: bool = True
 
     def __post_init__(self):
-        _check_positive("static_load", self.static_load, "N")
-        if not self.rigid_contact:
-            _check_positive("contact_stiffness", self.contact_stiffness, "N/m")
+        _check_fields(self, (("static_load", "N", False), *_contact_field(self)))
         f = _checks.real(_OWNER, "frequencies_hz", self.frequencies_hz, "Hz")
         re = _checks.real(_OWNER, "receptance (real part)", self.receptance_real, "m/N")
         im = _checks.real(_OWNER, "receptance (imaginary part)", self.receptance_imag, "m/N")
@@ -330,14 +327,16 @@ def hertz_contact_stiffness(static_load, wheel_radius=0.46, rail_head_radius=0.3
         >>> round(float(hertz_contact_stiffness(100e3)) / 1e9, 3)
         1.437
     """
-    for name, value, unit in (
-        ("static_load", static_load, "N"),
-        ("wheel_radius", wheel_radius, "m"),
-        ("rail_head_radius", rail_head_radius, "m"),
-        ("youngs_modulus", youngs_modulus, "Pa"),
-    ):
-        _check_positive(name, value, unit)
-    _checks.in_range(_OWNER, "poisson_ratio", poisson_ratio, "-", 0.0, 0.5, hi_inclusive=False)
+    static_load, wheel_radius, rail_head_radius, youngs_modulus = (
+        _checks.checked_positive(_OWNER, name, value, unit)
+        for name, value, unit in (
+            ("static_load", static_load, "N"),
+            ("wheel_radius", wheel_radius, "m"),
+            ("rail_head_radius", rail_head_radius, "m"),
+            ("youngs_modulus", youngs_modulus, "Pa"),
+        )
+    )
+    poisson_ratio = _checks.checked_in_range(_OWNER, "poisson_ratio", poisson_ratio, "-", 0.0, 0.5, hi_inclusive=False)
     e_star = youngs_modulus / (2.0 * (1.0 - poisson_ratio**2))
     r_e = jnp.sqrt(wheel_radius * rail_head_radius)
     delta = (9.0 * static_load**2 / (16.0 * e_star**2 * r_e)) ** (1.0 / 3.0)
@@ -385,14 +384,25 @@ class Train:
         wheels = tuple(self.wheels)
         object.__setattr__(self, "wheels", wheels)
         if not wheels or not all(isinstance(w, Vehicle) for w in wheels):
-            raise ValueError("vehicles.Train: wheels must be a non-empty sequence of railvib_jax.vehicles wheel models")
-        p = _checks.real("vehicles.Train", "positions", self.positions, "m")
-        if p is not None:
-            if p.shape != (len(wheels),):
-                raise ValueError(f"vehicles.Train: positions must be a 1-d array of {len(wheels)} distances [m] (one per wheel), got shape {p.shape}")
-            if p[0] != 0.0 or np.any(np.diff(p) <= 0.0):
-                raise ValueError(f"vehicles.Train: positions={p.tolist()} must start at 0 m (the leading wheel) and increase strictly [m]")
-            object.__setattr__(self, "positions", p)
+            raise ValueError(f"{_TRAIN}: wheels must be a non-empty sequence of railvib_jax.vehicles wheel models")
+        # Shapes are static: checked at trace time too.  Values: now, or at run time if traced.
+        p = _checks.real(_TRAIN, "positions", self.positions, "m")  # None if traced (its dtype checked)
+        traced = p is None
+        if traced:
+            p = jnp.asarray(self.positions, dtype=jnp.float64)
+        if np.shape(p) != (len(wheels),):
+            raise ValueError(_positions_shape_message(np.shape(p), len(wheels)))
+        if traced:
+            p = _checks.traced_in_range(_TRAIN, "positions", p, "m", -math.inf, math.inf, lo_inclusive=False, hi_inclusive=False)
+            p = _checks.traced_rule(_TRAIN, p, _checks._order_key(p[:1]) != _checks._order_key(0.0), p[:1], _first_position_message)
+            p = _checks.traced_rule(_TRAIN, p, _checks._order_key(p[1:]) <= _checks._order_key(p[:-1]), p[1:], _position_order_message)
+        else:
+            if p[0] != 0.0:
+                raise ValueError(_first_position_message(p[0], _TRAIN))
+            behind = p[1:] <= p[:-1]
+            if np.any(behind):
+                raise ValueError(_position_order_message(p[1:][np.argmax(behind)], _TRAIN))
+        object.__setattr__(self, "positions", p)
 
     @property
     def n_wheels(self) -> int:
@@ -427,6 +437,37 @@ class Train:
 
 _register(Train, ["wheels", "positions"], [])
 
+_TRAIN = "vehicles.Train"
+_POSITIONS_RULE = "positions must start at 0 m (the leading wheel) and increase strictly [m]"
+
+
+# The messages of the train checks, one value each: the same text eagerly and at run time
+# (railvib_jax._checks.traced_rule writes them from the offending value).
+
+
+def _positions_shape_message(shape, n_wheels):
+    if len(shape) == 1:
+        return (f"{_TRAIN}: positions has {shape[0]} distances [m] but there are {n_wheels} wheels: "
+                "give one position per wheel (positions and wheels of the same length)")
+    return f"{_TRAIN}: positions must be a 1-d array of {n_wheels} distances [m] (one per wheel), got shape {shape}"
+
+
+def _first_position_message(value, function_name):
+    return f"{function_name}: positions[0]={value:g} m, but {_POSITIONS_RULE}"
+
+
+def _position_order_message(value, function_name):
+    return f"{function_name}: {_POSITIONS_RULE}: positions={value:g} m does not exceed the position before it"
+
+
+def _axle_order_message(value, function_name):
+    return (f"{function_name}: axle_spacing={value:g} m must be less than bogie_spacing "
+            "(a bogie's wheelbase is shorter than the distance between the bogie centres)")
+
+
+def _coach_overlap_message(value, function_name):
+    return f"{function_name}: bogie_spacing + axle_spacing = {value:g} m must be less than coach_length (or the coaches overlap)"
+
 
 def single(wheel: Vehicle) -> Train:
     """The one-wheel train."""
@@ -434,8 +475,9 @@ def single(wheel: Vehicle) -> Train:
 
 
 def bogie(wheel: Vehicle, axle_spacing=AXLE_SPACING) -> Train:
-    """Two identical wheels ``axle_spacing`` [m] apart (one rail of one bogie)."""
-    _checks.positive("vehicles.bogie", "axle_spacing", axle_spacing, "m")
+    """Two identical wheels ``axle_spacing`` [m] apart (one rail of one bogie); a traced spacing
+    (``jax.grad``, ``jax.jit``) is checked at run time with the eager message."""
+    axle_spacing = _checks.checked_positive("vehicles.bogie", "axle_spacing", axle_spacing, "m")
     if is_concrete(axle_spacing):
         return Train((wheel, wheel), np.array([0.0, float(axle_spacing)]))
     return Train((wheel, wheel), jnp.stack([jnp.zeros(()), jnp.asarray(axle_spacing, dtype=jnp.float64)]))
@@ -448,20 +490,28 @@ def coach(wheel: Vehicle, axle_spacing=AXLE_SPACING, bogie_spacing=BOGIE_SPACING
 
 
 def train(wheel: Vehicle, n_coaches: int = 2, *, axle_spacing=AXLE_SPACING, bogie_spacing=BOGIE_SPACING, coach_length=COACH_LENGTH) -> Train:
-    """``n_coaches`` identical coaches coupled ``coach_length`` [m] apart (4 n_coaches wheels)."""
+    """``n_coaches`` identical coaches coupled ``coach_length`` [m] apart (4 n_coaches wheels).
+
+    Traced spacings (``jax.grad``, ``jax.jit``) are checked at run time with the eager messages."""
+    name = "vehicles.train"
     if not isinstance(n_coaches, int) or isinstance(n_coaches, bool) or not 1 <= n_coaches <= 64:
-        raise ValueError(f"vehicles.train: n_coaches={n_coaches!r} must be an integer in [1, 64]")
-    for name, value in (("axle_spacing", axle_spacing), ("bogie_spacing", bogie_spacing), ("coach_length", coach_length)):
-        _checks.positive("vehicles.train", name, value, "m")
-    if all(is_concrete(v) for v in (axle_spacing, bogie_spacing, coach_length)):
-        a, s, c = float(axle_spacing), float(bogie_spacing), float(coach_length)
+        raise ValueError(f"{name}: n_coaches={n_coaches!r} must be an integer in [1, 64]")
+    a, s, c = (_checks.checked_positive(name, n, v, "m") for n, v in
+               (("axle_spacing", axle_spacing), ("bogie_spacing", bogie_spacing), ("coach_length", coach_length)))
+    if all(is_concrete(v) for v in (a, s, c)):
+        a, s, c = float(a), float(s), float(c)
         if not a < s:
-            raise ValueError(f"vehicles.train: axle_spacing={a:g} m must be less than bogie_spacing={s:g} m")
+            raise ValueError(_axle_order_message(a, name))
         if n_coaches > 1 and not s + a < c:
-            raise ValueError(f"vehicles.train: bogie_spacing + axle_spacing = {s + a:g} m must be less than coach_length={c:g} m")
+            raise ValueError(_coach_overlap_message(s + a, name))
         one = np.array([0.0, a, s, s + a])
         positions = (np.arange(n_coaches)[:, None] * c + one[None, :]).ravel()
     else:
-        one = jnp.stack([jnp.zeros(()), axle_spacing, bogie_spacing, bogie_spacing + axle_spacing])
-        positions = (jnp.arange(n_coaches)[:, None] * coach_length + one[None, :]).ravel()
+        a, s, c = (jnp.asarray(v, dtype=jnp.float64) for v in (a, s, c))
+        key = _checks._order_key
+        a = _checks.traced_rule(name, a, key(a) >= key(s), a, _axle_order_message)
+        if n_coaches > 1:
+            c = _checks.traced_rule(name, c, key(s + a) >= key(c), s + a, _coach_overlap_message)
+        one = jnp.stack([jnp.zeros(()), a, s, s + a])
+        positions = (jnp.arange(n_coaches)[:, None] * c + one[None, :]).ravel()
     return Train((wheel,) * (4 * n_coaches), positions)

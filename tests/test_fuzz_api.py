@@ -725,11 +725,10 @@ def run_transformed(case, transform, value):
 #: Every case runs under jit (one compiled program per case); these also under vmap and grad.
 #: Compiling each case three times would take the suite past its time budget, and the traced
 #: checks are the same code (railvib_jax._checks) under every transformation.
-#: (Not static_deflection-load: the deflection is linear in the load, so its gradient, the
-#: static compliance, does not depend on the load's value and JAX never evaluates the load's
-#: check when only the gradient is asked for; jit and vmap check it.)
+#: (static_deflection-load: the deflection is linear in the load, so its gradient does not
+#: depend on the load's value; the check's gate keeps it under grad.)
 ALL_TRANSFORMS = {"receptance-omega", "receptance-x", "parametric_response-speed", "contact_force-omega0",
-                  "band_levels-speed", "moving_receptance_coefficients-speed"}
+                  "band_levels-speed", "moving_receptance_coefficients-speed", "static_deflection-load"}
 
 
 def _transforms(case_id):

@@ -213,19 +213,26 @@ def test_a_run_killed_while_moving_files_leaves_a_folder_the_next_run_accepts(tm
 
 
 def test_the_heat_map_beside_a_store_is_replaced_only_if_railvib_wrote_it(tmp_path):
-    png, record = tmp_path / "s.png", tmp_path / "s.zarr" / ".railvib-heatmap.json"
-    record.parent.mkdir()
-    outputs.check_own_file("--out", "s.zarr", png, record)  # free: fine
+    """The record lives in the store's attributes (a file of our own inside a Zarr store makes
+    zarr warn when xarray opens it); the picture is replaced only if it is the one recorded."""
+    import zarr
+
+    from optimise.sweep import heat_map_record, record_heat_map
+
+    png, store = tmp_path / "s.png", tmp_path / "s.zarr"
+    assert heat_map_record(store) is None  # no store yet
+    zarr.open_group(str(store), mode="w", zarr_format=2).attrs["railvib_sweep"] = "{}"
+    outputs.check_own_file("--out", "s.zarr", png, heat_map_record(store))  # free: fine
     png.write_bytes(b"ours")
-    outputs.record_own_file(png, record)
-    outputs.check_own_file("--out", "s.zarr", png, record)  # ours, unchanged: fine
+    record_heat_map(store, png)
+    assert heat_map_record(store)["file"] == "s.png" and zarr.open_group(str(store), mode="r").attrs["railvib_sweep"] == "{}"
+    outputs.check_own_file("--out", "s.zarr", png, heat_map_record(store))  # ours, unchanged: fine
     png.write_bytes(b"the user's picture")
     with pytest.raises(ValueError, match="changed since railvib wrote it"):
-        outputs.check_own_file("--out", "s.zarr", png, record)
-    record.unlink()
+        outputs.check_own_file("--out", "s.zarr", png, heat_map_record(store))
     with pytest.raises(ValueError, match="railvib did not write"):
-        outputs.check_own_file("--out", "s.zarr", png, record)
+        outputs.check_own_file("--out", "s.zarr", png, None)
     png.unlink()
     png.mkdir()
     with pytest.raises(ValueError, match="a folder of yours"):
-        outputs.check_own_file("--out", "s.zarr", png, record)
+        outputs.check_own_file("--out", "s.zarr", png, heat_map_record(store))

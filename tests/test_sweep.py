@@ -36,6 +36,8 @@ def test_values_and_xarray(tmp_path, capsys):
     assert float(ds["level_db"][i, j, k]) == pytest.approx(20 * np.log10(amp / 1e-6), abs=1e-9)
     assert float(ds["static_deflection_m"][i, j]) == pytest.approx(float(rv.static_deflection(track, 100e3)), rel=1e-12)
     assert (tmp_path / "s.png").stat().st_size > 0
+    # Nothing of ours inside the store that zarr does not know (warnings are errors here).
+    assert xr.open_zarr(out, consolidated=False)["level_db"].shape == (6, 4, 5)
     # A finished sweep is not recomputed.
     capsys.readouterr()
     assert _sweep(out) == 0
