@@ -415,9 +415,9 @@ def construction_inputs(args, vehicle, speeds):
             raise ValueError(f"--{flag} applies to field mode (--vary); in construction mode use --spacing and the catalogues")
     catalogue = dataclasses.replace(load_catalogue(args.catalogue), rail_model=args.rail_model)
     if args.custom_pad is not None:
-        catalogue = _with_custom_pads(catalogue, args.custom_pad, args.custom_pad_like)
+        catalogue = _with_specified(catalogue, "pads", args.custom_pad, args.custom_pad_like)
     if args.custom_usp is not None:
-        catalogue = _with_custom_usps(catalogue, args.custom_usp, args.custom_usp_like)
+        catalogue = _with_specified(catalogue, "usps", args.custom_usp, args.custom_usp_like)
     scenarios = tuple(_number_list(args.site_scenarios, "--site-scenarios", "-"))
     if len(scenarios) > 8:
         raise ValueError(f"--site-scenarios {args.site_scenarios!r}: at most 8 scenarios")
@@ -663,26 +663,24 @@ def _custom_grid(option, text, unit, lower, upper, scale, example):
     return np.geomspace(lo, hi, n + 1) * scale
 
 
-def _with_custom_pads(catalogue, text, like):
-    """The catalogue plus specified pads ``custom-<MN/m>`` on a log grid of static stiffness: the
-    screen's start for the gradient, which then chooses the stiffness continuously."""
-    values = _custom_grid("--custom-pad", text, "MN/m", 1.0, 1e4, 1e6, "40:300")
-    if like not in catalogue.pads:
-        raise ValueError(f"--custom-pad-like {like!r} is not in the catalogue; choose from {name_list(catalogue.pads)}")
-    pads = dict(catalogue.pads)
-    for value in values:
-        pad = specified_pad(catalogue.pads[like], value)
-        pads[pad.name] = pad
-    return dataclasses.replace(catalogue, pads=pads)
+#: Per kind of specified product: its option, the unit and range of LOW:HIGH, the factor to SI,
+#: an example and how one is made from the --*-like item.
+_SPECIFIED = {
+    "pads": ("--custom-pad", "MN/m", 1.0, 1e4, 1e6, "40:300", specified_pad),
+    "usps": ("--custom-usp", "N/mm^3", 0.01, 2.0, 1e9, "0.05:0.25", specified_usp),
+}
 
 
-def _with_custom_usps(catalogue, text, like):
-    """The catalogue plus specified under-sleeper pads on a log grid of static bedding modulus."""
-    values = _custom_grid("--custom-usp", text, "N/mm^3", 0.01, 2.0, 1e9, "0.05:0.25")
-    if like not in catalogue.usps:
-        raise ValueError(f"--custom-usp-like {like!r} is not in the catalogue; choose from {name_list(catalogue.usps) or '(none)'}")
-    usps = dict(catalogue.usps)
+def _with_specified(catalogue, kind, text, like):
+    """The catalogue plus specified pads (``kind`` "pads": static stiffness) or USPs ("usps":
+    bedding modulus) on a log grid of 15 % steps: the screen's start for the gradient, which
+    then chooses the value continuously."""
+    option, unit, lower, upper, scale, example, make = _SPECIFIED[kind]
+    values = _custom_grid(option, text, unit, lower, upper, scale, example)
+    items = dict(getattr(catalogue, kind))
+    if like not in items:
+        raise ValueError(f"{option}-like {like!r} is not in the catalogue; choose from {name_list(items) or '(none)'}")
     for value in values:
-        usp = specified_usp(catalogue.usps[like], value)
-        usps[usp.name] = usp
-    return dataclasses.replace(catalogue, usps=usps)
+        item = make(getattr(catalogue, kind)[like], value)
+        items[item.name] = item
+    return dataclasses.replace(catalogue, **{kind: items})

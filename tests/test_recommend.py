@@ -162,9 +162,9 @@ def test_cli_construction_end_to_end(small_catalogue, tmp_path, capsys):
     # (100 to 150 MN/m in 15 % steps: 4 pads), so 2 rails x 6 pads x 1 sleeper x 3 USP choices.
     assert report["search"]["combinations"] == 36
     assert report["mode"] == "construction" and len(report["ranking"]) == 3
-    from optimise.cli_optimise import _with_custom_pads
+    from optimise.cli_optimise import _with_specified
 
-    cat = _with_custom_pads(load_catalogue(small_catalogue), "100:150", "soft-rubber")
+    cat = _with_specified(load_catalogue(small_catalogue), "pads", "100:150", "soft-rubber")
     rec = report["recommendation"]["construction"]
     assert rec["rail"]["name"] in cat.rails and rec["rail_pad"]["name"] in cat.pads and rec["sleeper"]["name"] in cat.sleepers
     assert all(c["holds"] for t in report["ranking"] for c in t["constraints"])

@@ -107,6 +107,30 @@ __all__ = ["rolling_over_roughness", "ground_force_over_roughness", "winkler_mov
            "point_bed_transfer", "quasi_static_ground_transfer"]
 
 
+def _run_setup(track, speed, roughness_wavelength, n_harmonics, absorber_bays, margin_bays, ramp_bays, settle_bays, measure_bays,
+               refine_margin_bays, elements_per_bay, far_elements_per_bay, support, absorber_damping):
+    """The run's layout shared by both records: spacing ``l`` [m], speed ``v`` [m/s], the
+    roughness's bays per wavelength ``q``, ``omega0``, ``omega1`` [rad/s], the bays (start, run,
+    all), the assembled model and the harmonics' frequencies ``omega0 + n omega1`` [rad/s]."""
+    l = float(track.sleeper_spacing)
+    v = float(speed)
+    q_float = l / float(roughness_wavelength)
+    q = int(round(q_float))
+    if q < 1 or abs(q_float - q) > 1e-9 * q:
+        raise ValueError(f"roughness_wavelength must be sleeper_spacing / q with an integer q, got l / lambda0 = {q_float!r}")
+    if q - n_harmonics < 1:
+        raise ValueError(f"need q - n_harmonics >= 1 (positive frequencies), got q = {q}, n_harmonics = {n_harmonics}")
+    omega1 = 2.0 * math.pi * v / l
+    omega0 = q * omega1
+    start_bay = absorber_bays + margin_bays
+    run_bays = ramp_bays + settle_bays + measure_bays
+    n_bays = start_bay + run_bays + margin_bays + absorber_bays
+    fine = (max(start_bay - refine_margin_bays, 0), min(start_bay + run_bays + refine_margin_bays, n_bays))
+    model = _assemble(track, n_bays, elements_per_bay, far_elements_per_bay, fine, support, omega0, absorber_bays, absorber_damping)
+    freqs = omega0 + np.arange(-n_harmonics, n_harmonics + 1) * omega1
+    return l, v, q, omega0, omega1, start_bay, run_bays, n_bays, model, freqs
+
+
 def rolling_over_roughness(
     track,
     wheel_mass,
@@ -180,23 +204,9 @@ def rolling_over_roughness(
     assert float(getattr(track, "usp_compliance", 0.0)) == 0.0 and float(getattr(track, "subgrade_compliance", 0.0)) == 0.0
     assert float(getattr(track, "pad_dynamic_ratio", 1.0)) == 1.0
     assert getattr(track, "rail_model", "euler") == "euler"
-    l = float(track.sleeper_spacing)
-    v = float(speed)
-    q_float = l / float(roughness_wavelength)
-    q = int(round(q_float))
-    if q < 1 or abs(q_float - q) > 1e-9 * q:
-        raise ValueError(f"roughness_wavelength must be sleeper_spacing / q with an integer q, got l / lambda0 = {q_float!r}")
-    if q - n_harmonics < 1:
-        raise ValueError(f"need q - n_harmonics >= 1 (positive frequencies), got q = {q}, n_harmonics = {n_harmonics}")
-    omega1 = 2.0 * math.pi * v / l
-    omega0 = q * omega1
-    start_bay = absorber_bays + margin_bays
-    run_bays = ramp_bays + settle_bays + measure_bays
-    n_bays = start_bay + run_bays + margin_bays + absorber_bays
-    fine = (max(start_bay - refine_margin_bays, 0), min(start_bay + run_bays + refine_margin_bays, n_bays))
-    model = _assemble(track, n_bays, elements_per_bay, far_elements_per_bay, fine, support, omega0, absorber_bays, absorber_damping)
-    n = np.arange(-n_harmonics, n_harmonics + 1)
-    freqs = omega0 + n * omega1
+    l, v, q, omega0, omega1, start_bay, run_bays, n_bays, model, freqs = _run_setup(
+        track, speed, roughness_wavelength, n_harmonics, absorber_bays, margin_bays, ramp_bays, settle_bays, measure_bays,
+        refine_margin_bays, elements_per_bay, far_elements_per_bay, support, absorber_damping)
     args = (model, float(wheel_mass), float(static_load), float(contact_stiffness), v, float(roughness_amplitude), omega0,
             start_bay * l, ramp_bays, settle_bays, measure_bays, include_static_response)
     t_rec, record, dt = _simulate(*args, steps_per_bay=q * int(steps_per_period))
@@ -282,22 +292,9 @@ def ground_force_over_roughness(
     assert float(getattr(track, "ballast_mass_per_length", 0.0)) == 0.0, "rigid ground under the bed"
     assert float(getattr(track, "pad_dynamic_ratio", 1.0)) == 1.0
     assert getattr(track, "rail_model", "euler") == "euler"
-    l = float(track.sleeper_spacing)
-    v = float(speed)
-    q_float = l / float(roughness_wavelength)
-    q = int(round(q_float))
-    if q < 1 or abs(q_float - q) > 1e-9 * q:
-        raise ValueError(f"roughness_wavelength must be sleeper_spacing / q with an integer q, got l / lambda0 = {q_float!r}")
-    if q - n_harmonics < 1:
-        raise ValueError(f"need q - n_harmonics >= 1 (positive frequencies), got q = {q}, n_harmonics = {n_harmonics}")
-    omega1 = 2.0 * math.pi * v / l
-    omega0 = q * omega1
-    start_bay = absorber_bays + margin_bays
-    run_bays = ramp_bays + settle_bays + measure_bays
-    n_bays = start_bay + run_bays + margin_bays + absorber_bays
-    fine = (max(start_bay - refine_margin_bays, 0), min(start_bay + run_bays + refine_margin_bays, n_bays))
-    model = _assemble(track, n_bays, elements_per_bay, far_elements_per_bay, fine, "mass", omega0, absorber_bays, absorber_damping)
-    freqs = omega0 + np.arange(-n_harmonics, n_harmonics + 1) * omega1
+    l, v, q, omega0, omega1, start_bay, run_bays, n_bays, model, freqs = _run_setup(
+        track, speed, roughness_wavelength, n_harmonics, absorber_bays, margin_bays, ramp_bays, settle_bays, measure_bays,
+        refine_margin_bays, elements_per_bay, far_elements_per_bay, "mass", absorber_damping)
     r0 = float(roughness_amplitude)
     args = (model, float(wheel_mass), float(static_load), float(contact_stiffness), v, r0, omega0,
             start_bay * l, ramp_bays, settle_bays, measure_bays, include_static_response)
