@@ -135,3 +135,12 @@ def si_hint(value: float, lo: float, hi: float, unit: str) -> str:
         return ""
     hints = [u for f, u in prefixes if math.isfinite(value) and lo <= value * f <= hi]
     return f"; did you give {hints[0]}? (in {unit})" if hints else ""
+
+
+def nominal_hz(f: float) -> str:
+    """The nominal (preferred-number) name of a third-octave band with exact centre ``f`` [Hz]:
+    1, 1.25, 1.6, 2, 2.5, 3.15, 4, 5, 6.3, 8 times a power of ten (IEC 61260-1 Annex E)."""
+    decade = math.floor(math.log10(f) + 1e-9)
+    preferred = (1.0, 1.25, 1.6, 2.0, 2.5, 3.15, 4.0, 5.0, 6.3, 8.0, 10.0)
+    value = min(preferred, key=lambda p: abs(math.log10(p * 10.0**decade / f))) * 10.0**decade
+    return f"{value:g}"

@@ -256,6 +256,8 @@ def _table(report) -> str:
 
 
 def _ranking_table(report) -> str:
+    from .choices import nominal_hz
+
     obj = report["objective"]
     lines = [f"site: bed modulus {report['site']['bed_modulus_N_per_m3'] / 1e9:g} N/mm^3, scenarios x{', x'.join(f'{e:g}' for e in report['site']['scenarios'])}"]
     weighting = f", {obj['weighting']}-weighted" if obj.get("weighting") else ""
@@ -281,20 +283,25 @@ def _ranking_table(report) -> str:
     if report.get("wheels"):
         r = report["wheels"]["reduction_db"]
         lines.append(f"ballast force reduction{' (the fleet' + chr(39) + 's first vehicle)' if report.get('fleet') else ''}: train {r['train']:.2f} dB = {r['wheels_without_interference']:.2f} dB of the wheels' own "
-                     f"+ {r['from_interference']:.2f} dB from interference between them (the fleet's expected energy at the worst laid spacing); "
+                     f"{'+' if r['from_interference'] >= 0 else '-'} {abs(r['from_interference']):.2f} dB from interference between them (the fleet's expected energy at the worst laid spacing); "
                      f"one wheel alone {r['one_wheel']:.2f} dB")
     g = report.get("ground")
     if g:
         w = g["worst_band_rise"]
-        lines.append(f"force into the ground at rank 1 ({g['band_centres_hz'][0]:.3g}-{g['band_centres_hz'][-1]:.3g} Hz bands"
+        lines.append(f"force into the ground at rank 1 ({nominal_hz(g['band_centres_hz'][0])}-{nominal_hz(g['band_centres_hz'][-1])} Hz third-octave bands"
                      f"{', constrained by --band-margin' if g['constrained'] else ', not constrained'}): the worst band "
-                     f"{w['band_centre_hz']:.3g} Hz, {w['rise_db']:+.2f} dB against the baseline (site scenario x{w['scenario']:g})")
+                     f"{nominal_hz(w['band_centre_hz'])} Hz, {w['rise_db']:+.2f} dB against the baseline (site scenario x{w['scenario']:g})")
         if g["warning"]:
             lines.append(f"warning: {g['warning']}")
     if report.get("fleet"):
         lines.append("each vehicle's level change at rank 1, per site scenario: " + "; ".join(
             f"vehicle {i + 1} ({f['share']:.0%} of the traffic) {', '.join(f'{d:+.2f}' for d in f['level_change_db'])} dB"
             for i, f in enumerate(report["fleet"])))
+    requested = report["search"].get("top_requested")
+    if requested and len(report["ranking"]) < requested:
+        n = len(report["ranking"])
+        lines.append(f"only {n} construction{'s' if n != 1 else ''} of the refined ones meet{'s' if n == 1 else ''} every constraint "
+                     f"(--top {requested}); report.json['search'] has the counts")
     lines.append("constraints of rank 1 (worst site scenario / limit):")
     for x in rec["constraints"]:
         if x["name"] == "spacing_bounds":

@@ -726,10 +726,12 @@ def _specified(catalogue, chosen, starts, pol: Polished, feasible, fine, screen_
             continue
         pad_items, usp_items = [catalogue.pads[pad]], [usp]
         if st.pad_range is not None:
-            entry.update(pad_static_stiffness_N_per_m=float(pol.pad_static_stiffness[i]), slope_db_per_pad_step=float(pol.slope_pad[i]))
+            entry.update(pad_static_stiffness_N_per_m=float(pol.pad_static_stiffness[i]), slope_db_per_pad_step=float(pol.slope_pad[i]),
+                         pad_range_N_per_m=list(st.pad_range))
             pad_items = [specified_pad(catalogue.pads[pad], k) for k in variants(two(pol.pad_static_stiffness[i], st.pad_range))]
         if st.usp_range is not None:
-            entry.update(usp_bedding_modulus_N_per_m3=float(pol.usp_bedding_modulus[i]), slope_db_per_usp_step=float(pol.slope_usp[i]))
+            entry.update(usp_bedding_modulus_N_per_m3=float(pol.usp_bedding_modulus[i]), slope_db_per_usp_step=float(pol.slope_usp[i]),
+                         usp_range_N_per_m3=list(st.usp_range))
             usp_items = [specified_usp(catalogue.usps[usp], c) for c in variants(two(pol.usp_bedding_modulus[i], st.usp_range))]
         pads.update({p.name: p for p in pad_items})
         usps.update({u.name: u for u in usp_items if not isinstance(u, str)})
@@ -858,9 +860,12 @@ def search(catalogue, site, vehicle, speeds, *, combos, baseline: Construction, 
         catalogue, chosen, continuous, extra = _specified(catalogue, chosen, starts, pol, feasible, fine, screen_step, reach, check)
         if extra is not None:
             ev0 = _concat(ev0, extra)
-    # Within one screen step of the best spacing; with the ground-band constraint, every feasible
-    # spacing: the screen does not see the bands, and a wider spacing may keep them down.
-    window = math.inf if ground is not None and limits.band_margin_db is not None else screen_step + 1e-9
+    # Within one screen step of the gradient's spacing; every feasible spacing where the whole
+    # train's level can differ from the one wheel's by interference (wheels adding coherently:
+    # the ballast force, the ground bands) or where the screen does not see a constraint (the
+    # ground bands): there the train's best spacing may lie anywhere the constraints allow.
+    coherent = objective == "ballast_force" or objective in GROUND_OBJECTIVES
+    window = math.inf if coherent or (ground is not None and limits.band_margin_db is not None) else screen_step + 1e-9
     refine = [Construction(*k, float(x)) for k, (_, x0) in chosen for x in feasible[k] if abs(x - x0) <= window]
     if progress:
         progress(f"refine: the best {len(chosen)} combinations at {len(refine)} feasible spacings ({fine_step * 100:g} cm grid) with the whole train")

@@ -138,13 +138,14 @@ def _specification(catalogue, rec: Construction, continuous: dict, spacing_bound
                "the whole train's best on the 1 cm grid is the spacing given)" if c is not None else "")]
     spec["pad_static_stiffness_kN_per_mm"] = pad.static_stiffness / 1e6
     if pad.specified:
-        spec["pad_static_stiffness_tolerance"] = (f"+-{SPECIFIED_TOLERANCE:.0%} (constraints checked at both ends; an assumed usual "
+        spec["pad_static_stiffness_tolerance"] = (f"+-{SPECIFIED_TOLERANCE * 100:.0f} % (constraints checked at both ends; an assumed usual "
                                                   "specification tolerance: state your supplier's)")
         optimum = None if c is None else c.get("pad_static_stiffness_N_per_m")
         spec["pad_continuous_optimum_kN_per_mm"] = None if optimum is None else optimum / 1e6
-        text.append(f"rail pad static stiffness {pad.static_stiffness / 1e6:.3g} kN/mm +- {SPECIFIED_TOLERANCE:.0%}"
-                    + (f" (the gradient's optimum {optimum / 1e6:.1f} kN/mm, rounded to order)" if optimum else "")
-                    + " (its other properties those of --custom-pad-like)")
+        end = _at_end(optimum, None if c is None else c.get("pad_range_N_per_m"), "--custom-pad")
+        text.append(f"rail pad static stiffness {pad.static_stiffness / 1e6:.3g} kN/mm +- {SPECIFIED_TOLERANCE * 100:.0f} % "
+                    + (f"(the gradient's optimum {optimum / 1e6:.1f} kN/mm{end}, rounded to order; " if optimum else "(")
+                    + "its other properties those of --custom-pad-like)")
     else:
         spec["pad_static_stiffness_tolerance"] = "the catalogue product's own"
         text.append(f"rail pad {rec.pad} (static stiffness {pad.static_stiffness / 1e6:.0f} kN/mm, the catalogue product)")
@@ -153,12 +154,21 @@ def _specification(catalogue, rec: Construction, continuous: dict, spacing_bound
         spec["usp_bedding_modulus_N_per_mm3"] = usp.bedding_modulus / 1e9
         if usp.specified:
             optimum = None if c is None else c.get("usp_bedding_modulus_N_per_m3")
-            spec["usp_bedding_modulus_tolerance"] = f"+-{SPECIFIED_TOLERANCE:.0%} (constraints checked at both ends)"
+            spec["usp_bedding_modulus_tolerance"] = f"+-{SPECIFIED_TOLERANCE * 100:.0f} % (constraints checked at both ends)"
             spec["usp_continuous_optimum_N_per_mm3"] = None if optimum is None else optimum / 1e9
-            text.append(f"under-sleeper pad static bedding modulus {usp.bedding_modulus / 1e9:.2g} N/mm^3 +- {SPECIFIED_TOLERANCE:.0%}"
-                        + (f" (the gradient's optimum {optimum / 1e9:.3f} N/mm^3, rounded to order)" if optimum else ""))
+            end = _at_end(optimum, None if c is None else c.get("usp_range_N_per_m3"), "--custom-usp")
+            text.append(f"under-sleeper pad static bedding modulus {usp.bedding_modulus / 1e9:#.2g} N/mm^3 +- {SPECIFIED_TOLERANCE * 100:.0f} %"
+                        + (f" (the gradient's optimum {optimum / 1e9:.3f} N/mm^3{end}, rounded to order)" if optimum else ""))
     spec["text"] = "; ".join(text)
     return spec
+
+
+def _at_end(optimum, box, option) -> str:
+    """", at the end of OPTION's range" where the gradient's optimum sits on its box's end."""
+    if optimum is None or not box:
+        return ""
+    lo, hi = box
+    return f", at the end of the feasible range of {option}" if optimum <= lo * (1 + 1e-6) or optimum >= hi * (1 - 1e-6) else ""
 
 
 def _ground_report(ground, ranking: Evaluation, base: Evaluation, speeds, weights, scenarios, constrained: bool):
@@ -179,8 +189,11 @@ def _ground_report(ground, ranking: Evaluation, base: Evaluation, speeds, weight
     worst = {"rise_db": float(rise[e, b]), "band_centre_hz": float(centres[b]), "scenario": float(list(scenarios)[e % len(scenarios)])}
     warning = None
     if not constrained and worst["rise_db"] > 0:
-        warning = (f"rank 1 raises the force into the ground in the {centres[b]:.3g} Hz band by {rise[e, b]:.2f} dB over the baseline's "
-                   f"(site scenario x{worst['scenario']:g}); that is not constrained: --band-margin 0 makes it a constraint")
+        from .choices import nominal_hz
+
+        warning = (f"rank 1 raises the force into the ground in the {nominal_hz(centres[b])} Hz band by {rise[e, b]:.2f} dB over the "
+                   f"baseline's (site scenario x{worst['scenario']:g}); no constraint checks it: --band-margin DB makes it one (on the "
+                   "shipped catalogue nothing lowers the default line's level at 0 dB, README)")
     return {"band_centres_hz": centres.tolist(), "scenarios": list(scenarios), "unit": "dB re 1 N",
             "baseline_db": before.tolist(), "recommended_db": after.tolist(), "worst_band_rise": worst, "constrained": constrained,
             "warning": warning,
@@ -341,10 +354,12 @@ def run_recommendation(catalogue: Catalogue, site: Site, baseline: Construction,
         detail = ", ".join(f"{k} ({n} of {info['refined']})" for k, n in failing.items() if n)
         best = {k: float(np.min(np.max(stage2.values[k], axis=-1))) for k in failing if failing[k]}
         raise NoFeasibleConstruction(
-            f"{info['feasible_constructions']} constructions meet the static and noise constraints, but none of the best {info['refined']} "
+            f"{info['feasible_constructions']} constructions meet the static and noise constraints at their nominal spacing "
+            f"({info.get('feasible_over_laying_tolerance', '?')} also over the laying tolerance), but none of the {info['refined']} "
             f"refined with the whole train also meets: {detail} (smallest worst-scenario excess: "
             + ", ".join(f"{k} {v:+.2f} dB" for k, v in best.items())
-            + "): the baseline is already as good" + ("; relax --band-margin" if "ground_bands" in best else "") + ", or widen the catalogue"
+            + "): none improves on the baseline in every scenario" + ("; relax --band-margin" if "ground_bands" in best else "")
+            + ", or widen the catalogue"
         )
     if ranking is None and info["feasible_constructions"] and not info.get("feasible_over_laying_tolerance", 1):
         raise NoFeasibleConstruction(
@@ -424,10 +439,14 @@ def run_recommendation(catalogue: Catalogue, site: Site, baseline: Construction,
                     for name, (d, u, _) in METRICS.items()},
         "search": {"combinations": len(combos), "excluded_items": excluded or {}, "constructions_checked": info["constraint_checked"],
                    "feasible_constructions": info["feasible_constructions"], "screened_constructions": info["screened"],
-                   "refined_constructions": info["refined"], "spacing_bounds_m": list(spacing_bounds),
-                   "method": "1: every constraint of every combination at every spacing on a 1 cm grid (whole train); 2: levels of "
-                             "the feasible combinations on a 5 cm grid with the heaviest wheel alone; 3: the best 16 (or 4 x top-k) "
-                             "combinations at their feasible 1 cm spacings within 5 cm of the best screened one, whole train; "
+                   "refined_constructions": info["refined"], "spacing_bounds_m": list(spacing_bounds), "top_requested": top_k,
+                   "feasible_over_laying_tolerance": info.get("feasible_over_laying_tolerance"),
+                   "method": "1: every constraint of every combination at every spacing on a 1 cm grid (whole train), a spacing "
+                             "counting only where its laying-tolerance neighbours are feasible too; 2: levels of the feasible "
+                             "combinations on a 5 cm grid with the heaviest wheel alone; 3: the gradient's continuous optimum of "
+                             "the spacing (and of specified products) of the best 16 (or 4 x top-k) combinations, one wheel "
+                             "(docs/theory.md T30); 4: those combinations at their feasible 1 cm spacings within 5 cm of it (every "
+                             "feasible spacing where wheels add coherently or the ground bands are constrained), whole train; "
                              "ranked by the robust objective",
                    "wall_time_s": time.perf_counter() - t0},
     }
