@@ -32,8 +32,8 @@ No quadrature, no root ``k``: both forms are entire in ``lam`` (``w = 0`` is an 
 point).  Rounding: ``a_0`` grows like ``eps exp(|k| l)`` (half bay), ``a_n`` like
 ``eps / |P^2 - 16 lam|`` relative to ``|16 lam|`` near ``k_n = 2k`` (``k l = n pi``, the
 pinned-pinned condition), which the rail loss keeps above ``eta_r``: about 1e-13 relative for
-Table 1 at f_pp.  The Gauss-Legendre quadrature of (T10), the former method, is kept as
-``method="quadrature"`` and checks the closed form in tests/test_coefficients.py.
+Table 1 at f_pp.  ``method="quadrature"`` is the Gauss-Legendre quadrature of (T10), an
+independent evaluation that checks the closed form in tests/test_coefficients.py.
 """
 
 from __future__ import annotations

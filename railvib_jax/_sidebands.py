@@ -43,8 +43,7 @@ DEFAULT_SIDEBANDS = 24
 #: railvib_jax._velocity resolves: against the converged time-domain wheel on a rough rail
 #: (tests/timedomain_roughness.py at its defaults; Table 1, mass sleepers, viscous pads, lossless
 #: rail, 220 km/h, 940 Hz, n_max = 8) 1024 nodes are 0.44 % off (500 MN/m pads) and 0.27 % (60 MN/m),
-#: and 512 or 2048 nodes change neither by 0.01 %.  (The former tan-mapped rule: 500 MN/m 9 % at 512
-#: nodes, 0.6 % at 2048; 60 MN/m 49 % at 1024, 25 % at 2048.)
+#: and 512 or 2048 nodes change neither by 0.01 %.
 DEFAULT_SIDEBAND_KAPPA_NODES = 1024
 
 

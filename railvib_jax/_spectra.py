@@ -100,8 +100,7 @@ def cross_energy_scalar(track, vehicle, x0, omega0, speed, n_panels, n_nodes):
 #: there.  Measured at 220 km/h, n_max = 8, mid-span, against 256 nodes: at 900 and 940 Hz 16 nodes
 #: within 0.002 dB and 32 within 1e-5 dB, for 60 MN/m pads (a pass band, 0.013 Np/m) and 500 MN/m
 #: alike; at 975 Hz (the stiff pads' ESD peak, f_pp (1 + v / c_B); contact stiffness x 2) 32 nodes
-#: 0.04 dB and 64 within 5e-4 dB; the former unsplit rule gave the same to 1e-5 dB at 256 and 1024
-#: nodes (it needed 256 per panel for 0.03 dB with the soft pads).
+#: 0.04 dB and 64 within 5e-4 dB.
 DEFAULT_DOPPLER_NODES = 64
 #: Bay harmonics of wavenumber kept beyond the last force harmonic ``n_max`` in the Doppler
 #: energy: the output frequencies span ``omega0 +- v 2 pi (n_max + DOPPLER_TAIL + 1/2) / l``.
