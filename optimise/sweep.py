@@ -107,6 +107,15 @@ def _evaluate(base, vehicle, speeds, designs, *, names, objective, n_harmonics):
     return jax.vmap(one_design)(designs)
 
 
+def _group_attrs(path) -> dict:
+    """The store's group attributes, read as plain JSON (nothing is opened for writing); ``{}``
+    where there is no readable ``.zattrs`` (no store, or one being written)."""
+    with contextlib.suppress(OSError, ValueError):
+        attrs = json.loads((pathlib.Path(path) / ".zattrs").read_text() or "{}")
+        return attrs if isinstance(attrs, dict) else {}
+    return {}
+
+
 def _stored_meta(path):
     """The sweep description of an existing store (plain JSON: nothing is opened for writing),
     ``None`` for a missing or empty folder; ProblemError for anything else.  A store is put in
@@ -114,10 +123,9 @@ def _stored_meta(path):
     path = pathlib.Path(path)
     if not path.exists() or (path.is_dir() and not any(path.iterdir())):
         return None
-    attrs = path / ".zattrs"
     try:
-        meta = json.loads(json.loads(attrs.read_text()).get("railvib_sweep", "null"))
-    except (OSError, ValueError, AttributeError, TypeError):
+        meta = json.loads(_group_attrs(path).get("railvib_sweep", "null"))
+    except (ValueError, TypeError):
         meta = None
     if not isinstance(meta, dict):
         raise ProblemError("out", f"{str(path)!r} exists and is not a railvib sweep store; choose a new or empty folder", "run_sweep")
@@ -127,10 +135,8 @@ def _stored_meta(path):
 def heat_map_record(path):
     """The store's record of the heat map railvib wrote beside it (``None`` without a store or
     a record): plain JSON, nothing is opened for writing."""
-    with contextlib.suppress(OSError, ValueError, AttributeError, TypeError):
-        record = json.loads((pathlib.Path(path) / ".zattrs").read_text()).get(HEAT_MAP_ATTRIBUTE)
-        return record if isinstance(record, dict) else None
-    return None
+    record = _group_attrs(path).get(HEAT_MAP_ATTRIBUTE)
+    return record if isinstance(record, dict) else None
 
 
 def record_heat_map(path, png) -> None:
@@ -376,12 +382,8 @@ def run_sweep(base, vehicle, axes, speeds, out, *, objective="displacement", n_h
     if index > 0:  # process 0 creates the store: wait until it says it is ready
         deadline = time.time() + 120.0
         while time.time() < deadline:
-            attrs = pathlib.Path(out) / ".zattrs"
-            try:
-                if attrs.exists() and json.loads(attrs.read_text() or "{}").get("ready"):
-                    break
-            except json.JSONDecodeError:  # being written
-                pass
+            if _group_attrs(out).get("ready"):  # {} while absent or being written
+                break
             time.sleep(0.2)
         else:
             raise ProblemError("shard", f"{index}/{count}: the store {str(out)!r} was not created by process 0 within 120 s", "run_sweep")
