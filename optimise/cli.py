@@ -10,7 +10,8 @@ Subcommands:
 ``main`` parses and validates (:mod:`optimise.arguments`), enables float64 and the persistent
 compilation cache (:mod:`optimise.cache`; off with ``--no-cache`` or ``RAILVIB_NO_CACHE=1``),
 and calls the subcommand's functions.  Errors are one line and exit code 2;
-:class:`optimise.problem.ProblemError` is reported under the flag of the parameter it names.
+:class:`optimise.problem.ProblemError` (and any refused argument of ``make_problem`` or
+``run_sweep``) is reported under the flag of the parameter it names.
 """
 
 from __future__ import annotations
@@ -394,7 +395,7 @@ def _main(argv) -> int:
     jax.config.update("jax_enable_x64", True)
     if cache:
         enable_compilation_cache()
-    from .problem import ProblemError
+    from railvib_jax._checks import InputError
 
     try:
         if args.command == "optimise":
@@ -405,8 +406,12 @@ def _main(argv) -> int:
             return _figures(args)
         if args.command == "targets":
             return _targets(args)
-    except ProblemError as exc:
-        print(f"railvib: error: {FLAGS.get(exc.parameter, exc.parameter)}: {_one_line(exc.detail)}", file=sys.stderr)
+    except InputError as exc:
+        if exc.function in ("make_problem", "run_sweep"):
+            flag = FLAGS.get(exc.parameter, exc.parameter)
+            print(f"railvib: error: {flag}: {_one_line(exc.detail)}", file=sys.stderr)
+        else:
+            print(f"railvib: error: {_one_line(exc)}", file=sys.stderr)
         return 2
     except (ValueError, TypeError) as exc:
         print(f"railvib: error: {_one_line(exc)}", file=sys.stderr)

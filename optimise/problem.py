@@ -26,6 +26,7 @@ import numpy as np
 
 import railvib_jax as rv
 from railvib_jax import trains
+from railvib_jax._checks import InputError, one_of
 
 FLOAT_FIELDS = rv.tracks.FLOAT_FIELDS
 
@@ -59,16 +60,16 @@ from .choices import (  # noqa: E402  (re-exported: the problem's constants)
 )
 
 
-class ProblemError(ValueError):
+class ProblemError(InputError):
     """A bad argument of :func:`make_problem` (or :func:`optimise.sweep.run_sweep`).
 
     ``parameter`` is the argument's name, ``detail`` the message without it; the command line
-    reports ``detail`` under its own flag for ``parameter``.
+    reports ``detail`` under its own flag for ``parameter`` (as it does for every
+    :class:`~railvib_jax._checks.InputError` of these two functions).
     """
 
     def __init__(self, parameter: str, detail: str, function: str = "make_problem"):
-        self.parameter, self.detail = parameter, detail
-        super().__init__(f"{function}: {parameter}: {detail}")
+        super().__init__(function, parameter, detail)
 
 
 # ---------------------------------------------------------------------------------- physics
@@ -344,11 +345,6 @@ def _bounds_for(name, bounds):
     raise ProblemError("bounds", f"no default bounds for {name!r}: give them as {name}=(low, high)")
 
 
-def _one_of(parameter, value, choices):
-    if value not in choices:
-        raise ProblemError(parameter, f"{value!r} is not one of {', '.join(map(repr, choices))}")
-
-
 def _finite_positive(parameter, value, unit) -> float:
     try:
         number = float(value) if not isinstance(value, (bool, str)) and np.ndim(value) == 0 else math.nan
@@ -431,9 +427,9 @@ def make_problem(
     if np.any(~np.isfinite(speeds)) or np.any(speeds <= 0):
         bad = speeds[~(np.isfinite(speeds) & (speeds > 0))][0]
         raise ProblemError("speeds", f"every speed must be finite and > 0, got {bad:g} m/s ({bad * 3.6:g} km/h)")
-    _one_of("objective", objective, OBJECTIVES)
-    _one_of("aggregation", aggregation, AGGREGATIONS)
-    _one_of("noise", noise, NOISE_MODELS)
+    one_of("make_problem", "objective", objective, OBJECTIVES)
+    one_of("make_problem", "aggregation", aggregation, AGGREGATIONS)
+    one_of("make_problem", "noise", noise, NOISE_MODELS)
     max_deflection = _finite_positive("max_deflection", max_deflection, "m")
     smoothness_db = _finite_positive("smoothness_db", smoothness_db, "dB")
     if isinstance(n_harmonics, bool) or not isinstance(n_harmonics, (int, np.integer)) or not 1 <= n_harmonics <= 20:

@@ -34,6 +34,7 @@ import numpy as np
 from ._precision import is_concrete, reject_low_precision, require_x64
 
 __all__ = [
+    "InputError",
     "interval",
     "real",
     "positive",
@@ -64,6 +65,16 @@ __all__ = [
 # --------------------------------------------------------------------------------------------
 
 
+class InputError(ValueError):
+    """A refused argument: a ``ValueError`` that also carries ``function``, ``parameter`` (the
+    argument's name) and ``detail`` (the message after the name), so that a caller with names of
+    its own (the command line's flags) can report it under them."""
+
+    def __init__(self, function: str, parameter: str, detail: str, *, separator: str = ": "):
+        self.function, self.parameter, self.detail = function, parameter, detail
+        super().__init__(f"{function}: {parameter}{separator}{detail}")
+
+
 def interval(lo, lo_inclusive, hi, hi_inclusive) -> str:
     """``[lo, hi)`` and the like, with ``inf`` spelled out."""
     fmt = lambda v: "inf" if v == math.inf else "-inf" if v == -math.inf else f"{v:g}"  # noqa: E731
@@ -80,26 +91,28 @@ def _number_array(function_name, name, value, unit, complex_ok: bool):
     what = "a (complex) number" if complex_ok else "a real number"
     kinds = "iufc" if complex_ok else "iuf"
     if value is None or isinstance(value, (bool, np.bool_, str, bytes)):
-        raise ValueError(f"{function_name}: {name}={value!r:.60} must be {what} [{unit}]")
+        raise InputError(function_name, name, f"{value!r:.60} must be {what} [{unit}]", separator="=")
     leaves = jax.tree_util.tree_leaves(value) if isinstance(value, (list, tuple)) else [value]
     if any(isinstance(leaf, jax.core.Tracer) for leaf in leaves):
         try:
             dtype = jnp.result_type(*leaves)
         except (TypeError, ValueError):
-            raise ValueError(f"{function_name}: {name} must be {what} or array [{unit}]") from None
+            raise InputError(function_name, name, f"must be {what} or array [{unit}]", separator=" ") from None
         if np.dtype(dtype).kind not in kinds:
-            raise ValueError(f"{function_name}: {name} must be {what} [{unit}], got dtype {dtype}")
+            raise InputError(function_name, name, f"must be {what} [{unit}], got dtype {dtype}", separator=" ")
         return None
     try:
         arr = np.asarray(value)
     except Exception:  # noqa: BLE001 - ragged lists, objects that are no numbers
-        raise ValueError(f"{function_name}: {name}={value!r:.60} must be {what} or array [{unit}]") from None
+        raise InputError(
+            function_name, name, f"{value!r:.60} must be {what} or array [{unit}]", separator="="
+        ) from None
     if arr.dtype.kind not in kinds:
         kind = "complex" if arr.dtype.kind == "c" else "bool" if arr.dtype.kind == "b" else f"dtype {arr.dtype}"
-        raise ValueError(f"{function_name}: {name} must be {what} [{unit}], got {kind} ({value!r:.60})")
+        raise InputError(function_name, name, f"must be {what} [{unit}], got {kind} ({value!r:.60})", separator=" ")
     finite = np.isfinite(arr)
     if not np.all(finite):
-        raise ValueError(f"{function_name}: {name}={_first_bad(arr, ~finite):g} {unit} must be finite")
+        raise InputError(function_name, name, f"{_first_bad(arr, ~finite):g} {unit} must be finite", separator="=")
     return arr
 
 
@@ -121,9 +134,12 @@ def in_range(function_name, name, value, unit, lo, hi, *, lo_inclusive=True, hi_
     bad = (arr < lo) if lo_inclusive else (arr <= lo)
     bad |= (arr > hi) if hi_inclusive else (arr >= hi)
     if np.any(bad):
-        raise ValueError(
-            f"{function_name}: {name}={_first_bad(arr, bad):g} {unit} is outside the allowed range "
-            f"{interval(lo, lo_inclusive, hi, hi_inclusive)} {unit}"
+        raise InputError(
+            function_name,
+            name,
+            separator="=",
+            detail=f"{_first_bad(arr, bad):g} {unit} is outside the allowed range "
+            f"{interval(lo, lo_inclusive, hi, hi_inclusive)} {unit}",
         )
 
 
@@ -136,29 +152,35 @@ def integer(function_name, name, value, lo, hi=None) -> int:
     """A Python/NumPy integer (not bool) in ``[lo, hi]``; returns it as ``int``."""
     ok = isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_))
     if not ok or value < lo or (hi is not None and value > hi):
-        raise ValueError(
-            f"{function_name}: {name}={value!r} must be an integer in [{lo}, {'inf' if hi is None else hi}]"
+        raise InputError(
+            function_name,
+            name,
+            separator="=",
+            detail=f"{value!r} must be an integer in [{lo}, {'inf' if hi is None else hi}]",
         )
     return int(value)
 
 
 def one_of(function_name, name, value, choices):
     if value not in choices:
-        raise ValueError(f"{function_name}: {name}={value!r} is not one of {', '.join(map(repr, choices))}")
+        raise InputError(function_name, name, f"{value!r} is not one of {', '.join(map(repr, choices))}", separator="=")
     return value
 
 
 def boolean(function_name, name, value) -> bool:
     if not isinstance(value, (bool, np.bool_)):
-        raise ValueError(f"{function_name}: {name}={value!r} must be True or False")
+        raise InputError(function_name, name, f"{value!r} must be True or False", separator="=")
     return bool(value)
 
 
 def scalar(function_name, name, value):
     """``value`` must be 0-d (batch with ``jax.vmap``)."""
     if np.ndim(value) != 0:
-        raise ValueError(
-            f"{function_name}: {name} must be a scalar, got shape {np.shape(value)}; use jax.vmap for several"
+        raise InputError(
+            function_name,
+            name,
+            separator=" ",
+            detail=f"must be a scalar, got shape {np.shape(value)}; use jax.vmap for several",
         )
 
 

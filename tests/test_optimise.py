@@ -14,6 +14,7 @@ import railvib_jax as rv
 from optimise import optimizer
 from optimise.cli import main
 from optimise.problem import ProblemError, make_problem
+from railvib_jax._checks import InputError
 
 SPEEDS = np.arange(80.0, 161.0, 10.0) / 3.6
 
@@ -100,9 +101,10 @@ def test_make_problem_validates_without_the_model(monkeypatch):
         (dict(n_harmonics=0), "n_harmonics", r"integer in \[1, 20\]"),
     ]
     for kwargs, parameter, message in cases:
-        with pytest.raises(ProblemError, match=message) as exc:
+        with pytest.raises(InputError, match=message) as exc:
             make_problem(track, wheel, SPEEDS, **kwargs)
-        assert exc.value.parameter == parameter and str(exc.value).startswith(f"make_problem: {parameter}: ")
+        assert exc.value.function == "make_problem" and exc.value.parameter == parameter
+        assert str(exc.value).startswith(f"make_problem: {parameter}") and exc.value.detail in str(exc.value)
         assert "--" not in str(exc.value)
     # A table that ends below the esd band: rejected before any work.
     table = rv.vehicles.tabulated(np.array([10.0, 1000.0]), np.array([-1e-9, -1e-12]) + 0j, 100e3)
