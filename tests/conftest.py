@@ -102,20 +102,34 @@ def cli_env(tmp_path_factory):
 
 def _compile_log():
     """With ``RAILVIB_TEST_COMPILE_LOG=FILE``, append one line per XLA compilation (test, program,
-    seconds) to FILE: where the suite's time goes (compilation dominates it)."""
+    seconds, a digest of the program) to FILE: where the suite's time goes (compilation
+    dominates it), and how many distinct programs it compiles.  The digest is of the StableHLO
+    text with long integers (the addresses of host callbacks, which differ per process) blanked."""
+    import hashlib
     import os
+    import re
 
     path = os.environ.get("RAILVIB_TEST_COMPILE_LOG")
     if not path:
         return
     import jax.monitoring
+    from jax._src import compiler
 
-    current = {"test": "collection"}
+    current = {"test": "collection", "digest": "?"}
+    compile_or_get_cached = compiler.compile_or_get_cached
+
+    def digesting(backend, computation, *args, **kwargs):
+        text = re.sub(r"\d{9,}", "#", str(computation))
+        current["digest"] = hashlib.sha1(text.encode()).hexdigest()[:16]
+        return compile_or_get_cached(backend, computation, *args, **kwargs)
+
+    compiler.compile_or_get_cached = digesting
 
     def listener(event, duration, **kwargs):
         if event == "/jax/core/compile/backend_compile_duration":
             with open(path, "a") as fh:
-                fh.write(f"{current['test']}\t{kwargs.get('fun_name', '?')}\t{duration:.3f}\n")
+                name = kwargs.get("fun_name", "?")
+                fh.write(f"{current['test']}\t{name}\t{duration:.3f}\t{current['digest']}\n")
         elif event == "/jax/compilation_cache/cache_retrieval_time_sec":
             with open(path, "a") as fh:
                 fh.write(f"{current['test']}\t(read from a persistent cache)\t{duration:.3f}\n")

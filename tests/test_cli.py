@@ -12,21 +12,16 @@ from optimise import cache, cli
 from optimise.cli import main
 
 
-def test_targets_json(capsys):
+def test_targets_json_and_track_file(tmp_path, capsys):
     assert main(["targets", "--json"]) == 0
-    out = json.loads(capsys.readouterr().out)
-    assert abs(out["a1_static_m_per_N"] + 82.5e-12) < 0.005 * 82.5e-12
-    assert abs(out["sleeper_passing_amplitude_low_speed_m"] - 16.5e-6) < 0.005 * 16.5e-6
-    assert abs(out["pinned_pinned_frequency_hz"] - 927) < 5
-
-
-def test_targets_track_file(tmp_path, capsys):
+    stiff = json.loads(capsys.readouterr().out)
+    assert abs(stiff["a1_static_m_per_N"] + 82.5e-12) < 0.005 * 82.5e-12
+    assert abs(stiff["sleeper_passing_amplitude_low_speed_m"] - 16.5e-6) < 0.005 * 16.5e-6
+    assert abs(stiff["pinned_pinned_frequency_hz"] - 927) < 5
     f = tmp_path / "t.toml"
     f.write_text('preset = "table1"\npad_stiffness = 60e6\nsleeper_model = "rigid"\n')
     assert main(["targets", "--track", str(f), "--json"]) == 0
     soft = json.loads(capsys.readouterr().out)
-    assert main(["targets", "--json"]) == 0
-    stiff = json.loads(capsys.readouterr().out)
     assert abs(soft["a1_static_m_per_N"]) < abs(stiff["a1_static_m_per_N"])  # softer pad: less bay variation
 
 

@@ -140,6 +140,7 @@ def test_worst_laid_spacing_against_a_dense_search():
     assert rule >= float(rv.expected_energy(terms, chi)) - 1e-9  # never below the nominal spacing's
 
 
+@pytest.mark.slow  # the reverse-mode program of ground_force_bands compiles for tens of seconds
 def test_bands_gradient_against_finite_differences(track):
     edges = rv.third_octave_bands(50, 63)
     rough = rv.roughness.seed_spectrum()

@@ -154,7 +154,7 @@ def test_library_is_its_stated_model_on_fe_matrices(q):
         assert abs(lv[exact] / lv[avg] - 1 - lv[eps]) < 2 * lv["delta"] * abs(lv[eps])
 
 
-@pytest.mark.parametrize("q", Q_AT_SPEED)
+@pytest.mark.parametrize("q", [q if q < 10 else pytest.param(q, marks=pytest.mark.slow) for q in Q_AT_SPEED])
 def test_ground_force_matches_time_domain(q):
     """The library's B, F and B/F at 5 m/s against the time-domain model (module docstring: the
     tolerance is the sum of the sideband, velocity, mesh and time-step terms, each computed
