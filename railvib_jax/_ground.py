@@ -44,7 +44,7 @@ import numpy as np
 from . import _checks, _coefficients, _green, _inputs, tracks
 from ._precision import is_concrete
 from ._supports import sleeper_transmissibility, support_receptance_scalar
-from ._transfer import default_transfer_nodes, offset_coefficients_scalar
+from ._transfer import offset_coefficients_scalar
 from ._velocity import transform_scalar
 from .trains import Train, single
 
@@ -115,9 +115,8 @@ def ground_transfer(track, vehicle, omega, speed) -> GroundTransfer:
     if w == 1:
         c0 = _coefficients.coefficients_scalar(track, omega, 0)[0][None, None]
     else:
-        nodes = default_transfer_nodes(0)
         offsets = p[None, :] - p[:, None]  # receiver i, source j: p_j - p_i
-        c0 = jax.vmap(jax.vmap(lambda d: offset_coefficients_scalar(track, omega, d, 0, nodes)[0]))(offsets)
+        c0 = jax.vmap(jax.vmap(lambda d: offset_coefficients_scalar(track, omega, d, 0)[0]))(offsets)
     # Rows scaled by D_w (finite where a mass-like wheel's 1/alpha_w -> 0).
     matrix = d_w[:, None] * c0 + jnp.diag(1.0 + d_w * compliance)
     k = omega / speed

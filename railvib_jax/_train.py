@@ -20,7 +20,7 @@ import numpy as np
 
 from ._coefficients import half_coefficients_scalar
 from ._kappa_rules import CORRECTION_NODES
-from ._transfer import default_transfer_nodes, offset_coefficients_scalar
+from ._transfer import offset_coefficients_scalar
 from ._velocity import moving_coefficients_scalar, moving_offset_coefficients_scalar
 
 __all__ = ["coefficient_tensor", "train_system", "pairs"]
@@ -33,9 +33,7 @@ def pairs(n_wheels: int, symmetric: bool):
     return i, j
 
 
-def coefficient_tensor(
-    track, train, speed, n_harmonics: int, low_velocity: bool = True, n_kappa: int = 0, n_nodes: int = 0
-):
+def coefficient_tensor(track, train, speed, n_harmonics: int, low_velocity: bool = True, n_kappa: int = 0):
     """``T[i, j, N + n, 2N + k] = a^(ij)_k(W_n)`` [m/N] for n = -N..N, k = -2N..2N."""
     n = n_harmonics
     n_w = train.n_wheels
@@ -46,17 +44,14 @@ def coefficient_tensor(
     k_j = 2.0 * jnp.pi * np.arange(-2 * n, 2 * n + 1) / l
     ii, jj = pairs(n_w, low_velocity)
     offsets = p[jj] - p[ii]  # receiver i, source j: d = x_i - x_j = p_j - p_i
-    nodes = n_nodes or default_transfer_nodes(2 * n)
     if low_velocity:
         point = jax.vmap(lambda w: half_coefficients_scalar(track, w, 2 * n))(omegas)
         point = jnp.concatenate([point[:, :0:-1], point], axis=-1)  # (N+1, 4N+1)
-        cross = jax.vmap(lambda w: jax.vmap(lambda d: offset_coefficients_scalar(track, w, d, 2 * n, nodes))(offsets))(
-            omegas
-        )
+        cross = jax.vmap(lambda w: jax.vmap(lambda d: offset_coefficients_scalar(track, w, d, 2 * n))(offsets))(omegas)
     else:
         point = jax.vmap(lambda w: moving_coefficients_scalar(track, w, speed, 2 * n, n_kappa))(omegas)
         cross = jax.vmap(
-            lambda w: moving_offset_coefficients_scalar(track, w, speed, offsets, 2 * n, CORRECTION_NODES, nodes)
+            lambda w: moving_offset_coefficients_scalar(track, w, speed, offsets, 2 * n, CORRECTION_NODES)
         )(omegas)
     cross = cross * jnp.exp(1j * k_j[None, None, :] * p[jj][None, :, None])  # a^(ij)_k = e^{i k_k p_j} c_k
     cross = jnp.moveaxis(cross, 1, 0)  # (pairs, N+1, 4N+1)
@@ -71,12 +66,12 @@ def coefficient_tensor(
     return jnp.concatenate([negative, table], axis=2)
 
 
-def train_system(track, train, speed, n_harmonics: int, low_velocity: bool = True, n_kappa: int = 0, n_nodes: int = 0):
+def train_system(track, train, speed, n_harmonics: int, low_velocity: bool = True, n_kappa: int = 0):
     """``(A, b, D)`` of (T17) with unknowns ordered (wheel, harmonic): A (W(2N+1), W(2N+1)) [-],
     b [m], ``D[j, N + n] = D_j(W_n)`` [N/m]."""
     n = n_harmonics
     n_w = train.n_wheels
-    tensor = coefficient_tensor(track, train, speed, n, low_velocity, n_kappa, n_nodes)
+    tensor = coefficient_tensor(track, train, speed, n, low_velocity, n_kappa)
     w1 = 2.0 * jnp.pi * speed / track.sleeper_spacing
     m = np.arange(-n, n + 1)
     d = jax.vmap(train.dynamic_stiffness, out_axes=1)(w1 * m)  # (W, 2N+1)

@@ -20,40 +20,52 @@ For ``d = K l + r`` (``0 <= r < l``) the receiver lies in bay ``K`` while the so
 
 using ``phi0(u + r - q l) = e0^T Phi(u) Phi(r - q l)``.
 
-**Closed form (the default, docs/theory.md T15a).**  On each arc ``g(u) = G(u + d | u)`` is a
-sum of products of two solutions of the rail's equation, so ``Q(D) g = 0`` with the ``Q`` of the
-point coefficients (T10a, T10c: ``Q(s) = s R(s^2)``).  Integrating ``exp(-p u) Q(D) g`` by parts
-(``p = -i k_n``) over both arcs of the periodic integrand leaves only the jumps of its
-derivatives where the source (``u = 0``) or the receiver (``u = l - r``) crosses a support,
-and a support makes the state jump by the rank-one ``J - I = -e3 e0^T / (alpha_s L)``, so each
-jump is a product of a fixed sequence and one row of derivatives of ``G``:
+**Closed form (the default, docs/theory.md T15a).**  On arc ``q`` the integrand is
+``g(u) = e0^T N_q(u) e3 / L`` with the two-point matrix ``N_q(u) = Phi(u + r - q l) Y_q Phi(-u)``
+(``L`` the load divisor: ``EI*`` for Euler, ``-1`` for Timoshenko), a sum of products of two
+solutions of the rail's equation, so ``Q(D) g = 0`` with the ``Q`` of the point coefficients
+(T10a, T10c: ``Q(s) = s R(s^2) = sum_m q_m s^m``).  Integrating ``exp(-p u) Q(D) g`` by parts
+(``p = -i k_n``, ``exp(-p l) = 1``) over both arcs of the periodic integrand leaves only the
+jumps ``D_j`` of ``g^(j)`` (j = 0..8) where the receiver (``u = l - r``) and the source
+(``u = 0``) cross a support:
 
-    c_n = -[exp(-i k_n r) S_p(D_rcv) + S_p(D_src)] / (l L Q(p)),   n != 0,
-    S_p(D) = sum_m q_m sum_(j<m) p^(m-1-j) D_j,
-    D_rcv,j = (1/alpha_s L) sum_i C(j,i) (e0^T A^i e3) (e0^T Y_0 J Phi(r) (-A)^(j-i) e3),
-    D_src,j = -(1/alpha_s L) sum_i C(j,i) (e0^T A^i Phi(r) Y_0 e3) (e0^T (-A)^(j-i) e3),
+    c_n = -[exp(-i k_n r) S_p(D_rcv) + S_p(D_src)] / (l Q(p)),   S_p(D) = sum_m q_m sum_(j<m) p^(m-1-j) D_j
 
-(``L`` the load divisor: ``EI*`` for Euler, ``-1`` for Timoshenko).  The bay mean is the
-Lagrange identity of ``w'''' - sigma w'' - tau w = 0`` on each arc with the tau-derivative of
-the scalar equation's jet propagator ``Psi(x)`` (its companion matrix's exponential):
+(``n != 0``).  The derivatives are read off ``N`` at the arc starts, ``N_0(0) = Phi(r) Y_0`` and
+``N_1(l - r) = Y_1 Phi(r - l)``: ``N' = A N - N A``, so ``g^(j) = e0^T ad_A^j(N) e3 / L``
+(``= sum_i C(j, i) e0^T A^i N (-A)^(j-i) e3 / L``).  The track's mirror symmetry with
+reciprocity, ``G(x|x0) = G(-x0|-x)``, makes each arc symmetric about its middle, so ``g^(j)``
+at an arc's end is ``(-1)^j`` times that at its start and the jumps are differences of the two
+starts.  Exactly as well, a support makes the state jump by the rank-one ``J - I = -g_s e3
+e0^T`` (``g_s = 1 / (alpha_s L)``), so the jumps are the derivatives of the rank-one
+``(J^-1 - I) N_1(l - r)`` and ``N_0(0) (J - I)``.  The difference loses
+digits on a soft support (a small jump between large values), the product on a stiff one (a
+small support displacement times a large ``g_s``; unbounded at the antiresonance of a lossless
+track, ``alpha_s -> 0``): the product is used where ``l^3 / (|alpha_s| EI) < SOFT_SUPPORT``.
 
-    c_0 = [<R4 J^-1 Y_1, Omega dPsi(l - r) C4> - <R4 Y_0 J, Omega dPsi(-r) C4>] / (l L),
+The bay mean (T15b) is the Lagrange identity of ``w'''' - sigma w'' - tau w = 0`` on the first half
+of each arc (the second by the symmetry), with the tau-derivative of the scalar equation's
+jet propagator ``Psi(x)`` (the exponential of its companion matrix; Euler: ``Phi``):
 
-``R4 = (e0^T A^i)``, ``C4 = ((-A)^i e3)``, ``Omega`` the bilinear concomitant, ``<X, Y> =
-sum(X * Y)``.  No quadrature nodes, no root ``k``, entire in ``sigma`` and ``tau``: ``w = 0`` is
-an ordinary point.  Rounding (T15a): ``eps exp(|k| l)`` of the bay mean (as T10b), and for
-``n != 0`` ``eps`` of the boundary terms over ``|Q(p)|``, which is small only near the
-pinned-pinned condition ``k_n = 2k``, where the rail loss keeps it above about ``eta_r |16 tau|``.
+    c_0 = (2 / (l L)) sum_q <Psi(h_q) R4 N_q(start), Omega dPsi(h_q)/dtau C4>,   h_0 = (l - r)/2, h_1 = r/2,
+
+``R4 = (e0^T A^i)_i``, ``C4 = ((-A)^i e3)_i``, ``Omega`` the bilinear concomitant of the
+equation, ``<X, Y> = sum(X * Y)``.  No quadrature nodes and no root ``k``: the forms are entire
+in ``sigma`` and ``tau``, so ``w = 0`` is an ordinary point.  Rounding (T15a): ``eps
+exp(|k| l)`` (each start and half arc spans at most a bay, as T10b), times ``B = 1 / |mu_j -
+1/mu_j|`` of the projectors near a band edge; for ``n != 0`` the boundary terms lose ``eps``
+of their size over ``|Q(p)|``, small only near the pinned-pinned condition ``k_n = 2k``, where
+the rail loss keeps it above ``eta_r |16 tau|`` (a lossless rail, limiting loss 1e-10: 3e-5 of
+``|c_0|`` at f_pp itself, 1e-8 at 1e-4 Hz from it, as T10a).
 
 ``method="quadrature"``: Gauss-Legendre on each arc (``n_nodes`` nodes), which converges
-exponentially; an independent evaluation that checks the closed form
-(tests/test_transfer_closed.py).
+exponentially but rounds like ``eps exp(2 |k| l)`` (the rows and columns at the arc ends); an
+independent evaluation that checks the closed form (tests/test_transfer_closed.py).
 """
 
 from __future__ import annotations
 
 import functools
-from math import comb
 
 import jax
 import jax.numpy as jnp
@@ -70,6 +82,7 @@ __all__ = [
     "quadrature_offset_coefficients_scalar",
     "default_transfer_nodes",
     "METHODS",
+    "SOFT_SUPPORT",
 ]
 
 METHODS = ("closed", "quadrature")
@@ -78,19 +91,6 @@ METHODS = ("closed", "quadrature")
 #: form takes the jumps at the supports from the support law rather than from the mirror
 #: symmetry (both exact; the choice only moves rounding, T15a).
 SOFT_SUPPORT = 10.0
-
-#: ``_BINOMIAL[j, i, k] = C(j, i)`` where ``i + k = j`` (Leibniz rule for ``d^j/du^j`` of a
-#: product of a receiver factor and a source factor), ``j, i, k = 0..8``.
-_BINOMIAL = np.zeros((9, 9, 9))
-for _j in range(9):
-    for _i in range(_j + 1):
-        _BINOMIAL[_j, _i, _j - _i] = comb(_j, _i)
-#: ``S_p(D) = sum_m q_m sum_(j<m) p^(m-1-j) D_j = sum_(e, j) p^e q_(e+j+1) D_j``:
-#: ``_SHIFT[e, j, m] = 1`` where ``m = e + j + 1`` (m = 0..9; only odd m have ``q_m != 0``).
-_SHIFT = np.zeros((9, 9, 10))
-for _e in range(9):
-    for _j in range(9 - _e):
-        _SHIFT[_e, _j, _e + _j + 1] = 1.0
 
 
 def default_transfer_nodes(n_max: int) -> int:
@@ -111,28 +111,54 @@ def _annihilator(rail):
     return jnp.stack([z, r0, z, r1, z, r2, z, r3, z, z + 1.0])
 
 
-def _transfer_and_jets(rail, x):
-    """``Phi(x)``, ``Psi(x)`` and ``d Psi(x) / d tau`` (each (m, 4, 4)) at the points ``x`` (m,).
+def _jets(rail, x):
+    """``Psi(x)`` and ``d Psi(x) / d tau`` (each (m, 4, 4)) at the points ``x`` (m,).
 
     ``Psi`` maps the jet ``(w, w', w'', w''')`` of a solution of ``w'''' = sigma w'' + tau w``
-    (the exponential of that equation's companion matrix; Euler: ``Phi`` itself), so
-    ``e0^T A^i Phi(x) = (Psi(x) R4)_i``.  Both are ``sum_k c_k M^k`` with the same Krylov
-    functions ``c_k(sigma, tau, x)`` (T22), evaluated once, and the tau-derivative (at fixed
-    ``sigma``) is forward-mode through that series.
+    (the exponential of that equation's companion matrix ``B``; Euler: ``Phi`` itself), so
+    ``e0^T A^i Phi(x) = (Psi(x) R4)_i``.  It is ``sum_k c_k B^k`` with the rail's Krylov
+    functions ``c_k(sigma, tau, x)`` (T22); the tau-derivative (at fixed ``sigma``) is
+    forward-mode through that series.
     """
 
-    def jets(tau):
+    def psi(tau):
         z, o = jnp.zeros_like(tau), jnp.ones_like(tau)
         comp = jnp.stack(
-            [jnp.stack([z, o, z, z]), jnp.stack([z, z, o, z]), jnp.stack([z, z, z, o]), jnp.stack([tau, z, rail.sigma + z, z])]
+            [
+                jnp.stack([z, o, z, z]),
+                jnp.stack([z, z, o, z]),
+                jnp.stack([z, z, z, o]),
+                jnp.stack([tau, z, rail.sigma + z, z]),
+            ]
         )
         companion = _rail.Rail(rail.model, tau, rail.sigma, comp, rail.load)
-        c = jax.vmap(lambda xi: _rail.fundamental(companion, xi))(x)
-        return c, jax.vmap(lambda *ck: _rail.phi_from(companion, ck))(*c)
+        return jax.vmap(lambda xi: _rail.transfer_matrix(companion, xi))(x)
 
-    (c, psi), (_, d_psi) = jax.jvp(jets, (rail.lam,), (jnp.ones_like(rail.lam),))
-    phi = jax.vmap(lambda *ck: _rail.phi_from(rail, ck))(*c)
-    return phi, psi, d_psi
+    return jax.jvp(psi, (rail.lam,), (jnp.ones_like(rail.lam),))
+
+
+def _powers(a, n: int):
+    """``e0^T A^i`` and ``(-A)^i e3`` for ``i = 0..n-1`` ((n, 4) each), as multiply-sums (a batched
+    ``dot`` of 4-vectors is a slow library call on the CPU, cf. :func:`railvib_jax._green.matmul`)."""
+    eye = jnp.eye(4, dtype=a.dtype)
+    rows, cols = [eye[0]], [eye[:, 3]]
+    for _ in range(n - 1):
+        rows.append(jnp.sum(rows[-1][:, None] * a, axis=0))
+        cols.append(-jnp.sum(a * cols[-1][None, :], axis=1))
+    return jnp.stack(rows), jnp.stack(cols)
+
+
+def _derivatives(a, x, order: int):
+    """``e0^T ad_A^j(X) e3`` for ``j = 0..order`` ((m, order + 1)) for a stack ``x`` (m, 4, 4).
+
+    ``N(u) = Phi(u + c) Y Phi(-u)`` obeys ``N' = A N - N A``, so ``d^j/du^j e0^T N e3`` is the
+    ``(0, 3)`` entry of the ``j``-th commutator with ``A`` (Leibniz over the receiver and the
+    source factor)."""
+    out = [x[:, 0, 3]]
+    for _ in range(order):
+        x = _green.matmul(a[None], x) - _green.matmul(x, a[None])
+        out.append(x[:, 0, 3])
+    return jnp.stack(out, axis=1)
 
 
 def closed_offset_coefficients_scalar(track, omega, offset, n_max: int):
@@ -143,57 +169,52 @@ def closed_offset_coefficients_scalar(track, omega, offset, n_max: int):
     k_bays, r = _green.reduce_to_bay(offset, l)
     k_bays = jax.lax.stop_gradient(k_bays)
     powers = jnp.exp((k_bays + jnp.arange(2.0))[:, None] * jnp.log(bay.mu)[None, :])  # (2 arcs, 2 waves)
-    y0, y1 = jnp.einsum("qj,jab->qab", powers, bay.decaying)  # Y_0, Y_1
+    y0, y1 = jnp.sum(powers[:, :, None, None] * bay.decaying[None], axis=1)  # Y_0, Y_1
     half = 0.5 * jnp.stack([l - r, r])
-    # Phi(r), Phi(r - l); Psi and dPsi/dtau at the half lengths of arc 0 and arc 1.
-    phi, psi, d_psi = _transfer_and_jets(rail, jnp.stack([r, r - l, half[0], half[1]]))
+    phi = jax.vmap(lambda x: _rail.transfer_matrix(rail, x))(jnp.stack([r, r - l]))  # Phi(r), Phi(r - l)
+    psi, d_psi = _jets(rail, half)  # Psi and dPsi/dtau at the half lengths of arc 0 and arc 1
     # N(u) = Phi(u + r - q l) Y_q Phi(-u) at the start of each arc: u = 0 (arc 0), u = l - r (arc 1).
-    starts = jnp.stack([_green.matmul(phi[0], y0), _green.matmul(y1, phi[1])])
-    rows = _rail.row_powers(rail, 9)  # e0^T A^i (9, 4)
-    cols = _rail.column_powers(rail, 9)  # (-A)^k e3 (9, 4)
-    # g^(j) at the arc starts (Leibniz: receiver derivatives i, source derivatives j - i).  Each
-    # arc is symmetric about its middle (the track's mirror symmetry), so g^(j) at its end is
-    # (-1)^j that, and the jumps where the receiver (u = l - r) and the source (u = 0 = l) cross
-    # a support are differences of these.  Or, exactly, the support law: the state jumps by the
-    # rank-one J - I = -g_s e3 e0^T, so each jump is g_s times a product of one row of G's
-    # derivatives and a fixed sequence.  The difference loses digits on a soft support (a small
-    # jump of large values), the product on a stiff one (a small support displacement times a
-    # large g_s): the product is used where l^3 / (|alpha_s| EI) < SOFT_SUPPORT.
-    binom = jnp.asarray(_BINOMIAL)
-    mixed = _green.matmul(_green.matmul(rows[None], starts), cols.T[None])  # (arc, i, k)
-    g_start = jnp.einsum("jik,qik->qj", binom, mixed)
-    sign = (-1.0) ** np.arange(9)
+    n0, n1 = _green.matmul(phi[0], y0), _green.matmul(y1, phi[1])
+    # Each arc is symmetric about its middle (the track's mirror symmetry), so g^(j) at its end is
+    # (-1)^j that at its start, and the jumps where the receiver (u = l - r) and the source
+    # (u = 0 = l) cross a support are differences of the two starts.  Or, exactly, the support
+    # law: the state jumps by the rank-one J - I = -g_s e3 e0^T, so the jumps are the derivatives
+    # of (J^-1 - I) N_1 and N_0 (J - I).  The difference loses digits on a soft support (a small
+    # jump between large values), the product on a stiff one (a small support displacement times
+    # a large g_s): the product is used where l^3 / (|alpha_s| EI) < SOFT_SUPPORT.
     alpha_s = support_receptance_scalar(track, omega)
     soft = l**3 < SOFT_SUPPORT * jnp.abs(alpha_s) * track.rail_bending_stiffness
     g_s = jnp.where(soft, 1.0 / (jnp.where(soft, alpha_s, 1.0) * load), 0.0)  # J = I - g_s e3 e0^T
-    d_rcv = jnp.where(
-        soft,
-        g_s * jnp.einsum("jik,i,k->j", binom, rows[:, 3], cols @ starts[1][0]),
-        sign * g_start[0] - g_start[1],
-    )
-    d_src = jnp.where(
-        soft,
-        -g_s * jnp.einsum("jik,i,k->j", binom, rows @ starts[0][:, 3], cols[:, 0]),
-        sign * g_start[1] - g_start[0],
-    )
-    # By parts (T15a): S_p(D) = sum_e p^e (T D)_e with T[e, j] = q_(e+j+1); Q(p) = p sum_e p^e q_(e+1).
+    e0, e3 = jnp.eye(4, dtype=n0.dtype)[0], jnp.eye(4, dtype=n0.dtype)[3]
+    rcv = g_s * e3[:, None] * n1[0][None, :]  # (J^-1 - I) N_1
+    src = -g_s * n0[:, 3][:, None] * e0[None, :]  # N_0 (J - I)
+    g = _derivatives(rail.a, jnp.stack([n0, n1, rcv, src]), 8)  # (4, 9)
+    sign = (-1.0) ** np.arange(9)
+    d_rcv = jnp.where(soft, g[2], sign * g[0] - g[1])
+    d_src = jnp.where(soft, g[3], sign * g[1] - g[0])
+    # By parts (T15a): S_p(D) = sum_j D_j s_j(p), s_j = sum_(m>j) q_m p^(m-1-j) by Horner
+    # (s_8 = q_9, s_(j-1) = q_j + p s_j), and Q(p) = p s_0.
     q = _annihilator(rail)
     n = np.concatenate([np.arange(-n_max, 0), np.arange(1, n_max + 1)])
     k_n = 2.0 * np.pi * n / l
-    vander = (-1j * k_n[:, None]) ** np.arange(9.0)[None, :]  # p^e, p = -i k_n
-    t_mat = jnp.einsum("ejm,m->ej", jnp.asarray(_SHIFT), q)
-    q_p = -1j * k_n * (vander @ q[1:])
-    boundary = vander @ (t_mat @ jnp.stack([d_rcv, d_src], axis=1))  # (2 n_max, 2)
-    c_n = -(jnp.exp(-1j * k_n * r) * boundary[:, 0] + boundary[:, 1]) / (l * load * q_p)
-    # Bay mean: the Lagrange identity on the first half of each arc, twice (T15a).
+    p = -1j * k_n
+    s_j = q[9] + 0.0 * p
+    boundary = jnp.stack([d_rcv[8], d_src[8]])[:, None] * s_j[None, :]
+    for j in range(7, -1, -1):
+        s_j = q[j + 1] + p * s_j
+        boundary = boundary + jnp.stack([d_rcv[j], d_src[j]])[:, None] * s_j[None, :]
+    q_p = p * s_j
+    c_n = -(jnp.exp(-1j * k_n * r) * boundary[0] + boundary[1]) / (l * load * q_p)
+    # Bay mean: the Lagrange identity on the first half of each arc, twice (T15b).
+    rows, cols = _powers(rail.a, 4)  # R4 = (e0^T A^i), C4 = ((-A)^i e3), (4, 4) each
     sig = rail.sigma
     z, o = jnp.zeros_like(sig), jnp.ones_like(sig)
     concomitant = jnp.stack(
         [jnp.stack([z, -sig, z, o]), jnp.stack([sig, z, -o, z]), jnp.stack([z, o, z, z]), jnp.stack([-o, z, z, z])]
     )
-    kernel = _green.matmul(concomitant[None], _green.matmul(d_psi[2:], cols[None, :4]))  # Omega dPsi(h) C4
-    r4_phi = _green.matmul(psi[2:], rows[None, :4])  # R4 Phi(h) = Psi(h) R4
-    c_0 = 2.0 * jnp.sum(_green.matmul(r4_phi, starts) * kernel) / (l * load)
+    kernel = _green.matmul(concomitant[None], _green.matmul(d_psi, cols[None]))  # Omega dPsi(h) C4
+    r4_phi = _green.matmul(psi, rows[None])  # R4 Phi(h) = Psi(h) R4
+    c_0 = 2.0 * jnp.sum(_green.matmul(r4_phi, jnp.stack([n0, n1])) * kernel) / (l * load)
     return jnp.concatenate([c_n[:n_max], c_0[None], c_n[n_max:]])
 
 
@@ -263,9 +284,7 @@ def _transfer(track, omega, offset, n_max, method, n_nodes):
 
 
 @_checks.public
-def transfer_coefficients(
-    track, omega, offset, n_max: int, *, method: str = "closed", n_nodes: int | None = None
-):
+def transfer_coefficients(track, omega, offset, n_max: int, *, method: str = "closed", n_nodes: int | None = None):
     """Bay Fourier coefficients ``c_{-n_max..n_max}(omega; offset)`` of the transfer receptance [m/N].
 
     Valid range: ``omega`` [rad/s] real, finite, ``|omega| <= 2 pi max_frequency(track)`` (the

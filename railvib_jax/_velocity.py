@@ -135,12 +135,12 @@ def moving_coefficients_scalar(track, omega, speed, n_max: int, n_kappa: int):
     return weights @ _bay_transforms(track, omega, speed, kappa, n_max)
 
 
-def moving_offset_coefficients_scalar(track, omega, speed, offsets, n_max: int, n_kappa: int, n_nodes: int):
+def moving_offset_coefficients_scalar(track, omega, speed, offsets, n_max: int, n_kappa: int):
     """Velocity-dependent transfer coefficients ``c_{-n_max..n_max}(w0; v; d)`` [m/N] (T16) for
     each offset ``d`` in ``offsets`` (receiver minus source position [m]): shape (len, 2 n_max + 1).
 
     ``c_n(w0; v; d) = c_n(w0; d) + exp(-i k_n d) int dkappa/2pi exp(i kappa d) [g_n(w0 + v kappa,
-    kappa) - g_n(w0, kappa)]``: the low-velocity ``c_n`` (T15) in closed form plus the velocity
+    kappa) - g_n(w0, kappa)]``: the low-velocity ``c_n`` (T15, closed form T15a) plus the velocity
     correction, whose integrand decays like ``kappa^-7`` instead of ``kappa^-4`` (so the
     oscillating factor ``exp(i kappa d)`` need only be resolved where the correction lives).
     Beyond ``|d| > VELOCITY_TRANSFER_RANGE`` only the low-velocity part is kept.
@@ -155,7 +155,7 @@ def moving_offset_coefficients_scalar(track, omega, speed, offsets, n_max: int, 
     offsets = jnp.asarray(offsets)
     correction = (weights[None, :] * jnp.exp(1j * offsets[:, None] * kappa[None, :])) @ (moving - frozen)
     correction = jnp.where(jnp.abs(offsets)[:, None] <= VELOCITY_TRANSFER_RANGE, correction, 0.0)
-    low = jax.vmap(lambda d: offset_coefficients_scalar(track, omega, d, n_max, n_nodes))(offsets)
+    low = jax.vmap(lambda d: offset_coefficients_scalar(track, omega, d, n_max))(offsets)
     return low + jnp.exp(-1j * offsets[:, None] * k_n[None, :]) * correction
 
 
@@ -219,8 +219,8 @@ def moving_receptance_coefficients(track, omega, speed, n_max: int, *, n_kappa: 
     return _moving(track, omega, speed, n_max, n_kappa)
 
 
-@functools.partial(jax.jit, static_argnames=("n_max", "n_kappa", "n_nodes"))
-def _moving_transfer(track, omega, speed, offsets, n_max, n_kappa, n_nodes):
+@functools.partial(jax.jit, static_argnames=("n_max", "n_kappa"))
+def _moving_transfer(track, omega, speed, offsets, n_max, n_kappa):
     ok = (
         (jnp.abs(omega) <= _inputs.max_omega(track))
         & jnp.isfinite(speed)
@@ -232,7 +232,7 @@ def _moving_transfer(track, omega, speed, offsets, n_max, n_kappa, n_nodes):
         ok,
         "moving_transfer_coefficients: speed must be finite and > 0 m/s, omega within the validated range of the track and every offset finite",
     )
-    return moving_offset_coefficients_scalar(track, omega, speed, offsets, n_max, n_kappa, n_nodes)
+    return moving_offset_coefficients_scalar(track, omega, speed, offsets, n_max, n_kappa)
 
 
 @_checks.public
@@ -262,8 +262,6 @@ def moving_transfer_coefficients(track, omega, speed, offsets, n_max: int, *, n_
     Returns:
         complex128 array (len(offsets), 2 n_max + 1) [m/N].
     """
-    from ._transfer import default_transfer_nodes
-
     name = "moving_transfer_coefficients"
     n_max = _checks.integer(name, "n_max", n_max, 0, 1000)
     n_kappa = CORRECTION_NODES if n_kappa is None else _checks.integer(name, "n_kappa", n_kappa, 32, 1 << 16)
@@ -274,6 +272,4 @@ def moving_transfer_coefficients(track, omega, speed, offsets, n_max: int, *, n_
     _checks.positive(name, "speed", speed, "m/s")
     if np.ndim(offsets) != 1:
         raise ValueError(f"{name}: offsets must be a 1-d array of offsets [m], got shape {np.shape(offsets)}")
-    return _moving_transfer(
-        track, omega, speed, jnp.asarray(offsets, dtype=jnp.float64), n_max, n_kappa, default_transfer_nodes(n_max)
-    )
+    return _moving_transfer(track, omega, speed, jnp.asarray(offsets, dtype=jnp.float64), n_max, n_kappa)

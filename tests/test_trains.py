@@ -67,13 +67,13 @@ def test_transfer_at_zero_offset_is_the_point_coefficient():
 
 @pytest.mark.slow
 def test_transfer_nodes_converged():
-    """The default node count against four times as many."""
+    """The quadrature's default node count against four times as many."""
     omega = 2 * np.pi * np.array([0.0, 150.0, 2000.0])
     for track in (TABLE1, SOFT):
         scale = float(np.max(np.abs(receptance_coefficients(track, omega, 0))))
         for d in (0.4, 2.5, 20.0):
-            c = transfer_coefficients(track, omega, d, 8)
-            c4 = transfer_coefficients(track, omega, d, 8, n_nodes=4 * (16 + 16))
+            c = transfer_coefficients(track, omega, d, 8, method="quadrature")
+            c4 = transfer_coefficients(track, omega, d, 8, method="quadrature", n_nodes=4 * (16 + 16))
             assert np.max(np.abs(c - c4)) < 1e-13 * scale
 
 
