@@ -395,7 +395,7 @@ def _main(argv) -> int:
     jax.config.update("jax_enable_x64", True)
     if cache:
         enable_compilation_cache()
-    from railvib_jax._checks import InputError
+    from railvib_jax import InputError
 
     try:
         if args.command == "optimise":

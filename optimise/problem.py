@@ -25,8 +25,7 @@ import jax.numpy as jnp
 import numpy as np
 
 import railvib_jax as rv
-from railvib_jax import trains
-from railvib_jax._checks import InputError, one_of
+from railvib_jax import InputError, check_choice, trains
 
 FLOAT_FIELDS = rv.tracks.FLOAT_FIELDS
 
@@ -65,7 +64,7 @@ class ProblemError(InputError):
 
     ``parameter`` is the argument's name, ``detail`` the message without it; the command line
     reports ``detail`` under its own flag for ``parameter`` (as it does for every
-    :class:`~railvib_jax._checks.InputError` of these two functions).
+    :class:`~railvib_jax.InputError` of these two functions).
     """
 
     def __init__(self, parameter: str, detail: str, function: str = "make_problem"):
@@ -427,9 +426,9 @@ def make_problem(
     if np.any(~np.isfinite(speeds)) or np.any(speeds <= 0):
         bad = speeds[~(np.isfinite(speeds) & (speeds > 0))][0]
         raise ProblemError("speeds", f"every speed must be finite and > 0, got {bad:g} m/s ({bad * 3.6:g} km/h)")
-    one_of("make_problem", "objective", objective, OBJECTIVES)
-    one_of("make_problem", "aggregation", aggregation, AGGREGATIONS)
-    one_of("make_problem", "noise", noise, NOISE_MODELS)
+    check_choice("make_problem", "objective", objective, OBJECTIVES)
+    check_choice("make_problem", "aggregation", aggregation, AGGREGATIONS)
+    check_choice("make_problem", "noise", noise, NOISE_MODELS)
     max_deflection = _finite_positive("max_deflection", max_deflection, "m")
     smoothness_db = _finite_positive("smoothness_db", smoothness_db, "dB")
     if isinstance(n_harmonics, bool) or not isinstance(n_harmonics, (int, np.integer)) or not 1 <= n_harmonics <= 20:

@@ -11,6 +11,8 @@ eagerly, at run time under jit/vmap/grad (``railvib_jax._checks.public``).
 from . import roughness, tracks, trains, vehicles
 from ._ballast import ballast_force
 from ._bands import BandLevels, band_level, band_levels, check_band_level_inputs, third_octave_bands
+from ._checks import InputError
+from ._checks import one_of as check_choice
 from ._coefficients import default_nodes, receptance_coefficients
 from ._compiler import fast_cpu_compilation
 from ._contact import (
@@ -92,6 +94,8 @@ __all__ = [
     "CriticalSpeed",
     "roughness",
     "PrecisionError",
+    "InputError",
+    "check_choice",
     "FloquetWaves",
     "support_receptance",
     "receptance",

@@ -162,6 +162,8 @@ def integer(function_name, name, value, lo, hi=None) -> int:
 
 
 def one_of(function_name, name, value, choices):
+    """Return ``value`` if it is one of ``choices``, else raise an :class:`InputError` that names
+    ``function_name``, the parameter ``name``, the value and the choices."""
     if value not in choices:
         raise InputError(function_name, name, f"{value!r} is not one of {', '.join(map(repr, choices))}", separator="=")
     return value

@@ -14,7 +14,7 @@ import railvib_jax as rv
 from optimise import optimizer
 from optimise.cli import main
 from optimise.problem import ProblemError, make_problem
-from railvib_jax._checks import InputError
+from railvib_jax import InputError
 
 SPEEDS = np.arange(80.0, 161.0, 10.0) / 3.6
 
