@@ -81,7 +81,8 @@ def ballast_force_harmonics(
         terms = sleeper_transmissibility(track, omega) / (l * support_receptance_scalar(track, omega)) * terms
         return terms if per_wheel else jnp.sum(terms)
 
-    return jnp.stack([harmonic(q) for q in harmonics])
+    # One copy of the harmonic's kernel, batched over the harmonics (a smaller program than one per harmonic).
+    return jax.vmap(harmonic)(jnp.asarray(harmonics, dtype=jnp.float64))
 
 
 @functools.partial(jax.jit, static_argnames=("n_harmonics", "per_wheel"))

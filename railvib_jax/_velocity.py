@@ -65,6 +65,11 @@ def _resolvent_row(rail, kappa):
     return coef @ rows, rail.lam - rail.sigma * kappa**2 - kappa**4
 
 
+def _static_zero(x) -> bool:
+    """Whether ``x`` is the Python number 0 (known while tracing)."""
+    return isinstance(x, (int, float)) and x == 0
+
+
 def _bay_integral(rail, kappa, a, b):
     """``int_a^b phi0(y) exp(-i kappa y) dy`` (4-vector), closed form with a quadrature fallback."""
     s = 1j * kappa
@@ -73,29 +78,35 @@ def _bay_integral(rail, kappa, a, b):
     scale = jnp.maximum(jnp.abs(b - a), 1e-300)
     small = jnp.abs(den) * scale**4 < _SMALL
     safe_den = jnp.where(small, 1.0, den)
-    closed = (
-        row
-        @ (_rail.transfer_matrix(rail, b) * jnp.exp(-s * b) - _rail.transfer_matrix(rail, a) * jnp.exp(-s * a))
-        / safe_den
-    )
+    # Phi(0) = I: a static lower limit 0 (the usual case) needs no second transfer matrix.
+    start = jnp.eye(4) if _static_zero(a) else _rail.transfer_matrix(rail, a) * jnp.exp(-s * a)
+    closed = row @ (_rail.transfer_matrix(rail, b) * jnp.exp(-s * b) - start) / safe_den
     y = a + (b - a) * u
     quad = (b - a) * (_rail.row0(rail, y).T * (w * jnp.exp(-s * y))[:, None]).sum(axis=0)
     return jnp.where(small, quad, closed)
 
 
 def transform_scalar(track, ops, kappa, xi):
-    """``G^_w(kappa; xi)`` [m^2/N] for ``0 <= xi < l`` from precomputed bay operators."""
+    """``G^_w(kappa; xi)`` [m^2/N] for ``0 <= xi < l`` from precomputed bay operators.
+
+    ``xi`` the Python number 0 (a load at a support: the ballast and ground forces) is the
+    same formula with the two partial bay integrals known (the whole bay and nothing) and
+    ``Phi(0) e3 = e3``: one bay integral instead of three."""
     l = track.sleeper_spacing
     psi_full = _bay_integral(ops.rail, kappa, 0.0, l)
-    psi_right = _bay_integral(ops.rail, kappa, xi, l)
-    psi_left = _bay_integral(ops.rail, kappa, 0.0, xi)
     mu = ops.waves.multiplier
     q = mu * jnp.exp(-1j * kappa * l)
     r = mu * jnp.exp(1j * kappa * l)
     e_d = ops.decaying[0] + ops.decaying[1]
+    later = jnp.einsum("j,jab->ab", q / (1.0 - q), ops.decaying)  # the bays beyond, geometric series
+    earlier = jnp.einsum("j,jab->ab", r / (1.0 - r), ops.growing)
+    if _static_zero(xi):
+        return (psi_full @ (e_d + later - earlier))[3] / ops.bending
+    psi_right = _bay_integral(ops.rail, kappa, xi, l)
+    psi_left = _bay_integral(ops.rail, kappa, 0.0, xi)
     e_g = ops.growing[0] + ops.growing[1]
-    right = psi_right @ e_d + psi_full @ jnp.einsum("j,jab->ab", q / (1.0 - q), ops.decaying)
-    left = psi_left @ e_g + psi_full @ jnp.einsum("j,jab->ab", r / (1.0 - r), ops.growing)
+    right = psi_right @ e_d + psi_full @ later
+    left = psi_left @ e_g + psi_full @ earlier
     return (right - left) @ _rail.load_column_inverse(ops.rail, xi) / ops.bending
 
 
