@@ -109,9 +109,9 @@ def solve_pivoted(matrix, rhs):
     LAPACK's ``getrf``), written as two ``fori_loop``\\ s of masked whole-matrix updates: a
     program of a few dozen operations whatever n is, with no library call (so it compiles in
     well under a second, batches under ``vmap``, differentiates in reverse mode, and the
-    compiled program can be serialized; LAPACK's custom call cannot be reloaded).  Used for a
-    train's coupled system (T17), whose wheel-to-wheel blocks rule out the unpivoted
-    elimination above.
+    compiled program can be serialized; LAPACK's custom call cannot be reloaded).  Used for the
+    coupled sidebands of the contact force (railvib_jax._sidebands), a complex system with no
+    conjugate-linear structure.
     """
     n = rhs.shape[-1]
     rows = jnp.arange(n)

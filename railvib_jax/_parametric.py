@@ -219,16 +219,23 @@ def _response(x, stiffness, compliance, w1, n, radius, margin, near, iterations,
 def _solve_train(
     track, train, speed, n, solver, low_velocity, diagnostics, max_iterations, tolerance, n_kappa, refuse_divergence
 ):
-    """:func:`solve` for a :class:`railvib_jax.trains.Train` (T17): leading wheel axis."""
-    from ._train import train_system
+    """:func:`solve` for a :class:`railvib_jax.trains.Train` (T17): leading wheel axis.  The direct
+    solve uses the real form (T17b, :func:`railvib_jax._train.solve_train`); the full matrix is
+    assembled only for the eigenvalue diagnostics and the iteration."""
+    from ._train import solve_train, train_system
 
     w1 = 2.0 * jnp.pi * speed / track.sleeper_spacing
-    amat, b, d = train_system(track, train, speed, n, low_velocity, n_kappa)
-    x, *rest = _diagnose_and_iterate(amat, b, solver, diagnostics, max_iterations, tolerance, refuse_divergence)
+    rest = (None, None, None, jnp.array(0), jnp.array(True))
+    x = None
+    if diagnostics or solver == "iteration":
+        amat, b, d = train_system(track, train, speed, n, low_velocity, n_kappa)
+        x, *rest = _diagnose_and_iterate(amat, b, solver, diagnostics, max_iterations, tolerance, refuse_divergence)
+        stiffness = d[:, n + 1 :]
+        if x is not None:
+            x = x.reshape(train.n_wheels, 2 * n + 1)
     if x is None:
-        x = la.solve_pivoted(jnp.eye(amat.shape[0], dtype=amat.dtype) - amat, b)
-    x = x.reshape(train.n_wheels, 2 * n + 1)
-    return _response(x, d[:, n + 1 :], train.contact_compliance[:, None], w1, n, *rest)
+        x, stiffness = solve_train(track, train, speed, n, low_velocity, n_kappa)
+    return _response(x, stiffness, train.contact_compliance[:, None], w1, n, *rest)
 
 
 def solve(

@@ -7,9 +7,22 @@ so eq. 15 of the seed becomes
 
     x^(i)_m = - sum_j sum_n a^(ij)_{m-n}(W_n) D_j(W_n) x^(j)_n  -  sum_j P_j a^(ij)_m(0),   (T17)
 
-a system of size W (2N + 1), solved directly by Gaussian elimination with partial pivoting
-(:func:`railvib_jax._linalg.solve_pivoted`: the wheel-to-wheel blocks are not small on soft
-track, so the unpivoted conjugate-linear elimination of the one-wheel solver is not used).
+a system of size W (2N + 1).  :func:`train_system` assembles it whole (for the eigenvalue
+diagnostics and the iteration).  The direct solve (:func:`solve_train`) uses that ``D_j(0) = 0``
+(a vehicle adds no static stiffness), so ``x^(j)_0`` drops out of the other rows, and
+``x^(j)_{-m} = conj(x^(j)_m)``: rows m = 1..N are W N conjugate-linear equations in ``x^(j)_n``,
+n = 1..N, i.e. a real system of size 2 W N (docs/theory.md section 10, T17b), ordered
+(harmonic, wheel, real/imaginary).  It is solved by block LU over the harmonics with partial
+pivoting inside each harmonic's ``2W x 2W`` block (:func:`railvib_jax._linalg_real.solve_blocks`:
+the wheel-to-wheel blocks are not small on soft track, the couplings between harmonics are),
+then ``x^(i)_0`` from its own row.
+
+Only the coefficients the system needs are computed: at ``W_n`` (n = 1..N) the window
+``k = -N - n..N - n`` of ``a^(ij)_k``, and the static row ``a^(ij)_m(0)``, m = 0..N, which depends on
+the track alone (so under ``vmap`` over speeds it is computed once per track).  The transfer
+coefficients of every wheel pair at one frequency come from one call of
+:func:`railvib_jax._transfer.closed_cross_coefficients`, which shares the work that depends on
+the frequency alone.
 """
 
 from __future__ import annotations
@@ -20,10 +33,11 @@ import numpy as np
 
 from ._coefficients import half_coefficients_scalar
 from ._kappa_rules import CORRECTION_NODES
-from ._transfer import offset_coefficients_scalar
+from ._linalg_real import solve_blocks
+from ._transfer import closed_cross_coefficients, offset_coefficients_scalar
 from ._velocity import moving_coefficients_scalar, moving_offset_coefficients_scalar
 
-__all__ = ["coefficient_tensor", "train_system", "pairs"]
+__all__ = ["coefficient_tensor", "train_system", "pairs", "harmonic_windows", "real_system", "solve_train"]
 
 
 def pairs(n_wheels: int, symmetric: bool):
@@ -83,3 +97,98 @@ def train_system(track, train, speed, n_harmonics: int, low_velocity: bool = Tru
     static = tensor[:, :, n, 2 * n - n : 2 * n + n + 1]  # a^(ij)_m(0), m = -N..N: (W, W, 2N+1)
     b = -jnp.einsum("j,ijm->im", train.static_load + 0j, static).reshape(-1)
     return amat, b, d
+
+
+def _by_pair(n_w, own, cross, ii, jj, symmetric):
+    """``(W, W, ...)`` from the diagonal ``own`` (W, ...) and the pairs ``cross`` (P, ...) by static
+    slices (no scatter): entry (i, j) is ``own[i]`` for i = j, else the pair's (reciprocity:
+    ``a^(ij) = a^(ji)`` when ``symmetric``)."""
+    index = {(int(i), int(j)): k for k, (i, j) in enumerate(zip(ii, jj))}
+    if symmetric:
+        index.update({(j, i): k for (i, j), k in list(index.items())})
+    return jnp.stack([jnp.stack([own[i] if i == j else cross[index[i, j]] for j in range(n_w)]) for i in range(n_w)])
+
+
+def harmonic_windows(track, train, speed, n_harmonics: int, low_velocity: bool = True, n_kappa: int = 0):
+    """``(static, window)`` [m/N]: ``static[i, j, m] = a^(ij)_m(0)``, m = 0..N, and
+    ``window[i, j, n - 1, w] = a^(ij)_(w - N - n)(W_n)``, n = 1..N, w = 0..2N: the coefficients of
+    (T17) that the real form (T17b) and ``x^(i)_0`` use."""
+    n = n_harmonics
+    n_w = train.n_wheels
+    l = track.sleeper_spacing
+    harm = np.arange(1, n + 1)
+    k_win = np.arange(2 * n + 1)[None, :] - n - harm[:, None]  # (N, 2N+1): k = w - N - n
+    if not low_velocity:
+        tensor = coefficient_tensor(track, train, speed, n, low_velocity, n_kappa)
+        return tensor[:, :, n, 2 * n : 3 * n + 1], tensor[:, :, n + harm[:, None], 2 * n + k_win]
+    w1 = 2.0 * jnp.pi * speed / l
+    p = jnp.asarray(train.positions, dtype=jnp.float64)
+    ii, jj = pairs(n_w, True)
+    offsets = p[jj] - p[ii]  # receiver i, source j: d = p_j - p_i > 0
+    # Static row: the speed does not enter, so vmap over speeds computes it once per track.
+    point0 = half_coefficients_scalar(track, 0.0, n)  # a_0..a_N (a_-m = a_m)
+    cross0 = closed_cross_coefficients(track, 0.0, offsets, n)[:, n:]  # c_0..c_N, (P, N+1)
+    k_static = 2.0 * jnp.pi * np.arange(n + 1) / l
+    own0 = point0[None] * jnp.exp(1j * k_static[None] * p[:, None])  # a^(ii)_m = e^{i k_m p_i} a_m
+    pair0 = cross0 * jnp.exp(1j * k_static[None] * p[jj][:, None])  # a^(ij)_m = e^{i k_m p_j} c_m
+    static = _by_pair(n_w, own0, pair0, ii, jj, True)
+    omegas = w1 * jnp.asarray(harm, dtype=jnp.float64)
+    point = jax.vmap(lambda w: half_coefficients_scalar(track, w, 2 * n))(omegas)  # (N, 2N+1): a_0..a_2N
+    cross = jax.vmap(lambda w: closed_cross_coefficients(track, w, offsets, 2 * n))(omegas)  # (N, P, 4N+1)
+    rows = np.arange(n)[:, None]
+    point_win = point[rows, np.abs(k_win)]  # (N, 2N+1)
+    cross_win = jnp.moveaxis(cross[rows, :, k_win + 2 * n], -1, 0)  # (P, N, 2N+1)
+    k_n = 2.0 * jnp.pi * k_win / l
+    own = point_win[None] * jnp.exp(1j * k_n[None] * p[:, None, None])
+    pair = cross_win * jnp.exp(1j * k_n[None] * p[jj][:, None, None])
+    return static, _by_pair(n_w, own, pair, ii, jj, True)
+
+
+def real_system(track, train, speed, n_harmonics: int, low_velocity: bool = True, n_kappa: int = 0):
+    """The real form (T17b) of rows m = 1..N of (T17): ``(blocks, rhs, row0)``.
+
+    ``blocks`` (N, N, 2W, 2W) [-] and ``rhs`` (N, 2W) [m] in the order (harmonic, wheel,
+    real/imaginary part): ``x^(i)_m - sum_(j,n) (A_dir x^(j)_n + A_mir conj(x^(j)_n)) = b^(i)_m``
+    with ``A_dir = -a^(ij)_(m-n)(W_n) D_j(W_n)``, ``A_mir = -a^(ij)_(m+n)(W_-n) D_j(W_-n) =
+    -conj(a^(ij)_(-m-n)(W_n)) D_j(-W_n)``; the entry ``z -> alpha z + beta conj(z)`` (``alpha =
+    delta - A_dir``, ``beta = -A_mir``) is the real 2x2 ``[[Re(alpha + beta), Im(beta - alpha)],
+    [Im(alpha + beta), Re(alpha - beta)]]``.  ``row0 = (b_0, A0_dir, A0_mir, D(W_n))`` give
+    ``x^(i)_0 = b^(i)_0 + sum_(j,n) (A0_dir x^(j)_n + A0_mir conj(x^(j)_n))`` and the stiffnesses
+    ``D_j(W_n)`` (W, N)."""
+    n = n_harmonics
+    n_w = train.n_wheels
+    static, window = harmonic_windows(track, train, speed, n, low_velocity, n_kappa)
+    w1 = 2.0 * jnp.pi * speed / track.sleeper_spacing
+    harm = w1 * np.arange(1, n + 1)
+    d_pos = jax.vmap(train.dynamic_stiffness, out_axes=1)(harm)  # D_j(W_n), (W, N)
+    d_neg = jax.vmap(train.dynamic_stiffness, out_axes=1)(-harm)  # D_j(-W_n)
+    # window[i, j, n-1, w]: w = N + m gives k = m - n, w = N - m gives k = -m - n.
+    direct = -window[..., n + 1 :] * d_pos[None, :, :, None]  # (i, j, n, m)
+    mirrored = -jnp.conj(window[..., n - 1 :: -1][..., :n]) * d_neg[None, :, :, None]
+    eye = np.eye(n_w)[:, :, None, None] * np.eye(n)[None, None]  # delta_ij delta_mn at (i, j, n, m)
+    alpha, beta = eye - direct, -mirrored
+    plus, minus = alpha + beta, alpha - beta
+    real = jnp.stack(
+        [jnp.stack([plus.real, (beta - alpha).imag], -1), jnp.stack([plus.imag, minus.real], -1)], -2
+    )  # (i, j, n, m, a, b): a the row's part, b the column's
+    blocks = jnp.transpose(real, (3, 2, 0, 4, 1, 5)).reshape(n, n, 2 * n_w, 2 * n_w)
+    load = train.static_load + 0j
+    b = -jnp.sum(load[None, :, None] * static, axis=1)  # b^(i)_m, m = 0..N, (W, N+1)
+    rhs = jnp.stack([b[:, 1:].real, b[:, 1:].imag], -1)  # (i, m, a)
+    rhs = jnp.transpose(rhs, (1, 0, 2)).reshape(n, 2 * n_w)
+    a0_dir = -window[..., n] * d_pos[None]  # (i, j, n)
+    a0_mir = -jnp.conj(window[..., n]) * d_neg[None]
+    return blocks, rhs, (b[:, 0], a0_dir, a0_mir, d_pos)
+
+
+def solve_train(track, train, speed, n_harmonics: int, low_velocity: bool = True, n_kappa: int = 0):
+    """``(x, D)``: ``x[i, N + m] = x^(i)_m`` [m] (W, 2N+1) of (T17) by the real form (T17b), and
+    ``D[j, n - 1] = D_j(W_n)`` [N/m] (W, N)."""
+    n = n_harmonics
+    n_w = train.n_wheels
+    blocks, rhs, (b0, a0_dir, a0_mir, d_pos) = real_system(track, train, speed, n, low_velocity, n_kappa)
+    parts = solve_blocks(blocks, rhs).reshape(n, n_w, 2)
+    xs = jnp.transpose(parts[..., 0] + 1j * parts[..., 1])  # x^(j)_n, (W, N)
+    x0 = b0 + jnp.sum(a0_dir * xs[None] + a0_mir * jnp.conj(xs)[None], axis=(1, 2))
+    x = jnp.concatenate([jnp.conj(xs[:, ::-1]), x0[:, None], xs], axis=1)
+    return x, d_pos

@@ -58,6 +58,15 @@ of their size over ``|Q(p)|``, small only near the pinned-pinned condition ``k_n
 the rail loss keeps it above ``eta_r |16 tau|`` (a lossless rail, limiting loss 1e-10: 3e-5 of
 ``|c_0|`` at f_pp itself, 1e-8 at 1e-4 Hz from it, as T10a).
 
+:func:`closed_cross_coefficients` evaluates this for several offsets at one frequency, sharing
+what depends on the frequency alone (the bay, the projectors, the derivative forms, the
+by-parts weights), and works in jets, ``H = R4 N C4`` (``C4 = ((-A)^i e3)_i`` as columns):
+``R4 Phi(x) = Psi(x) R4`` and ``Phi(x) C4 = C4 Psi(-x)^T`` make the arc starts ``Psi(r) R4 Y_0 C4``
+and ``R4 Y_1 C4 Psi(l - r)^T`` (``Psi(r) = Psi(r/2)^2``, from the half arcs of T15b); the
+derivatives are ``g^(j) = <G_j, H>``, ``G_j = sum_i C(j, i) T_i^T T_(j-i)`` with ``e0^T A^i = T_i R4``
+(Cayley-Hamilton, ``T_i = sigma T_(i-2) + tau T_(i-4)``), and ``(-1)^j g^(j)(H) = g^(j)(S H S)``,
+``S = diag(1, -1, 1, -1)``; the bay mean is ``(2 / (l L)) sum_q <Psi(h_q) H_q, Omega dPsi(h_q)/dtau>``.
+
 ``method="quadrature"``: Gauss-Legendre on each arc (``n_nodes`` nodes), which converges
 exponentially but rounds like ``eps exp(2 |k| l)`` (the rows and columns at the arc ends); an
 independent evaluation that checks the closed form (tests/test_transfer_closed.py).
@@ -66,6 +75,7 @@ independent evaluation that checks the closed form (tests/test_transfer_closed.p
 from __future__ import annotations
 
 import functools
+from math import comb
 
 import jax
 import jax.numpy as jnp
@@ -79,6 +89,7 @@ __all__ = [
     "transfer_coefficients",
     "offset_coefficients_scalar",
     "closed_offset_coefficients_scalar",
+    "closed_cross_coefficients",
     "quadrature_offset_coefficients_scalar",
     "default_transfer_nodes",
     "METHODS",
@@ -148,74 +159,106 @@ def _powers(a, n: int):
     return jnp.stack(rows), jnp.stack(cols)
 
 
-def _derivatives(a, x, order: int):
-    """``e0^T ad_A^j(X) e3`` for ``j = 0..order`` ((m, order + 1)) for a stack ``x`` (m, 4, 4).
-
-    ``N(u) = Phi(u + c) Y Phi(-u)`` obeys ``N' = A N - N A``, so ``d^j/du^j e0^T N e3`` is the
-    ``(0, 3)`` entry of the ``j``-th commutator with ``A`` (Leibniz over the receiver and the
-    source factor)."""
-    out = [x[:, 0, 3]]
-    for _ in range(order):
-        x = _green.matmul(a[None], x) - _green.matmul(x, a[None])
-        out.append(x[:, 0, 3])
-    return jnp.stack(out, axis=1)
+def _jet_coefficients(rail, n: int):
+    """``T`` (n, 4) with ``e0^T A^i = T[i] R4`` and ``(-A)^i e3 = C4 T[i]^T`` (``R4 = (e0^T A^a)_a``,
+    ``C4 = ((-A)^a e3)_a``, a = 0..3): Cayley-Hamilton, ``A^4 = (-A)^4 = sigma A^2 + tau``, so
+    ``T[i] = sigma T[i-2] + tau T[i-4]``.  ``T[i, a] = 0`` unless ``a = i`` mod 2."""
+    eye = jnp.eye(4, dtype=rail.a.dtype)
+    t = [eye[0], eye[1], eye[2], eye[3]]
+    for i in range(4, n):
+        t.append(rail.sigma * t[i - 2] + rail.lam * t[i - 4])
+    return jnp.stack(t[:n])
 
 
-def closed_offset_coefficients_scalar(track, omega, offset, n_max: int):
-    """``c_{-n_max..n_max}(omega; offset)`` [m/N] for ``offset >= 0`` [m] in closed form (T15a)."""
+#: Jet parity S = diag(1, -1, 1, -1): ``(-1)^j g^(j)(H) = g^(j)(S H S)`` (``T[i] S = (-1)^i T[i]``).
+_PARITY = np.array([1.0, -1.0, 1.0, -1.0])
+
+
+def _derivative_forms(rail):
+    """``G`` (9, 4, 4) with ``g^(j) = <G_j, H>`` for the jet matrix ``H = R4 N C4`` of a two-point
+    matrix ``N`` (``g^(j) = e0^T ad_A^j(N) e3 = sum_i C(j, i) e0^T A^i N (-A)^(j-i) e3``)."""
+    t = _jet_coefficients(rail, 9)
+    # Static slices and element-wise products (a gather and a contraction with a constant
+    # matrix are slow library calls under vmap on the CPU).
+    return jnp.stack([sum(comb(j, i) * t[i][:, None] * t[j - i][None, :] for i in range(j + 1)) for j in range(9)])
+
+
+def closed_cross_coefficients(track, omega, offsets, n_max: int):
+    """``c_{-n_max..n_max}(omega; d)`` [m/N] (P, 2 n_max + 1) for offsets ``d >= 0`` [m] (P,) at one
+    scalar ``omega`` [rad/s], in closed form (T15a, T15b).
+
+    Everything that depends on ``omega`` alone (the bay, the projectors in jet form, the
+    derivative forms ``G_j``, the by-parts weights ``s_j(p)``) is computed once and shared by the
+    offsets; per offset there remain two jet propagators with their tau-derivatives and a few 4x4
+    products.  In the jets ``H = R4 N C4`` (``R4 Phi(x) = Psi(x) R4``, ``Phi(x) C4 = C4
+    Psi(-x)^T``) the arc starts are ``H_0 = Psi(r) Y^_0`` and ``H_1 = Y^_1 Psi(l - r)^T``,
+    ``Y^_q = R4 Y_q C4``, with ``Psi(r) = Psi(r/2)^2`` and ``Psi(l - r) = Psi((l - r)/2)^2`` from the
+    half arcs of (T15b); the bay mean is ``(2 / (l L)) sum_q <Psi(h_q) H_q, Omega dPsi(h_q)/dtau>``.
+    """
     l = track.sleeper_spacing
     bay = _green.one_bay(track, omega)
     rail, load = bay.rail, bay.bending
-    k_bays, r = _green.reduce_to_bay(offset, l)
-    k_bays = jax.lax.stop_gradient(k_bays)
-    powers = jnp.exp((k_bays + jnp.arange(2.0))[:, None] * jnp.log(bay.mu)[None, :])  # (2 arcs, 2 waves)
-    y0, y1 = jnp.sum(powers[:, :, None, None] * bay.decaying[None], axis=1)  # Y_0, Y_1
-    half = 0.5 * jnp.stack([l - r, r])
-    phi = jax.vmap(lambda x: _rail.transfer_matrix(rail, x))(jnp.stack([r, r - l]))  # Phi(r), Phi(r - l)
-    psi, d_psi = _jets(rail, half)  # Psi and dPsi/dtau at the half lengths of arc 0 and arc 1
-    # N(u) = Phi(u + r - q l) Y_q Phi(-u) at the start of each arc: u = 0 (arc 0), u = l - r (arc 1).
-    n0, n1 = _green.matmul(phi[0], y0), _green.matmul(y1, phi[1])
-    # Each arc is symmetric about its middle (the track's mirror symmetry), so g^(j) at its end is
-    # (-1)^j that at its start, and the jumps where the receiver (u = l - r) and the source
-    # (u = 0 = l) cross a support are differences of the two starts.  Or, exactly, the support
-    # law: the state jumps by the rank-one J - I = -g_s e3 e0^T, so the jumps are the derivatives
-    # of (J^-1 - I) N_1 and N_0 (J - I).  The difference loses digits on a soft support (a small
-    # jump between large values), the product on a stiff one (a small support displacement times
-    # a large g_s): the product is used where l^3 / (|alpha_s| EI) < SOFT_SUPPORT.
+    rows, cols = _powers(rail.a, 4)  # R4 = (e0^T A^i), C4^T = ((-A)^i e3), (4, 4) each
+    e_hat = _green.matmul(_green.matmul(rows[None], bay.decaying), cols.T[None])  # R4 E_j C4, (2, 4, 4)
+    z = _green.matmul(rows, cols.T)  # R4 C4: column 0 is R4 e3, row 0 is e0^T C4
+    forms = _derivative_forms(rail)  # (9, 4, 4)
+    # The jumps at the supports from the support law where it is soft (see the module docstring):
+    # J - I = -g_s e3 e0^T makes them the derivatives of the rank-one (J^-1 - I) N_1 and N_0 (J - I),
+    # in jets g_s (R4 e3) (row 0 of H_1) and -g_s (column 0 of H_0) (e0^T C4).
     alpha_s = support_receptance_scalar(track, omega)
     soft = l**3 < SOFT_SUPPORT * jnp.abs(alpha_s) * track.rail_bending_stiffness
-    g_s = jnp.where(soft, 1.0 / (jnp.where(soft, alpha_s, 1.0) * load), 0.0)  # J = I - g_s e3 e0^T
-    e0, e3 = jnp.eye(4, dtype=n0.dtype)[0], jnp.eye(4, dtype=n0.dtype)[3]
-    rcv = g_s * e3[:, None] * n1[0][None, :]  # (J^-1 - I) N_1
-    src = -g_s * n0[:, 3][:, None] * e0[None, :]  # N_0 (J - I)
-    g = _derivatives(rail.a, jnp.stack([n0, n1, rcv, src]), 8)  # (4, 9)
-    sign = (-1.0) ** np.arange(9)
-    d_rcv = jnp.where(soft, g[2], sign * g[0] - g[1])
-    d_src = jnp.where(soft, g[3], sign * g[1] - g[0])
+    g_s = jnp.where(soft, 1.0 / (jnp.where(soft, alpha_s, 1.0) * load), 0.0)
     # By parts (T15a): S_p(D) = sum_j D_j s_j(p), s_j = sum_(m>j) q_m p^(m-1-j) by Horner
     # (s_8 = q_9, s_(j-1) = q_j + p s_j), and Q(p) = p s_0.
     q = _annihilator(rail)
-    n = np.concatenate([np.arange(-n_max, 0), np.arange(1, n_max + 1)])
-    k_n = 2.0 * np.pi * n / l
+    harmonics = np.concatenate([np.arange(-n_max, 0), np.arange(1, n_max + 1)])
+    k_n = 2.0 * np.pi * harmonics / l
     p = -1j * k_n
-    s_j = q[9] + 0.0 * p
-    boundary = jnp.stack([d_rcv[8], d_src[8]])[:, None] * s_j[None, :]
-    for j in range(7, -1, -1):
-        s_j = q[j + 1] + p * s_j
-        boundary = boundary + jnp.stack([d_rcv[j], d_src[j]])[:, None] * s_j[None, :]
-    q_p = p * s_j
-    c_n = -(jnp.exp(-1j * k_n * r) * boundary[0] + boundary[1]) / (l * load * q_p)
-    # Bay mean: the Lagrange identity on the first half of each arc, twice (T15b).
-    rows, cols = _powers(rail.a, 4)  # R4 = (e0^T A^i), C4 = ((-A)^i e3), (4, 4) each
+    s = [q[9] + 0.0 * p]
+    for j in range(8, 0, -1):
+        s.append(q[j] + p * s[-1])
+    weights = jnp.stack(s[::-1])  # s_0..s_8, (9, 2 n_max)
+    scale = -1.0 / (l * load * p * weights[0])  # -1 / (l L Q(p))
     sig = rail.sigma
-    z, o = jnp.zeros_like(sig), jnp.ones_like(sig)
+    zero, one = jnp.zeros_like(sig), jnp.ones_like(sig)
     concomitant = jnp.stack(
-        [jnp.stack([z, -sig, z, o]), jnp.stack([sig, z, -o, z]), jnp.stack([z, o, z, z]), jnp.stack([-o, z, z, z])]
+        [
+            jnp.stack([zero, -sig, zero, one]),
+            jnp.stack([sig, zero, -one, zero]),
+            jnp.stack([zero, one, zero, zero]),
+            jnp.stack([-one, zero, zero, zero]),
+        ]
     )
-    kernel = _green.matmul(concomitant[None], _green.matmul(d_psi, cols[None]))  # Omega dPsi(h) C4
-    r4_phi = _green.matmul(psi, rows[None])  # R4 Phi(h) = Psi(h) R4
-    c_0 = 2.0 * jnp.sum(_green.matmul(r4_phi, jnp.stack([n0, n1])) * kernel) / (l * load)
-    return jnp.concatenate([c_n[:n_max], c_0[None], c_n[n_max:]])
+    log_mu = jnp.log(bay.mu)
+
+    def one_offset(d):
+        k_bays, r = _green.reduce_to_bay(d, l)
+        k_bays = jax.lax.stop_gradient(k_bays)
+        powers = jnp.exp((k_bays + jnp.arange(2.0))[:, None] * log_mu[None, :])  # mu_j^(K+q), (2 arcs, 2 waves)
+        y_hat = jnp.sum(powers[:, :, None, None] * e_hat[None], axis=1)  # Y^_0, Y^_1
+        psi, d_psi = _jets(rail, 0.5 * jnp.stack([l - r, r]))  # at the half arcs h_0, h_1
+        h0 = _green.matmul(_green.matmul(psi[1], psi[1]), y_hat[0])  # Psi(r) Y^_0
+        h1 = _green.matmul(y_hat[1], _green.matmul(psi[0], psi[0]).T)  # Y^_1 Psi(l - r)^T
+        # Jumps where the receiver (rcv) and the source (src) cross a support: differences of the
+        # arc starts by the mirror symmetry (g^(j) at an arc's end is (-1)^j that at its start), or
+        # the support law on a soft support.
+        flip = lambda h: _PARITY[:, None] * h * _PARITY[None, :]  # noqa: E731
+        h_rcv = jnp.where(soft, g_s * z[:, 0][:, None] * h1[0][None, :], flip(h0) - h1)
+        h_src = jnp.where(soft, -g_s * h0[:, 0][:, None] * z[0][None, :], flip(h1) - h0)
+        jumps = jnp.sum(forms[None] * jnp.stack([h_rcv, h_src])[:, None], axis=(-2, -1))  # (2, 9)
+        boundary = jnp.sum(jumps[:, :, None] * weights[None], axis=1)  # S_p(D_rcv), S_p(D_src)
+        c_n = (jnp.exp(-1j * k_n * r) * boundary[0] + boundary[1]) * scale
+        kernel = _green.matmul(concomitant[None], d_psi)  # Omega dPsi(h_q)
+        c_0 = 2.0 * jnp.sum(_green.matmul(psi, jnp.stack([h0, h1])) * kernel) / (l * load)
+        return jnp.concatenate([c_n[:n_max], c_0[None], c_n[n_max:]])
+
+    return jax.vmap(one_offset)(jnp.asarray(offsets, dtype=jnp.float64))
+
+
+def closed_offset_coefficients_scalar(track, omega, offset, n_max: int):
+    """``c_{-n_max..n_max}(omega; offset)`` [m/N] for ``offset >= 0`` [m] in closed form (T15a):
+    :func:`closed_cross_coefficients` at one offset."""
+    return closed_cross_coefficients(track, omega, jnp.reshape(offset, (1,)), n_max)[0]
 
 
 def quadrature_offset_coefficients_scalar(track, omega, offset, n_max: int, n_nodes: int):

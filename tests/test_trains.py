@@ -354,3 +354,57 @@ def test_pivoted_elimination_against_lapack(n):
     )  # one program, not op by op
     fd = (f(0.3 + 1e-6) - f(0.3 - 1e-6)) / 2e-6
     np.testing.assert_allclose(float(jax.jit(jax.grad(f))(0.3)), float(fd), rtol=1e-6)
+
+
+EPS = np.finfo(float).eps
+
+
+@pytest.mark.parametrize(
+    "track",
+    [TABLE1, tracks.table1(pad_stiffness=20e6, rail_loss_factor=1e-4)],
+    ids=["table1", "soft-pads-low-rail-loss"],
+)
+def test_real_form_solve_against_the_full_complex_system(track):
+    """The direct solve of a train (the real form T17b: x_0 and x_-m eliminated, block LU with
+    pivoting inside each harmonic) against LAPACK's LU of the whole complex system ``(I - A) x = b``
+    of (T17) (numpy; independent assembly, train_system), for a bogie and a coach from 5 m/s to
+    past the wheel/track resonance.  Both solves are backward stable, so they differ by at most
+    ``c n eps cond(I - A)`` relative; c = 10."""
+    from railvib_jax import _train
+
+    solve = jax.jit(_train.solve_train, static_argnums=(3,))
+    system = jax.jit(_train.train_system, static_argnums=(3,))
+    for vehicle in (trains.bogie(WHEEL), trains.coach(WHEEL)):
+        for speed in (5.0, 30.0, 60.0, 100.0):
+            amat, b, _ = (np.asarray(a) for a in system(track, vehicle, speed, 4))
+            matrix = np.eye(amat.shape[0]) - amat
+            want = np.linalg.solve(matrix, b).reshape(vehicle.n_wheels, -1)
+            got = np.asarray(solve(track, vehicle, speed, 4)[0])
+            tol = 10 * amat.shape[0] * EPS * np.linalg.cond(matrix)
+            err = np.max(np.abs(got - want)) / np.max(np.abs(want))
+            assert err < tol, (vehicle.n_wheels, speed, err, tol)
+
+
+def test_block_solver_pivots_inside_a_block_and_differentiates():
+    """The train's real solver against numpy's LU on random block diagonally dominant systems
+    (4 x 4 blocks of 8) whose first pivot is 1e-14 (fails without the exchanges inside a block),
+    under vmap; and its reverse gradient against central differences (step 1e-6: truncation
+    ~1e-12 relative)."""
+    from railvib_jax._linalg_real import solve_blocks
+
+    rng = np.random.default_rng(3)
+    nb, s = 4, 8
+    blocks = 0.02 * rng.normal(size=(3, nb, nb, s, s))
+    for k in range(nb):
+        blocks[:, k, k] = rng.normal(size=(3, s, s))
+    blocks[:, 0, 0, 0, 0] = 1e-14
+    rhs = rng.normal(size=(3, nb, s))
+    full = np.transpose(blocks, (0, 1, 3, 2, 4)).reshape(3, nb * s, nb * s)
+    want = np.linalg.solve(full, rhs.reshape(3, -1, 1))[..., 0]
+    got = np.asarray(jax.jit(jax.vmap(solve_blocks))(blocks, rhs)).reshape(3, -1)
+    tol = 10 * nb * s * EPS * np.max(np.linalg.cond(full))
+    np.testing.assert_allclose(got, want, rtol=0, atol=tol * np.max(np.abs(want)))
+
+    f = jax.jit(lambda t: jnp.sum(solve_blocks(jnp.asarray(blocks[0]) * (1.0 + t), jnp.asarray(rhs[0])) ** 3))
+    fd = (f(0.3 + 1e-6) - f(0.3 - 1e-6)) / 2e-6
+    np.testing.assert_allclose(float(jax.jit(jax.grad(f))(0.3)), float(fd), rtol=1e-6)

@@ -173,3 +173,24 @@ def test_method_argument_is_validated():
         rv.transfer_coefficients(track, 0.0, 1.0, 2, method="magic")
     with pytest.raises(ValueError, match="n_nodes"):
         rv.transfer_coefficients(track, 0.0, 1.0, 2, method="quadrature", n_nodes=0)
+
+
+@pytest.mark.parametrize("name", ["table1", "soft"])
+def test_all_offsets_at_once_against_quadrature(name):
+    """``closed_cross_coefficients`` (one call for all offsets of a frequency, the shared
+    frequency-only work) against the quadrature of each offset on its own, at the offsets of a
+    coach (2.5, 15, 17.5, 20 m) and two in-bay ones, 0-2 kHz; tolerance as above."""
+    track = TRACKS[name]
+    offsets = np.array([2.5, 15.0, 17.5, 20.0, 0.1, 0.0])
+    omega = 2 * np.pi * np.linspace(0.0, 2000.0, 9)
+
+    @jax.jit
+    def both(w):
+        closed = _transfer.closed_cross_coefficients(track, w, offsets, N_MAX)
+        quad = jax.vmap(lambda d: _transfer.quadrature_offset_coefficients_scalar(track, w, d, N_MAX, NODES))(offsets)
+        return closed, quad, _rounding_scales(track, w), _coefficients.half_coefficients_scalar(track, w, 0)[0]
+
+    for w in omega:
+        closed, quad, (kl, edge, amplification, support), a0 = jax.tree_util.tree_map(np.asarray, both(w))
+        err = np.max(np.abs(closed - quad)) / abs(a0)
+        assert err <= 100 * EPS * (np.exp(2 * kl) * edge + amplification + support), (w, err)
