@@ -1,17 +1,12 @@
 """Test configuration: float64, rank promotion raises, shared helpers."""
 
-import os
-
 import railvib_jax  # creates no array, so XLA has not read its flags yet
 
-# Before the first computation.  The suite is compile-bound: most of its time is XLA compiling
-# small programs, and most of that is LLVM's optimisation of the generated code.  So it runs
-# with the fusion-emitter flag of railvib_jax.fast_cpu_compilation and LLVM at O0: shorter
-# compiles, longer runs, the same results to rounding (a few ulp; tests/test_compiler.py bounds
-# the difference from XLA's defaults).  A user's XLA_FLAGS that names the level wins.
+# Before the first computation: ~35 % shorter XLA compiles, same results.  Not LLVM's O1 (the
+# command line's ``low_optimization``): it changes rounding by a few ulp, and the suite's
+# rounding-level checks are stated for XLA's default code generation; tests/test_compiler.py
+# bounds that difference.
 railvib_jax.fast_cpu_compilation()
-if "xla_backend_optimization_level" not in os.environ.get("XLA_FLAGS", ""):
-    os.environ["XLA_FLAGS"] = f"{os.environ.get('XLA_FLAGS', '')} --xla_backend_optimization_level=0".strip()
 
 import jax  # noqa: E402
 import numpy as np  # noqa: E402

@@ -61,31 +61,26 @@ for p in parts:
 
 @pytest.mark.slow
 def test_fast_compilation_gives_xla_defaults_results():
-    """The flags change how XLA compiles, not what: the same programs under XLA's defaults,
-    under both flags of the command line and under the suite's (LLVM at O0) agree to rounding (a few ulp of float64, amplified by the conditioning of
+    """The flags change how XLA compiles, not what: the same programs under XLA's defaults and
+    under both flags agree to rounding (a few ulp of float64, amplified by the conditioning of
     the parametric solve and the one-bay transfer matrices: 1e-12 relative to each part's
     largest entry)."""
     procs = [
         subprocess.Popen(
             [sys.executable, "-c", _PROGRAMS, flags], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
         )
-        for flags in (
-            "",
-            f"{_compiler.FAST_COMPILATION_FLAG} {_compiler.LOW_OPTIMIZATION_FLAG}",
-            f"{_compiler.FAST_COMPILATION_FLAG} --xla_backend_optimization_level=0",  # the suite's (conftest)
-        )
+        for flags in ("", f"{_compiler.FAST_COMPILATION_FLAG} {_compiler.LOW_OPTIMIZATION_FLAG}")
     ]
     runs = []
     for proc in procs:  # side by side
         out, err = proc.communicate(timeout=600)
         assert proc.returncode == 0, err[-2000:]
         runs.append([np.array([float(x) for x in line.split()]) for line in out.splitlines()])
-    default, *others = runs
-    for fast in others:
-        assert len(default) == len(fast) == 1 + len(rv.tracks.FLOAT_FIELDS) + 3
-        for k, (a, b) in enumerate(zip(fast, default)):
-            assert a.shape == b.shape and np.all(np.isfinite(b)), k
-            np.testing.assert_allclose(a, b, rtol=0.0, atol=1e-12 * np.max(np.abs(b)), err_msg=f"part {k}")
+    default, fast = runs
+    assert len(default) == len(fast) == 1 + len(rv.tracks.FLOAT_FIELDS) + 3
+    for k, (a, b) in enumerate(zip(fast, default)):
+        assert a.shape == b.shape and np.all(np.isfinite(b)), k
+        np.testing.assert_allclose(a, b, rtol=0.0, atol=1e-12 * np.max(np.abs(b)), err_msg=f"part {k}")
 
 
 def test_untested_jaxlib_is_left_alone(monkeypatch):
