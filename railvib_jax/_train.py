@@ -134,10 +134,12 @@ def harmonic_windows(track, train, speed, n_harmonics: int, low_velocity: bool =
     static = _by_pair(n_w, own0, pair0, ii, jj, True)
     omegas = w1 * jnp.asarray(harm, dtype=jnp.float64)
     point = jax.vmap(lambda w: half_coefficients_scalar(track, w, 2 * n))(omegas)  # (N, 2N+1): a_0..a_2N
-    cross = jax.vmap(lambda w: closed_cross_coefficients(track, w, offsets, 2 * n))(omegas)  # (N, P, 4N+1)
+    # At W_n only the window k = -N - n..N - n (2N + 1 of the 4N + 1 coefficients).
+    firsts = jnp.asarray(-n - harm, dtype=jnp.float64)
+    cross = jax.vmap(lambda w, k0: closed_cross_coefficients(track, w, offsets, n, k0))(omegas, firsts)  # (N, P, 2N+1)
     rows = np.arange(n)[:, None]
     point_win = point[rows, np.abs(k_win)]  # (N, 2N+1)
-    cross_win = jnp.moveaxis(cross[rows, :, k_win + 2 * n], -1, 0)  # (P, N, 2N+1)
+    cross_win = jnp.moveaxis(cross, 1, 0)  # (P, N, 2N+1)
     k_n = 2.0 * jnp.pi * k_win / l
     own = point_win[None] * jnp.exp(1j * k_n[None] * p[:, None, None])
     pair = cross_win * jnp.exp(1j * k_n[None] * p[jj][:, None, None])

@@ -81,7 +81,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from . import _checks, _green, _inputs, _rail, tracks
+from . import _beam, _checks, _green, _inputs, _rail, tracks
 from ._quadrature import gauss_legendre
 from ._supports import support_receptance_scalar
 
@@ -123,16 +123,22 @@ def _annihilator(rail):
 
 
 def _jets(rail, x):
-    """``Psi(x)`` and ``d Psi(x) / d tau`` (each (m, 4, 4)) at the points ``x`` (m,).
+    """``Psi(x)``, ``d Psi(x) / d tau`` and ``Psi(2 x)`` (each (m, 4, 4)) at the points ``x`` (m,).
 
     ``Psi`` maps the jet ``(w, w', w'', w''')`` of a solution of ``w'''' = sigma w'' + tau w``
-    (the exponential of that equation's companion matrix ``B``; Euler: ``Phi`` itself), so
+    (the exponential of that equation's companion matrix ``B``; Euler: ``Phi``), so
     ``e0^T A^i Phi(x) = (Psi(x) R4)_i``.  It is ``sum_k c_k B^k`` with the rail's Krylov
-    functions ``c_k(sigma, tau, x)`` (T22); the tau-derivative (at fixed ``sigma``) is
-    forward-mode through that series.
+    functions ``c_k(sigma, tau, x)`` (T22), and ``e0^T B^k = e_k^T`` (k < 4) makes ``c_k(2 x)``
+    the first row of ``Psi(x)^2``, i.e. ``e0^T Psi(x) Psi(x)``.  The tau-derivative (at fixed
+    ``sigma``): Euler, the series differentiated term by term (:func:`_euler_jets`); Timoshenko,
+    forward-mode through the series.
     """
+    if rail.model == "euler":
+        psi, d_psi = _euler_jets(rail.lam, x)
+        double = jnp.sum(psi[:, 0, :, None] * psi, axis=1)  # c_k(2 x), (m, 4)
+        return psi, d_psi, _beam.matrix_from_krylov(rail.lam, *jnp.moveaxis(double, -1, 0))
 
-    def psi(tau):
+    def psi_of(tau):
         z, o = jnp.zeros_like(tau), jnp.ones_like(tau)
         comp = jnp.stack(
             [
@@ -145,7 +151,41 @@ def _jets(rail, x):
         companion = _rail.Rail(rail.model, tau, rail.sigma, comp, rail.load)
         return jax.vmap(lambda xi: _rail.transfer_matrix(companion, xi))(x)
 
-    return jax.jvp(psi, (rail.lam,), (jnp.ones_like(rail.lam),))
+    psi, d_psi = jax.jvp(psi_of, (rail.lam,), (jnp.ones_like(rail.lam),))
+    return psi, d_psi, _green.matmul(psi, psi)
+
+
+#: Horner coefficients (highest power first, (N_TERMS, 8)) of the Euler Krylov series ``S, T, U,
+#: V`` and of their lam-derivatives (:func:`railvib_jax._beam.krylov_derivative`), in one stack.
+_EULER_SERIES = np.concatenate([_beam._COEFFS, _beam._DCOEFFS])[:, ::-1].T.copy()
+
+
+def _euler_jets(lam, x):
+    """``Phi(x)`` and ``d Phi(x) / d lam`` [m^4 per entry's unit] (each (m, 4, 4)) of the Euler
+    rail at the points ``x`` (m,) [m]: the eight series of :func:`railvib_jax._beam.krylov` and
+    :func:`railvib_jax._beam.krylov_derivative` by one Horner evaluation, and ``d Phi / d lam`` the
+    matrix of the Krylov derivatives plus the explicit lam of ``Phi``'s lower rows (as T10b)."""
+    x = jnp.asarray(x)
+    coeffs = jnp.asarray(_EULER_SERIES)
+    arg = (lam * x**4)[None]
+    acc = jnp.broadcast_to(coeffs[0][:, None], (8,) + x.shape).astype(arg.dtype)
+    acc = jax.lax.fori_loop(1, _beam.N_TERMS, lambda j, a: a * arg + coeffs[j][:, None], acc)
+    x2 = x * x
+    x_powers = jnp.stack([jnp.ones_like(x), x, x2, x2 * x])  # by products: finite derivatives at x = 0
+    s, t, u, v = acc[:4] * x_powers
+    ds, dt, du, dv = acc[4:] * ((x2 * x2)[None] * x_powers)
+    phi = _beam.matrix_from_krylov(lam, s, t, u, v)
+    z = jnp.zeros_like(s)
+    lam_part = jnp.stack(
+        [
+            jnp.stack([z, z, z, z], -1),
+            jnp.stack([v, z, z, z], -1),
+            jnp.stack([u, v, z, z], -1),
+            jnp.stack([t, u, v, z], -1),
+        ],
+        -2,
+    )
+    return phi, _beam.matrix_from_krylov(lam, ds, dt, du, dv) + lam_part
 
 
 def _powers(a, n: int):
@@ -183,9 +223,20 @@ def _derivative_forms(rail):
     return jnp.stack([sum(comb(j, i) * t[i][:, None] * t[j - i][None, :] for i in range(j + 1)) for j in range(9)])
 
 
-def closed_cross_coefficients(track, omega, offsets, n_max: int):
-    """``c_{-n_max..n_max}(omega; d)`` [m/N] (P, 2 n_max + 1) for offsets ``d >= 0`` [m] (P,) at one
-    scalar ``omega`` [rad/s], in closed form (T15a, T15b).
+def _form_support(model: str):
+    """The entries ``(a, b)`` of each ``G_j`` (j = 0..8) that can be nonzero: ``a + b = j`` mod 2
+    (``T[i, a] = 0`` unless ``a = i`` mod 2); Euler (``sigma = 0``, ``T[i] = lam^(i // 4) e_(i mod 4)``):
+    ``b = j - a`` mod 4 only."""
+    if model == "euler":
+        return tuple(tuple((a, (j - a) % 4) for a in range(4)) for j in range(9))
+    return tuple(tuple((a, b) for a in range(4) for b in range(4) if (a + b - j) % 2 == 0) for j in range(9))
+
+
+def closed_cross_coefficients(track, omega, offsets, n_max: int, first=None):
+    """``c_k(omega; d)`` [m/N] (P, 2 n_max + 1) for ``k = first..first + 2 n_max`` (default
+    ``first = -n_max``: ``c_{-n_max..n_max}``) and offsets ``d >= 0`` [m] (P,) at one scalar
+    ``omega`` [rad/s], in closed form (T15a, T15b).  ``first`` may be traced (an integer-valued
+    scalar): the harmonic windows of (T17b) differ from one frequency to the next.
 
     Everything that depends on ``omega`` alone (the bay, the projectors in jet form, the
     derivative forms ``G_j``, the by-parts weights ``s_j(p)``) is computed once and shared by the
@@ -202,6 +253,8 @@ def closed_cross_coefficients(track, omega, offsets, n_max: int):
     e_hat = _green.matmul(_green.matmul(rows[None], bay.decaying), cols.T[None])  # R4 E_j C4, (2, 4, 4)
     z = _green.matmul(rows, cols.T)  # R4 C4: column 0 is R4 e3, row 0 is e0^T C4
     forms = _derivative_forms(rail)  # (9, 4, 4)
+    support = _form_support(rail.model)
+    form_entries = [jnp.stack([forms[j, a, b] for a, b in support[j]]) for j in range(9)]
     # The jumps at the supports from the support law where it is soft (see the module docstring):
     # J - I = -g_s e3 e0^T makes them the derivatives of the rank-one (J^-1 - I) N_1 and N_0 (J - I),
     # in jets g_s (R4 e3) (row 0 of H_1) and -g_s (column 0 of H_0) (e0^T C4).
@@ -211,24 +264,17 @@ def closed_cross_coefficients(track, omega, offsets, n_max: int):
     # By parts (T15a): S_p(D) = sum_j D_j s_j(p), s_j = sum_(m>j) q_m p^(m-1-j) by Horner
     # (s_8 = q_9, s_(j-1) = q_j + p s_j), and Q(p) = p s_0.
     q = _annihilator(rail)
-    harmonics = np.concatenate([np.arange(-n_max, 0), np.arange(1, n_max + 1)])
-    k_n = 2.0 * np.pi * harmonics / l
-    p = -1j * k_n
+    first = -n_max if first is None else first
+    harmonics = first + np.arange(2.0 * n_max + 1.0)
+    mean = harmonics == 0.0  # where the bay mean (T15b) replaces the by-parts form
+    # A stand-in p = 1 at k = 0 keeps the unused branch (and its gradient) finite.
+    p = jnp.where(mean, 1.0, -1j * (2.0 * np.pi / l) * harmonics)
     s = [q[9] + 0.0 * p]
     for j in range(8, 0, -1):
         s.append(q[j] + p * s[-1])
-    weights = jnp.stack(s[::-1])  # s_0..s_8, (9, 2 n_max)
+    weights = jnp.stack(s[::-1])  # s_0..s_8, (9, 2 n_max + 1)
     scale = -1.0 / (l * load * p * weights[0])  # -1 / (l L Q(p))
     sig = rail.sigma
-    zero, one = jnp.zeros_like(sig), jnp.ones_like(sig)
-    concomitant = jnp.stack(
-        [
-            jnp.stack([zero, -sig, zero, one]),
-            jnp.stack([sig, zero, -one, zero]),
-            jnp.stack([zero, one, zero, zero]),
-            jnp.stack([-one, zero, zero, zero]),
-        ]
-    )
     log_mu = jnp.log(bay.mu)
 
     def one_offset(d):
@@ -236,21 +282,38 @@ def closed_cross_coefficients(track, omega, offsets, n_max: int):
         k_bays = jax.lax.stop_gradient(k_bays)
         powers = jnp.exp((k_bays + jnp.arange(2.0))[:, None] * log_mu[None, :])  # mu_j^(K+q), (2 arcs, 2 waves)
         y_hat = jnp.sum(powers[:, :, None, None] * e_hat[None], axis=1)  # Y^_0, Y^_1
-        psi, d_psi = _jets(rail, 0.5 * jnp.stack([l - r, r]))  # at the half arcs h_0, h_1
-        h0 = _green.matmul(_green.matmul(psi[1], psi[1]), y_hat[0])  # Psi(r) Y^_0
-        h1 = _green.matmul(y_hat[1], _green.matmul(psi[0], psi[0]).T)  # Y^_1 Psi(l - r)^T
+        psi, d_psi, full = _jets(rail, 0.5 * jnp.stack([l - r, r]))  # at the half arcs h_0, h_1 (full: 2 h_q)
+        h0 = _green.matmul(full[1], y_hat[0])  # Psi(r) Y^_0
+        h1 = _green.matmul(y_hat[1], full[0].T)  # Y^_1 Psi(l - r)^T
         # Jumps where the receiver (rcv) and the source (src) cross a support: differences of the
         # arc starts by the mirror symmetry (g^(j) at an arc's end is (-1)^j that at its start), or
         # the support law on a soft support.
         flip = lambda h: _PARITY[:, None] * h * _PARITY[None, :]  # noqa: E731
         h_rcv = jnp.where(soft, g_s * z[:, 0][:, None] * h1[0][None, :], flip(h0) - h1)
         h_src = jnp.where(soft, -g_s * h0[:, 0][:, None] * z[0][None, :], flip(h1) - h0)
-        jumps = jnp.sum(forms[None] * jnp.stack([h_rcv, h_src])[:, None], axis=(-2, -1))  # (2, 9)
+        hh = jnp.stack([h_rcv, h_src])
+        # g^(j) over the entries where G_j can be nonzero, by static slices.
+        jumps = jnp.stack(
+            [
+                jnp.sum(form_entries[j][None] * jnp.stack([hh[:, a, b] for a, b in support[j]], -1), -1)
+                for j in range(9)
+            ],
+            -1,
+        )  # (2, 9)
         boundary = jnp.sum(jumps[:, :, None] * weights[None], axis=1)  # S_p(D_rcv), S_p(D_src)
-        c_n = (jnp.exp(-1j * k_n * r) * boundary[0] + boundary[1]) * scale
-        kernel = _green.matmul(concomitant[None], d_psi)  # Omega dPsi(h_q)
+        # exp(-i k r) for the window as powers of exp(-i k_1 r) (one complex exponential, not one
+        # per harmonic).
+        step = jnp.exp(-1j * (2.0 * np.pi / l) * r)
+        phase = [jnp.exp(-1j * (2.0 * np.pi / l) * first * r)]
+        for _ in range(2 * n_max):
+            phase.append(phase[-1] * step)
+        c_n = (jnp.stack(phase) * boundary[0] + boundary[1]) * scale
+        # Omega dPsi(h_q) by rows, Omega = [[0, -sigma, 0, 1], [sigma, 0, -1, 0], [0, 1, 0, 0], [-1, 0, 0, 0]]
+        # the bilinear concomitant of the rail's equation.
+        dp = [d_psi[:, i] for i in range(4)]
+        kernel = jnp.stack([dp[3] - sig * dp[1], sig * dp[0] - dp[2], dp[1], -dp[0]], 1)
         c_0 = 2.0 * jnp.sum(_green.matmul(psi, jnp.stack([h0, h1])) * kernel) / (l * load)
-        return jnp.concatenate([c_n[:n_max], c_0[None], c_n[n_max:]])
+        return jnp.where(mean, c_0, c_n)
 
     return jax.vmap(one_offset)(jnp.asarray(offsets, dtype=jnp.float64))
 

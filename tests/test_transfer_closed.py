@@ -194,3 +194,46 @@ def test_all_offsets_at_once_against_quadrature(name):
         closed, quad, (kl, edge, amplification, support), a0 = jax.tree_util.tree_map(np.asarray, both(w))
         err = np.max(np.abs(closed - quad)) / abs(a0)
         assert err <= 100 * EPS * (np.exp(2 * kl) * edge + amplification + support), (w, err)
+
+
+@pytest.mark.parametrize("name", ["table1", "timoshenko"])
+def test_jets_against_forward_mode(name):
+    """``_jets``: ``Psi(x)``, ``d Psi / d tau`` (Euler: the series differentiated term by term,
+    ``_euler_jets``) and ``Psi(2 x)`` (from the first row of ``Psi(x)^2``) against the rail's
+    Krylov series at ``2 x`` and ``jax.jvp`` of that series in ``tau``, over a bay at 0-2 kHz."""
+    track = TRACKS[name]
+    x = np.array([0.0, 0.05, 0.3, 0.6])
+
+    def series(rail, tau, xs):
+        z, o = jnp.zeros_like(tau), jnp.ones_like(tau)
+        comp = jnp.stack([jnp.stack([z, o, z, z]), jnp.stack([z, z, o, z]), jnp.stack([z, z, z, o])])
+        comp = jnp.concatenate([comp, jnp.stack([tau, z, rail.sigma + z, z])[None]])
+        companion = _rail.Rail(rail.model, tau, rail.sigma, comp, rail.load)
+        return jax.vmap(lambda xi: _rail.transfer_matrix(companion, xi))(xs)
+
+    @jax.jit
+    def both(w):
+        rail = _rail.rail_at(track, w)
+        ref, d_ref = jax.jvp(lambda tau: series(rail, tau, x), (rail.lam,), (jnp.ones_like(rail.lam),))
+        return _transfer._jets(rail, x), (ref, d_ref, series(rail, rail.lam, 2.0 * x))
+
+    for w in 2 * np.pi * np.array([0.0, 1.0, 300.0, 2000.0]):
+        got, want = jax.tree_util.tree_map(np.asarray, both(w))
+        for g, r in zip(got, want):
+            assert np.max(np.abs(g - r)) <= 1e-14 * np.max(np.abs(r)), (w, np.max(np.abs(g - r)) / np.max(np.abs(r)))
+
+
+def test_harmonic_window_against_all_harmonics():
+    """``closed_cross_coefficients`` for the window ``k = first..first + 2 n`` (``first`` traced,
+    as in the train windows of T17b) against the same harmonics of the full ``-2n..2n`` call (the
+    phases ``exp(-i k r)`` are products from different starts: rounding of a few eps per step)."""
+    track = TRACKS["soft"]
+    n = 4
+    offsets = np.array([2.5, 15.0, 0.1, 0.0])
+    window = jax.jit(lambda w, k0: _transfer.closed_cross_coefficients(track, w, offsets, n, k0))
+    for w in 2 * np.pi * np.array([0.0, 40.0, 700.0]):
+        full = np.asarray(_transfer.closed_cross_coefficients(track, w, offsets, 2 * n))
+        for first in range(-2 * n, 1):
+            got = np.asarray(window(w, float(first)))
+            want = full[:, first + 2 * n : first + 4 * n + 1]
+            assert np.max(np.abs(got - want)) <= 1e-13 * np.max(np.abs(want)), (w, first)
