@@ -19,12 +19,8 @@ In one process, on all cores of the machine (2 here):
 
 from __future__ import annotations
 
-import importlib
 import pathlib
-import subprocess
 import sys
-import tarfile
-import tempfile
 import time
 
 import jax
@@ -40,26 +36,10 @@ from railvib_jax import trains  # noqa: E402
 HERE = pathlib.Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 import numpy_baseline as npb  # noqa: E402
-from _common import best_of, write_result  # noqa: E402
+from _common import best_of, load_commit, write_result  # noqa: E402
 
 #: The last commit of the previous implementation (quadrature coefficients, LAPACK, eigenvalues).
 PREVIOUS = "e349410"
-
-
-def load_previous():
-    """The package at PREVIOUS as module ``railvib_prev`` (its imports are relative), or None."""
-    tmp = pathlib.Path(tempfile.mkdtemp(prefix="railvib-prev-"))
-    archive = tmp / "prev.tar"
-    try:
-        with archive.open("wb") as fh:
-            subprocess.run(["git", "-C", str(HERE.parent), "archive", PREVIOUS, "railvib_jax"], stdout=fh, check=True)
-    except (OSError, subprocess.CalledProcessError):
-        return None
-    with tarfile.open(archive) as tar:
-        tar.extractall(tmp, filter="data")
-    (tmp / "railvib_jax").rename(tmp / "railvib_prev")
-    sys.path.insert(0, str(tmp))
-    return importlib.import_module("railvib_prev")
 
 
 def batch_of_tracks(lib, n_tracks, seed=0):
@@ -145,7 +125,7 @@ def main():
         },
     }
 
-    prev = load_previous()
+    prev = load_commit(PREVIOUS, "railvib_prev")  # None without the git history
     if prev is not None:
         out_prev, compile_prev, run_prev = time_batch(prev, n_tracks, speeds, repeats=2)
         result["previous_implementation_same_batch"] = {

@@ -11,13 +11,9 @@ the previous implementation and the largest relative difference of the amplitude
 
 from __future__ import annotations
 
-import importlib
 import pathlib
 import platform
-import subprocess
 import sys
-import tarfile
-import tempfile
 import time
 
 import jax
@@ -30,27 +26,11 @@ import railvib_jax as rv  # noqa: E402
 
 HERE = pathlib.Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
-from _common import best_of, write_result  # noqa: E402
+from _common import best_of, load_commit, write_result  # noqa: E402
 from parametric import batch_of_tracks  # noqa: E402
 
 #: The last commit of the previous train solver.
 PREVIOUS = "48343ab"
-
-
-def load_previous():
-    """The package at PREVIOUS as module ``railvib_trains_prev``, or None."""
-    tmp = pathlib.Path(tempfile.mkdtemp(prefix="railvib-trains-prev-"))
-    archive = tmp / "prev.tar"
-    try:
-        with archive.open("wb") as fh:
-            subprocess.run(["git", "-C", str(HERE.parent), "archive", PREVIOUS, "railvib_jax"], stdout=fh, check=True)
-    except (OSError, subprocess.CalledProcessError):
-        return None
-    with tarfile.open(archive) as tar:
-        tar.extractall(tmp, filter="data")
-    (tmp / "railvib_jax").rename(tmp / "railvib_trains_prev")
-    sys.path.insert(0, str(tmp))
-    return importlib.import_module("railvib_trains_prev")
 
 
 def time_vehicles(lib, n_tracks=100, repeats=3):
@@ -81,7 +61,7 @@ def main():
         "batch": "100 tracks x 64 speeds (5-100 m/s), N = 4",
         "new": new,
     }
-    prev = load_previous()
+    prev = load_commit(PREVIOUS, "railvib_trains_prev")  # None without the git history
     if prev is not None:
         old, old_amp = time_vehicles(prev)
         result["previous"] = old
