@@ -229,16 +229,10 @@ def _col3_of_inverse(rail, x0):
 
 
 def reduce_to_bay(x, l):
-    """``x = n l + y``, the bay ``n`` (an integer value) and ``0 <= y < l`` [m] (to rounding).
-
-    The rounding of ``x / l`` is corrected by comparing ``x`` with the products ``n l`` and
-    ``(n + 1) l``, not by testing ``y = x - n l``: XLA may evaluate ``y`` in several fusions,
-    some with a fused multiply-add and some without, and near a support the copies can round to
-    either side of it.  A comparison with a product rounds the same everywhere, so every copy
-    of ``n`` agrees; ``y`` may then be an ulp outside ``[0, l)``, where the bay's formulas are
-    continuous."""
+    """``x = n l + y`` with ``0 <= y < l`` exactly (the rounding of ``x / l`` corrected)."""
     n = jnp.floor(x / l)
-    n = jnp.where(x >= (n + 1.0) * l, n + 1.0, jnp.where(x < n * l, n - 1.0, n))
+    y = x - n * l
+    n = jnp.where(y >= l, n + 1, jnp.where(y < 0, n - 1, n))
     return n, x - n * l
 
 
@@ -254,12 +248,11 @@ def green_from_operators(ops: BayOperators, l, x, x0, derivative: int | str = 0)
     ``(w, w', w'', w''')``; Euler rail), so the bending moment ``-EI* d^2 G / dx^2`` is
     exact too.  ``derivative="moment"`` (Timoshenko rail): the bending moment ``M = EI* psi'``
     per unit force [m], row 2 of its ``Phi(y)``."""
-    # Each point reduced to its own bay: the receiver's bay relative to the source's is a
-    # difference of integers, exact (a shifted ``x - n0 l`` would round).
     n0, x0r = reduce_to_bay(x0, l)
-    n1, y = reduce_to_bay(x, l)
-    nx = jax.lax.stop_gradient(n1 - n0)
-    right = x >= x0
+    xs = x - n0 * l  # source moved into bay 0 (the track is periodic)
+    nx, y = reduce_to_bay(xs, l)
+    nx = jax.lax.stop_gradient(nx)
+    right = xs >= x0r
     powers = jnp.exp(jnp.abs(nx) * jnp.log(ops.waves.multiplier))  # mu_j^|N|
     mat = jnp.where(
         right,
