@@ -31,7 +31,16 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-__all__ = ["krylov", "krylov_derivative", "transfer_matrix", "krylov_rows", "matrix_from_krylov", "K_X_MAX", "N_TERMS"]
+__all__ = [
+    "krylov",
+    "krylov_derivative",
+    "transfer_matrix",
+    "krylov_rows",
+    "matrix_from_krylov",
+    "lam_part",
+    "K_X_MAX",
+    "N_TERMS",
+]
 
 #: The largest |k x| for which the series (and the transfer-matrix algebra built on it)
 #: are used; the rounding error of the Floquet projectors grows like eps * exp(2 |k l|).
@@ -99,6 +108,14 @@ def matrix_from_krylov(lam, s, t, u, v):
     """``Phi`` (4x4 in the last two axes) from the Krylov functions at ``x``."""
     rows = krylov_rows(lam, s, t, u, v)
     return jnp.stack([jnp.stack(jnp.broadcast_arrays(*row), axis=-1) for row in rows], axis=-2)
+
+
+def lam_part(s, t, u, v):
+    """``d Phi / d lam`` at fixed Krylov values (4x4 in the last two axes): the entries of ``Phi``
+    that carry an explicit factor lam (its lower rows), differentiated."""
+    z = jnp.zeros_like(s)
+    rows = [[z, z, z, z], [v, z, z, z], [u, v, z, z], [t, u, v, z]]
+    return jnp.stack([jnp.stack(row, axis=-1) for row in rows], axis=-2)
 
 
 def transfer_matrix(lam, x):

@@ -46,7 +46,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from . import _checks, _green, _inputs, _rail, tracks
-from ._beam import krylov, krylov_derivative, matrix_from_krylov
+from ._beam import krylov, krylov_derivative, lam_part, matrix_from_krylov
 from ._quadrature import gauss_legendre
 
 __all__ = [
@@ -96,17 +96,9 @@ def _bay_mean(lam, e_d, half):
     s, t, u, v = krylov(lam, half)
     ds, dt, du, dv = krylov_derivative(lam, half)
     # d/dlam of Phi(half): the Krylov derivatives, plus the explicit lam of the lower rows.
-    d_phi = matrix_from_krylov(lam, ds, dt, du, dv) + _lam_part(s, t, u, v)
+    d_phi = matrix_from_krylov(lam, ds, dt, du, dv) + lam_part(s, t, u, v)
     phi_minus = matrix_from_krylov(lam, s, -t, u, -v)  # Phi(-half) = Phi(half)^-1
     return jnp.sum(e_d * _green.matmul(phi_minus, d_phi).T) / half  # tr(E_d Phi(-h) dPhi(h))
-
-
-def _lam_part(s, t, u, v):
-    """``d Phi / d lam`` at fixed Krylov values: the entries that carry a factor lam."""
-    z = jnp.zeros_like(s)
-    return jnp.stack(
-        [jnp.stack([z, z, z, z]), jnp.stack([v, z, z, z]), jnp.stack([u, v, z, z]), jnp.stack([t, u, v, z])]
-    )
 
 
 def _timoshenko_half_coefficients(bay, l, n_max: int):

@@ -175,17 +175,7 @@ def _euler_jets(lam, x):
     s, t, u, v = acc[:4] * x_powers
     ds, dt, du, dv = acc[4:] * ((x2 * x2)[None] * x_powers)
     phi = _beam.matrix_from_krylov(lam, s, t, u, v)
-    z = jnp.zeros_like(s)
-    lam_part = jnp.stack(
-        [
-            jnp.stack([z, z, z, z], -1),
-            jnp.stack([v, z, z, z], -1),
-            jnp.stack([u, v, z, z], -1),
-            jnp.stack([t, u, v, z], -1),
-        ],
-        -2,
-    )
-    return phi, _beam.matrix_from_krylov(lam, ds, dt, du, dv) + lam_part
+    return phi, _beam.matrix_from_krylov(lam, ds, dt, du, dv) + _beam.lam_part(s, t, u, v)
 
 
 def _powers(a, n: int):
