@@ -229,10 +229,19 @@ def _col3_of_inverse(rail, x0):
 
 
 def reduce_to_bay(x, l):
-    """``x = n l + y`` with ``0 <= y < l`` exactly (the rounding of ``x / l`` corrected)."""
-    n = jnp.floor(x / l)
-    y = x - n * l
-    n = jnp.where(y >= l, n + 1, jnp.where(y < 0, n - 1, n))
+    """``x = n l + y`` [m], the bay index ``n`` and the in-bay position ``y`` (``0 <= y < l``,
+    or within 1e-9 l of a support ``n l``, ``|y| <= 1e-9 l``).
+
+    Within 1e-9 l of a support ``n = round(x / l)``, elsewhere ``floor(x / l)``: XLA may compute
+    a position (``x0 + s l``, say) again in each fusion that uses it, some copies with a fused
+    multiply-add, and on a support those copies fall on either side of it; ``floor`` would put
+    them a bay apart, so that a bay index from one copy and an in-bay position from another
+    describe a point a bay away.  Rounded, every copy names the same support and ``y`` is an
+    ulp from 0 (G is smooth enough there: its third derivative jumps at a support, so a
+    position an ulp outside the bay changes it by an ulp)."""
+    q = x / l
+    near = jnp.round(q)
+    n = jnp.where(jnp.abs(q - near) <= 1e-9, near, jnp.floor(q))
     return n, x - n * l
 
 
@@ -249,10 +258,9 @@ def green_from_operators(ops: BayOperators, l, x, x0, derivative: int | str = 0)
     exact too.  ``derivative="moment"`` (Timoshenko rail): the bending moment ``M = EI* psi'``
     per unit force [m], row 2 of its ``Phi(y)``."""
     n0, x0r = reduce_to_bay(x0, l)
-    xs = x - n0 * l  # source moved into bay 0 (the track is periodic)
-    nx, y = reduce_to_bay(xs, l)
-    nx = jax.lax.stop_gradient(nx)
-    right = xs >= x0r
+    n1, y = reduce_to_bay(x, l)
+    nx = jax.lax.stop_gradient(n1 - n0)  # the receiver's bay, the source's bay 0 (the track is periodic)
+    right = (nx > 0) | ((nx == 0) & (y >= x0r))
     powers = jnp.exp(jnp.abs(nx) * jnp.log(ops.waves.multiplier))  # mu_j^|N|
     mat = jnp.where(
         right,

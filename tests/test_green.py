@@ -219,6 +219,29 @@ def test_points_on_supports_from_rounding(table1, k):
     assert_close(g[2], rv.receptance(table1, L, 0.0, 2 * np.pi * 300.0), rtol=1e-9)
 
 
+def test_batched_over_tracks_at_supports_is_the_single_track():
+    """Receivers at a mid-span and on two supports 3 and 4 bays from a mid-span source, batched over tracks and positions,
+    give the single track's numbers to rounding.  XLA's LLVM IR fusion emitters (once the
+    suite's setting) computed this product wrongly (a factor 5 at the second support), and a
+    bay index taken from one copy of ``x0 + s l`` and an in-bay position from another would be
+    a bay off."""
+    from railvib_jax import _green
+
+    def at_supports(track):
+        l = track.sleeper_spacing
+        ops = _green.bay_operators(track, 2 * np.pi * 1000.0)
+        spans = np.array([2.0, 2.5, 3.5])
+        return jax.vmap(lambda s: _green.green_from_operators(ops, l, 0.5 * l + s * l, 0.5 * l))(spans)
+
+    soft = rv.tracks.table1(pad_stiffness=60e6)
+    one = np.asarray(jax.jit(at_supports)(soft))
+    batched = np.asarray(jax.jit(jax.vmap(at_supports))(rv.tracks.stack([soft, rv.tracks.table1()])))
+    assert_close(batched[0], one, rtol=1e-12)
+    l = soft.sleeper_spacing
+    direct = rv.receptance(soft, np.array([2.5, 3.0, 4.0]) * l, 0.5 * l, 2 * np.pi * 1000.0)
+    assert_close(one, direct, rtol=1e-12)
+
+
 def test_no_nan_at_singular_points(table1):
     """w = 0 exactly, a support point, and the pinned-pinned frequency give finite values."""
     omega = np.array([0.0, 2 * np.pi * float(rv.pinned_pinned_frequency(table1))])

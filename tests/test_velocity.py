@@ -191,3 +191,71 @@ def test_soft_pads_converge_against_a_dense_trapezoid():
     )
     ref = inner + tail
     assert np.max(np.abs(ours - ref)) < 1e-5 * np.max(np.abs(ref))
+
+
+@pytest.mark.slow
+def test_soft_pads_transfer_at_offsets_against_a_dense_trapezoid():
+    """c_n(w0; v; d) (T16) with soft pads on a lossless rail (940 Hz, 220 km/h, poles 0.007 1/m
+    from the real line), n_max 3, at d = 0, 2.5 m (a bogie) and 17.5 m (a coach's bogie centres),
+    against the whole (T16) integral written without the subtraction,
+    c_n = exp(-i k_n d) (1/2pi) int dkappa exp(i kappa d) g_n(w0 + v kappa, kappa): independent
+    of the closed form (T15a), the subtraction, the pole search and the correction rule; only the
+    integrand g_n (_bay_transforms) is shared.
+
+    Reference and its error, relative to max |c_n(d = 0)|: a trapezoid of 2 mm^-1 steps on
+    |kappa| <= 40/m (kappa d steps 0.035 at 17.5 m).  On the analytic integrand it errs by about
+    exp(-2 pi delta / h); step doubling (the 2h and 4h sub-grids, free) gives delta = 0.0064 1/m
+    and an extrapolated error eps(2h)^3 / eps(4h)^2 of 1.7e-9 (asserted < 1e-7).  Beyond 40/m:
+    the free-rail term 1/(EI kappa^4 - m (w0 + v kappa)^2), the n = 0 asymptote (5e-4 at d = 0),
+    is added by QAWO on [40, 2000]/m and in closed form beyond (the oscillating part beyond 2000/m
+    is below 3e-12); the rest of the integrand beyond 40/m, measured on the same grid out to
+    80/m, is below 1.3e-7 in absolute value (n = +-3, whose integrand sits near k_3 +- 5/m =
+    29 +- 5/m; 3e-9 for n = 0) and beyond 80/m below 1e-9.  Reference error < 1.5e-7.  (Cross-check
+    in development: the subtraction form, closed-form c_n(d) plus a dense trapezoid of the bracket
+    on |kappa| <= 80/m, agrees with this one to 1e-10 taken to 80/m and to 1.1e-7 at 40/m.)
+
+    Measured |ours - ref|: 3.0e-7 at d = 0 (the point coefficients (T12) are 2.7e-6 from the same
+    reference there, the level of the test above), 4.0e-7 at 2.5 m, 1.07e-6 at 17.5 m (n = -3);
+    the rule's own error against 6144 nodes is 1.1e-6 (CORRECTION_NODES).  Tolerance: the stated
+    accuracy, 1e-5 of max |c_n(d = 0)| (docs/theory.md section 10), plus the reference's bound."""
+    from scipy import integrate
+
+    from railvib_jax import _velocity
+
+    track, omega, v = _soft_lossless(), 2 * np.pi * 940.0, 220 / 3.6
+    n_max, offsets = 3, np.array([0.0, 2.5, 17.5])
+    ours = np.asarray(rv.moving_transfer_coefficients(track, omega, v, offsets, n_max))
+    h, top = 0.002, 40.0
+    kappa = np.arange(-top, top, h) + h / 2
+    g = np.asarray(
+        jax.jit(
+            lambda k: jax.lax.map(lambda kk: _velocity._bay_transforms(track, omega, v, kk, n_max), k.reshape(-1, 2000))
+        )(kappa)
+    ).reshape(-1, 2 * n_max + 1)
+    phase = np.exp(1j * offsets[None, :] * kappa[:, None])  # (n_kappa, offsets)
+
+    def trapezoid(step):  # every step-th node: the rule of step * h (a shifted grid)
+        return step * h / (2 * np.pi) * (phase[::step].T @ g[::step])
+
+    fine, half, quarter = trapezoid(1), trapezoid(2), trapezoid(4)
+    e2, e4 = np.max(np.abs(half - fine)), np.max(np.abs(quarter - fine))
+
+    ei, m = track.rail_youngs_modulus * track.rail_second_moment, track.rail_mass_per_length
+    beam = lambda k: 1.0 / (ei * k**4 - m * (omega + v * k) ** 2)  # noqa: E731
+    far = 2000.0
+
+    def beam_tail(d):  # (1/2pi) int_{|kappa| > top} exp(i kappa d) beam(kappa)
+        opts = dict(epsabs=0.0, epsrel=1e-10, limit=500)
+        even = integrate.quad(lambda k: beam(k) + beam(-k), top, far, weight="cos", wvar=d, **opts)[0]
+        odd = integrate.quad(lambda k: beam(k) - beam(-k), top, far, weight="sin", wvar=d, **opts)[0] if d else 0.0
+        beyond = 2.0 / (3.0 * ei * far**3) if d == 0 else 0.0  # |oscillating part| < 2 / (EI d far^4)
+        return (even + beyond + 1j * odd) / (2 * np.pi)
+
+    fine[:, n_max] += np.array([beam_tail(d) for d in offsets])
+    k_n = 2 * np.pi * np.arange(-n_max, n_max + 1) / track.sleeper_spacing
+    ref = np.exp(-1j * offsets[:, None] * k_n[None, :]) * fine
+    scale = np.max(np.abs(ref[0]))
+    assert e2 < 0.05 * e4  # the exponential regime: each halving squares the error (x = e2 / e4)
+    trap = e2**3 / e4**2  # eps(h) = C x^4 with eps(2h) = C x^2, eps(4h) = C x
+    assert trap < 1e-7 * scale
+    assert np.max(np.abs(ours - ref)) < (1e-5 + 1.5e-7) * scale + trap
