@@ -34,7 +34,7 @@ HERE = pathlib.Path(__file__).resolve().parent
 _CHILD = """
 import time
 import railvib_jax as rv
-rv.fast_cpu_compilation()
+rv.fast_cpu_compilation(low_optimization=True)
 import jax, jax.numpy as jnp
 jax.config.update("jax_enable_x64", True)
 from optimise.inputs import parse_speeds
@@ -99,7 +99,7 @@ def main():
     parts = {m: s for m, s in step_times.items() if m.startswith("part_")}
     result = {
         "jax_version": __import__("jax").__version__,
-        "problem": "field-mode optimiser step, default problem (41 speeds, 5 variables, 4 starts), O1",
+        "problem": "field-mode optimiser step, default problem (41 speeds, 5 variables, 4 starts), O1 + LLVM IR emitters",
         "compile_s_wall": compile_s,
         "llvm_cpu_s": llvm_cpu_s,
         "llvm_cpu_s_fusion_parts": sum(parts.values()),

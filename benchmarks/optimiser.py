@@ -6,7 +6,7 @@
   one evaluation).
 * The field-mode optimiser step's compile time on its own (the default problem: 41 speeds,
   5 variables, 4 starts; `jax.jit(...).lower(...).compile()`), with the XLA flags the command
-  line sets (`railvib_jax.fast_cpu_compilation()`); and side by side, two
+  line sets (`railvib_jax.fast_cpu_compilation(low_optimization=True)`); and side by side, two
   fresh processes at once, at XLA's default LLVM level and at O1, with the ratio.
 * The default `railvib optimise` (construction mode, the README's main job) in fresh
   processes: without the persistent compilation cache (`--no-cache`), then with an empty
@@ -32,8 +32,7 @@ import railvib_jax as rv
 #: As `railvib optimise` (low_optimization, before the first computation); the side-by-side
 #: comparison below starts this script with RAILVIB_BENCH_LOW_OPTIMIZATION=0 for XLA's default.
 LOW_OPTIMIZATION = os.environ.get("RAILVIB_BENCH_LOW_OPTIMIZATION", "1") == "1"
-if LOW_OPTIMIZATION:
-    rv.fast_cpu_compilation()
+rv.fast_cpu_compilation(low_optimization=LOW_OPTIMIZATION)
 
 import jax  # noqa: E402
 

@@ -387,10 +387,9 @@ def _main(argv) -> int:
         os.environ.setdefault("EQX_ON_ERROR", "nan")
     import railvib_jax  # creates no array: XLA's flags are read at the first computation
 
-    # Before the first computation: LLVM's O1 (shorter compiles, slower vectorised run time),
-    # except for a sweep, which is run-time bound.
-    if args.command != "sweep":
-        railvib_jax.fast_cpu_compilation()
+    # Before the first computation: shorter XLA compiles with the same results, and LLVM's O1
+    # (shorter still, slower vectorised run time) except for a sweep, which is run-time bound.
+    railvib_jax.fast_cpu_compilation(low_optimization=args.command != "sweep")
     import jax
 
     jax.config.update("jax_enable_x64", True)

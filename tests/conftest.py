@@ -1,10 +1,16 @@
 """Test configuration: float64, rank promotion raises, shared helpers."""
 
-import jax
-import numpy as np
-import pytest
+import railvib_jax  # creates no array, so XLA has not read its flags yet
 
-import railvib_jax
+# Before the first computation: ~35 % shorter XLA compiles, same results.  Not LLVM's O1 (the
+# command line's ``low_optimization``): it changes rounding by a few ulp, and the suite's
+# rounding-level checks are stated for XLA's default code generation; tests/test_compiler.py
+# bounds that difference.
+railvib_jax.fast_cpu_compilation()
+
+import jax  # noqa: E402
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
 
 jax.config.update("jax_enable_x64", True)
 jax.config.update("jax_numpy_rank_promotion", "raise")

@@ -1,4 +1,4 @@
-"""The opt-in compile-time XLA flag (railvib_jax.fast_cpu_compilation) and the programs it compiles."""
+"""The opt-in compile-time XLA flag (railvib_jax.fast_cpu_compilation)."""
 
 import subprocess
 import sys
@@ -14,12 +14,28 @@ def test_flag_is_appended_once_and_the_users_choice_wins(monkeypatch):
     monkeypatch.setattr(_compiler, "_jaxlib_version", lambda: _compiler._TESTED[0])
     env = {"XLA_FLAGS": "--xla_dump_to=/tmp/x"}
     assert rv.fast_cpu_compilation(env)
-    assert env["XLA_FLAGS"] == "--xla_dump_to=/tmp/x " + _compiler.LOW_OPTIMIZATION_FLAG
-    assert rv.fast_cpu_compilation(env) and env["XLA_FLAGS"].count("optimization_level") == 1
+    assert env["XLA_FLAGS"] == "--xla_dump_to=/tmp/x " + _compiler.FAST_COMPILATION_FLAG
+    assert rv.fast_cpu_compilation(env) and env["XLA_FLAGS"].count("fusion_emitters") == 1
+    mine = {"XLA_FLAGS": "--xla_cpu_use_fusion_emitters=true"}
+    assert not rv.fast_cpu_compilation(mine) and mine["XLA_FLAGS"] == "--xla_cpu_use_fusion_emitters=true"
+
+
+def test_low_optimization_flag_is_appended_once_and_the_users_choice_wins(monkeypatch):
+    monkeypatch.setattr(_compiler, "_jaxlib_version", lambda: _compiler._TESTED[0])
+    env = {}
+    assert rv.fast_cpu_compilation(env, low_optimization=True)
+    assert env["XLA_FLAGS"].split() == [_compiler.FAST_COMPILATION_FLAG, _compiler.LOW_OPTIMIZATION_FLAG]
+    assert rv.fast_cpu_compilation(env, low_optimization=True) and env["XLA_FLAGS"].count("optimization_level") == 1
     mine = {"XLA_FLAGS": "--xla_backend_optimization_level=3"}
-    assert not rv.fast_cpu_compilation(mine) and mine["XLA_FLAGS"] == "--xla_backend_optimization_level=3"
-    empty = {}
-    assert rv.fast_cpu_compilation(empty) and empty["XLA_FLAGS"] == _compiler.LOW_OPTIMIZATION_FLAG
+    assert rv.fast_cpu_compilation(mine, low_optimization=True)
+    assert mine["XLA_FLAGS"].split() == ["--xla_backend_optimization_level=3", _compiler.FAST_COMPILATION_FLAG]
+    plain = {}
+    assert rv.fast_cpu_compilation(plain) and "optimization_level" not in plain["XLA_FLAGS"]
+    for bad in ("yes", 1, None):
+        untouched = {}
+        with pytest.raises(ValueError, match="low_optimization"):
+            rv.fast_cpu_compilation(untouched, low_optimization=bad)
+        assert untouched == {}
 
 
 #: Run in a fresh interpreter under XLA_FLAGS given by argv[1]: a Table 1 parametric response
@@ -39,7 +55,7 @@ grad = jax.jit(jax.grad(lambda tr: jnp.sum(jax.vmap(lambda v: rv.sleeper_passing
 timo = rv.receptance_coefficients(rv.tracks.table1(rail_model="timoshenko"), 2 * np.pi * 900.0, 4)
 train = rv.static_response(t, rv.trains.bogie(w, 2.5)).deflection
 from railvib_jax import _green
-def at_supports(tr):  # the vmapped row @ matrix product the LLVM IR emitters got wrong
+def at_supports(tr):  # receivers on supports, batched: the bay reduction once split these between two bays
     l = tr.sleeper_spacing
     ops = _green.bay_operators(tr, 2 * np.pi * 1000.0)
     return jax.vmap(lambda s: _green.green_from_operators(ops, l, 0.5 * l + s * l, 0.5 * l))(jnp.array([2.0, 2.5]))
@@ -53,15 +69,15 @@ for p in parts:
 
 @pytest.mark.slow
 def test_fast_compilation_gives_xla_defaults_results():
-    """The flag changes how XLA compiles, not what: the same programs under XLA's defaults and
-    at O1 agree to rounding (a few ulp of float64, amplified by the conditioning of
+    """The flags change how XLA compiles, not what: the same programs under XLA's defaults and
+    under both flags agree to rounding (a few ulp of float64, amplified by the conditioning of
     the parametric solve and the one-bay transfer matrices: 1e-12 relative to each part's
     largest entry)."""
     procs = [
         subprocess.Popen(
             [sys.executable, "-c", _PROGRAMS, flags], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
         )
-        for flags in ("", _compiler.LOW_OPTIMIZATION_FLAG)
+        for flags in ("", f"{_compiler.FAST_COMPILATION_FLAG} {_compiler.LOW_OPTIMIZATION_FLAG}")
     ]
     runs = []
     for proc in procs:  # side by side

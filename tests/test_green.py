@@ -221,10 +221,11 @@ def test_points_on_supports_from_rounding(table1, k):
 
 def test_batched_over_tracks_at_supports_is_the_single_track():
     """Receivers at a mid-span and on two supports 3 and 4 bays from a mid-span source, batched over tracks and positions,
-    give the single track's numbers to rounding.  XLA's LLVM IR fusion emitters (once the
-    suite's setting) computed this product wrongly (a factor 5 at the second support), and a
-    bay index taken from one copy of ``x0 + s l`` and an in-bay position from another would be
-    a bay off."""
+    give the single track's numbers to rounding.  XLA computes ``x0 + s l`` again in each fusion
+    that uses it, some copies with a fused multiply-add; a bay index from one copy and an
+    in-bay position from another had put the second receiver a bay off (a factor 5 here with
+    the LLVM IR emitters of ``fast_cpu_compilation``; 76 in the decay rate's program with XLA's
+    default ones)."""
     from railvib_jax import _green
 
     def at_supports(track):
