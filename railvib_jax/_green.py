@@ -237,8 +237,8 @@ def reduce_to_bay(x, l):
     multiply-add, and on a support those copies fall on either side of it; ``floor`` would put
     them a bay apart, so that a bay index from one copy and an in-bay position from another
     describe a point a bay away.  Rounded, every copy names the same support and ``y`` is an
-    ulp from 0 (G is smooth enough there: its third derivative jumps at a support, so a
-    position an ulp outside the bay changes it by an ulp)."""
+    ulp from 0: G and its first two derivatives are continuous there, so that ulp changes them
+    by an ulp; the third derivative jumps at a support, where either side's value is one."""
     q = x / l
     near = jnp.round(q)
     n = jnp.where(jnp.abs(q - near) <= 1e-9, near, jnp.floor(q))
