@@ -6,6 +6,10 @@ The integrand of (T12) has poles a distance ``~ beta`` (the wave's decay, Np/m) 
 line wherever a free wave at ``w0 + v kappa`` has the wavenumber ``kappa`` (modulo ``2 pi / l``):
 0.007 1/m for soft pads on a lossless rail, narrower than any fixed rule's spacing.  The rules
 split at each pole and cluster their nodes there with a ``sinh`` map of the pole's width.
+
+The Timoshenko rail's integrand decays like ``kappa^-2`` and keeps poles of weight out to
+``|kappa| ~ 100/m``; its rule (:func:`timoshenko_rule`) is denser, with half of its breakpoints
+given to poles, and is completed by a wavenumber tail evaluated in railvib_jax._velocity.
 """
 
 from __future__ import annotations
@@ -26,6 +30,7 @@ __all__ = [
     "split_rule",
     "kappa_rule",
     "correction_rule",
+    "timoshenko_rule",
     "CORRECTION_NODES",
     "VELOCITY_TRANSFER_RANGE",
 ]
@@ -34,8 +39,10 @@ __all__ = [
 def default_kappa_nodes() -> int:
     """Wavenumber nodes of the kappa-integral (T12), about (:func:`rule_panels`): within a few
     1e-6 of max |a_n| for the Euler tracks of tests/test_velocity.py (against 4096 nodes and a
-    dense trapezoid); about 1e-4 for the Timoshenko rail, whose ``kappa^-2`` tail holds poles
-    beyond the scan."""
+    dense trapezoid).  The Timoshenko rail's rule spends ``TIMOSHENKO_NODE_FACTOR`` times as
+    many nodes on a cheaper form of the integrand (:func:`timoshenko_rule`): within 4e-8 of
+    max |a_n| for Table 1's supports at 300-2000 Hz and 100-300 km/h against a dense reference
+    (docs/theory.md section 4; tests/test_timoshenko.py)."""
     return 1024
 
 
@@ -159,8 +166,20 @@ def split_rule(points, widths, is_pole, n_nodes: int):
     return jnp.concatenate([x_left, x_right], axis=1), jnp.concatenate([w_left, w_right], axis=1)
 
 
+def _mirrored_poles(track, omega, speed, n_poles: int):
+    """:func:`integrand_poles` searched at ``|w0|`` on the primal values and mirrored: the integrand
+    at ``-w0`` is the conjugate mirror image of that at ``w0``, so the rule for ``-w0`` is exactly
+    the mirror image, ``a_m(-w0) = conj(a_-m(w0))``.  ``(centre [1/m], half-width [1/m], found)``."""
+    flip = jnp.where(omega < 0, -1.0, 1.0)
+    centre, width, found = integrand_poles(*jax.lax.stop_gradient((track, flip * omega, speed)), n_poles)
+    return flip * centre, width, found
+
+
 def kappa_rule(track, omega, speed, n_kappa: int):
     """Nodes ``kappa`` [1/m] and weights (the ``dkappa / 2 pi`` included) of the (T12) integral.
+
+    For the Timoshenko rail: all nodes of :func:`timoshenko_rule` (central, inner and outer
+    rules), which reach ``K`` as this one does; the tail beyond ``K`` is not part of it.
 
     Composite Gauss-Legendre in ``theta``, ``kappa = c tan theta`` (``c = 2 pi / l``; the
     integrand decays like ``kappa^-4``, Timoshenko ``kappa^-2``), on ``|kappa| <= K``
@@ -169,6 +188,9 @@ def kappa_rule(track, omega, speed, n_kappa: int):
     which the nodes cluster with the pole's half-width.  The poles only place nodes, so they are
     found from the primal values (no derivative flows through the search).
     """
+    if track.rail_model == "timoshenko":
+        (k_c, w_c), (k_s, w_s), _ = timoshenko_rule(track, omega, speed, n_kappa)
+        return jnp.concatenate([k_c, k_s]), jnp.concatenate([w_c, w_s])
     l = track.sleeper_spacing
     c = 2.0 * np.pi / l  # mapping scale [1/m]: the first bay harmonic
     n_base, n_poles = rule_panels(n_kappa)
@@ -180,11 +202,7 @@ def kappa_rule(track, omega, speed, n_kappa: int):
     ]
     poles = [jnp.zeros(0)] * 2 + [jnp.zeros(0, dtype=bool)]
     if n_poles:
-        # Searched at |w0| and mirrored (the integrand at -w0 is the conjugate mirror image of that
-        # at w0), so the rule for -w0 is exactly the mirror image: a_m(-w0) = conj(a_-m(w0)).
-        flip = jnp.where(omega < 0, -1.0, 1.0)
-        centre, width, found = integrand_poles(*jax.lax.stop_gradient((track, flip * omega, speed)), n_poles)
-        centre = flip * centre
+        centre, width, found = _mirrored_poles(track, omega, speed, n_poles)
         theta_p = jnp.where(found, jnp.arctan(centre / c), theta_top)
         poles = [theta_p, width / (c * (1.0 + (centre / c) ** 2)), found]  # half-width in theta
     theta = jnp.concatenate(fixed + poles[:1])
@@ -192,6 +210,94 @@ def kappa_rule(track, omega, speed, n_kappa: int):
     is_pole = jnp.concatenate([jnp.zeros(n_base + 2, dtype=bool), poles[2]])
     th, w_th = (a.ravel() for a in split_rule(theta, width, is_pole, 2 * HALF_PANEL_NODES))
     return c * jnp.tan(th), w_th * (c / jnp.cos(th) ** 2) / (2.0 * np.pi)
+
+
+#: The Timoshenko rule's nodes per node of ``n_kappa`` in its inner rule (:func:`timoshenko_rule`;
+#: the outer rule has half as many): its integrand, the support form (T12b), costs about a tenth of the
+#: bay-quadrature form per node.
+TIMOSHENKO_NODE_FACTOR = 4
+#: Half-width [1/m] of the Timoshenko rule's central rule, on which the bay-quadrature form (T12)
+#: is used: the support form loses ``eps |W| / |g_0|`` to cancellation, which grows like
+#: ``kappa^-4`` where the moving frequency and ``kappa`` both tend to 0 (2e-13 at 0.5/m, 3e-1
+#: at 1e-4/m for Table 1 with a Timoshenko rail at 0 Hz).
+CENTRAL_KAPPA = 1.0
+#: A breakpoint of the Timoshenko rule's uniform grid closer than this fraction of the grid's
+#: spacing to a pole is moved onto it, so that no plain half panel starts next to a pole.
+POLE_SNAP = 0.25
+
+
+def timoshenko_rule(track, omega, speed, n_kappa: int):
+    """The (T12) rule of the Timoshenko rail: ``((kappa_c, w_c), (kappa, w), K)``, nodes [1/m] and
+    weights (``dkappa / 2 pi`` included) of the central rule, for the bay-quadrature form of the
+    integrand, and of the inner and outer rules, for its support form (T12b); ``K`` [1/m]
+    (:func:`_kappa_top`) is their reach.
+
+    * Central rule, ``|kappa| <= CENTRAL_KAPPA``: four Gauss-Legendre panels of ``2
+      HALF_PANEL_NODES`` nodes, split at ``w0 + v kappa = 0`` and at the two poles nearest 0
+      where they fall inside.
+    * Inner rule, ``CENTRAL_KAPPA < |kappa| <= K_1 = min(K, POLE_SCAN_KAPPA)``:
+      ``TIMOSHENKO_NODE_FACTOR n_kappa`` nodes, composite Gauss-Legendre in ``theta``, ``kappa =
+      c sinh theta`` (``c = 2 pi / l``; the integrand's weight falls like ``kappa^-2`` and its
+      poles stand about ``2 pi / l`` apart, so nodes thin out like ``1 / |kappa|``); breakpoints
+      a uniform grid, ``+-CENTRAL_KAPPA``, the hysteretic jump and, for half of them, the poles
+      of :func:`integrand_poles` nearest ``kappa = 0``, at which the nodes cluster (the grid's
+      points within ``POLE_SNAP`` of its spacing of a pole are moved onto it).
+    * Outer rule, ``K_1 < |kappa| <= K``: ``TIMOSHENKO_NODE_FACTOR n_kappa / 4`` nodes a side,
+      Gauss-Legendre panels uniform in ``log |kappa|`` and split at the hysteretic jump.  There
+      the integrand is the free rail's (:func:`railvib_jax._velocity.free_rail_transform`) plus
+      a part 1e-4 of it at most, whose poles are not resolved: measured 0.2-2 % of that part, at
+      most 2e-8 of max |a_n|, at 300-2000 Hz and 100-300 km/h (Table 1's supports).
+    """
+    l = track.sleeper_spacing
+    c = 2.0 * np.pi / l
+    npp = 2 * HALF_PANEL_NODES
+    k_top = jnp.maximum(_kappa_top(track, omega, speed), 1e-9)
+    k_in = jnp.minimum(k_top, POLE_SCAN_KAPPA)
+    k_c = jnp.minimum(CENTRAL_KAPPA, k_in)
+    k_jump = -omega / speed
+    panels = max(8, TIMOSHENKO_NODE_FACTOR * n_kappa // npp)
+    n_poles = (panels - 1) // 2
+    n_base = panels - 3 - n_poles
+    centre, width, found = _mirrored_poles(track, omega, speed, max(n_poles, 2))
+
+    # Central rule (bay-quadrature form), in kappa.
+    inside = found[:2] & (jnp.abs(centre[:2]) < k_c)
+    points = jnp.concatenate([jnp.stack([-k_c, k_c, jnp.clip(k_jump, -k_c, k_c)]), jnp.where(inside, centre[:2], k_c)])
+    widths = jnp.concatenate([jnp.ones(3), width[:2]])
+    is_pole = jnp.concatenate([jnp.zeros(3, dtype=bool), inside])
+    x, w = split_rule(points, widths, is_pole, npp)
+    central = (x.ravel(), w.ravel() / (2.0 * np.pi))
+
+    # Inner rule, in theta = asinh(kappa / c).
+    theta_top, theta_c = jnp.arcsinh(k_in / c), jnp.arcsinh(k_c / c)
+    theta_p = jnp.where(found, jnp.arcsinh(centre / c), theta_top)[:n_poles]
+    width_p = (width / jnp.sqrt(c**2 + centre**2))[:n_poles]  # half-width in theta
+    found = found[:n_poles]
+    grid = theta_top * np.linspace(-1.0, 1.0, n_base + 1)
+    gap = jnp.abs(grid[1:-1, None] - theta_p[None, :]) + jnp.where(found, 0.0, jnp.inf)[None, :]
+    nearest = jnp.argmin(gap, axis=1)
+    snap = jnp.min(gap, axis=1) < POLE_SNAP * 2.0 * theta_top / n_base
+    grid = jnp.concatenate([grid[:1], jnp.where(snap, theta_p[nearest], grid[1:-1]), grid[-1:]])
+    fixed = jnp.stack([-theta_c, theta_c, jnp.clip(jnp.arcsinh(k_jump / c), -theta_top, theta_top)])
+    points = jnp.concatenate([grid, fixed, theta_p])
+    widths = jnp.concatenate([jnp.ones(1), jnp.where(snap, width_p[nearest], 1.0), jnp.ones(4), width_p])
+    is_pole = jnp.concatenate([jnp.zeros(1, dtype=bool), snap, jnp.zeros(4, dtype=bool), found])
+    th, w_th = (a.ravel() for a in split_rule(points, widths, is_pole, npp))
+    central_share = jnp.abs(th) < theta_c  # nodes left to the central rule, moved where (T12b) is finite
+    k_inner = jnp.where(central_share, k_c, c * jnp.sinh(th))
+    w_in = jnp.where(central_share, 0.0, w_th * c * jnp.cosh(th))
+
+    # Outer rule, in t = log |kappa| on each side.
+    n_out = max(1, TIMOSHENKO_NODE_FACTOR * n_kappa // (4 * npp))
+    t_in, t_top = jnp.log(k_in), jnp.log(jnp.maximum(k_top, k_in))
+    nodes, weights = [k_inner], [w_in]
+    for side in (1.0, -1.0):
+        t_jump = jnp.where(side * k_jump > 0, jnp.log(jnp.clip(jnp.abs(k_jump), k_in, jnp.exp(t_top))), t_top)
+        points = jnp.concatenate([t_in + (t_top - t_in) * np.linspace(0.0, 1.0, n_out + 1), t_jump[None]])
+        t, w_t = (a.ravel() for a in split_rule(points, jnp.ones(n_out + 2), jnp.zeros(n_out + 2, dtype=bool), npp))
+        nodes.append(side * jnp.exp(t))
+        weights.append(w_t * jnp.exp(t))
+    return central, (jnp.concatenate(nodes), jnp.concatenate(weights) / (2.0 * np.pi)), k_top
 
 
 #: The velocity correction of the transfer coefficients is integrated over ``|kappa| <= K_c``

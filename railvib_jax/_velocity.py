@@ -23,6 +23,19 @@ theta``, over ``|kappa| <= K``, ``K = min(1000/m, 0.9 (w_max - |w0|) / v)`` so t
 so the omitted tail is below ``2 / (3 EI K^3)`` (1e-15 m/N for Table 1 at 500 km/h).  The
 integrand's poles and the rules split at them are in railvib_jax._kappa_rules (docs/theory.md
 section 4).
+
+Writing ``G`` as the free rail's Green's function less that of the support forces
+``G(l p|x0) / alpha_s`` gives the support form of the integrand, with no quadrature over the bay:
+
+    g_n(w, kappa) = W(kappa, w) [delta_n0 - G^_w(kappa - k_n; 0) / (l alpha_s(w))],       (T12b)
+
+``W`` the free rail's transform (:func:`free_rail_transform`).  The Timoshenko rail's integrand
+decays like ``W ~ 1 / ((kGA - m v^2) kappa^2)``, so the tail beyond ``K`` is 0.05-1.6 % of
+``max |a_n|`` (Table 1's supports, 300-2000 Hz, 100-300 km/h); beyond ``K`` the support part of
+(T12b) is below 1e-4 of ``W``, and the free rail's part is added (:func:`free_rail_tail`).
+For that rail the 2 x 24-node bay quadrature of (T12) aliases beyond ``|kappa| ~ 180/m`` (2 %
+of ``W`` at 300/m), and (T12b) is used outside ``|kappa| <= 1/m``, where it would lose digits
+to cancellation (:func:`railvib_jax._kappa_rules.timoshenko_rule`).
 """
 
 from __future__ import annotations
@@ -34,8 +47,16 @@ import jax.numpy as jnp
 import numpy as np
 
 from . import _checks, _green, _inputs, _rail, tracks
-from ._kappa_rules import CORRECTION_NODES, VELOCITY_TRANSFER_RANGE, correction_rule, default_kappa_nodes, kappa_rule
+from ._kappa_rules import (
+    CORRECTION_NODES,
+    VELOCITY_TRANSFER_RANGE,
+    correction_rule,
+    default_kappa_nodes,
+    kappa_rule,
+    timoshenko_rule,
+)
 from ._quadrature import gauss_legendre
+from ._supports import hysteretic, support_receptance_scalar
 
 __all__ = [
     "transform_scalar",
@@ -43,6 +64,8 @@ __all__ = [
     "receptance_transform",
     "moving_receptance_coefficients",
     "moving_transfer_coefficients",
+    "free_rail_transform",
+    "free_rail_tail",
 ]
 
 _SMALL = 1e-3  # |lam - kappa^4| l^4 below this: quadrature instead of (T11)
@@ -140,8 +163,84 @@ def _bay_transforms(track, omega, speed, kappa, n_max: int, frozen: bool = False
     return jax.lax.map(per_kappa, kappa, batch_size=64)
 
 
+def free_rail_transform(track, omega, kappa):
+    """``W(kappa, w) = int G_free(x) exp(-i kappa x) dx`` [m^2/N] of the unsupported rail at ``omega``
+    [rad/s] (even in ``kappa`` [1/m]): ``1 / (EI* kappa^4 - m w^2)`` for the Euler rail; for the
+    Timoshenko rail (T22), with ``b = EI* kappa^2 - rho I w^2``,
+    ``W = (1 + b / kGA*) / (kappa^2 b - m w^2 (1 + b / kGA*))``."""
+    eta = _rail._loss(track)
+    bending = hysteretic(track.rail_bending_stiffness, eta, omega)
+    m_w2 = track.rail_mass_per_length * omega**2
+    if track.rail_model == "euler":
+        return 1.0 / (bending * kappa**4 - m_w2)
+    shear = hysteretic(
+        track.rail_shear_coefficient * track.rail_shear_modulus * track.rail_mass_per_length / track.rail_density,
+        eta,
+        omega,
+    )
+    b = bending * kappa**2 - track.rail_density * track.rail_second_moment * omega**2
+    flex = 1.0 + b / shear
+    return flex / (kappa**2 * b - m_w2 * flex)
+
+
+#: Gauss-Legendre nodes on each of the three panels per side of :func:`free_rail_tail`.
+_TAIL_NODES = 16
+
+
+def free_rail_tail(track, omega, speed, k_top):
+    """``(1/2pi) int_{|kappa| > K} W(kappa, w0 + v kappa) dkappa`` [m/N] (``W``:
+    :func:`free_rail_transform`; ``K = k_top`` [1/m], ``omega`` w0 [rad/s], ``speed`` v [m/s]).
+
+    Gauss-Legendre in ``u = K / |kappa|`` on ``(0, 1]``, where ``K W / u^2`` is smooth (it tends
+    to ``1 / (K (kGA - m v^2))``), split where the moving frequency changes sign (the hysteretic
+    jump, on the side ``-sign w0`` at ``u = v K / |w0|``): three panels a side.  The poles of
+    ``W`` lie at the free rail's wavenumbers of phase speed about ``v`` (``|kappa| < 30/m`` in the
+    validated range), so for ``K`` of 100/m or more the rule is exact to rounding (1e-16 of the
+    tail against adaptive quadrature); where ``K`` falls below those wavenumbers (within a few
+    hundred Hz of the top of the validated range at 300 km/h and more) it is not resolved.
+    """
+    t, w = gauss_legendre(_TAIL_NODES)
+    total = 0.0
+    reach = speed * k_top
+    for side in (1.0, -1.0):
+        u_jump = jnp.where(side * omega < 0, reach / jnp.maximum(jnp.abs(omega), reach), 1.0)
+        for lo, hi in ((0.0, 0.5 * u_jump), (0.5 * u_jump, u_jump), (u_jump, 1.0)):
+            u = lo + (hi - lo) * t
+            kappa = side * k_top / u
+            total = total + jnp.sum(
+                (hi - lo) * w * k_top / u**2 * free_rail_transform(track, omega + speed * kappa, kappa)
+            )
+    return total / (2.0 * np.pi)
+
+
+def _support_transforms(track, omega, speed, kappa, n_max: int):
+    """``g_n(w0 + v kappa, kappa)`` in the support form (T12b) for every node ``kappa``: shape
+    (n_kappa, 2 n_max + 1); one transform at a support per harmonic, no bay quadrature."""
+    l = track.sleeper_spacing
+    k_n = 2.0 * np.pi * np.arange(-n_max, n_max + 1) / l
+    delta = (k_n == 0).astype(float)
+
+    def per_kappa(kap):
+        w = omega + speed * kap
+        ops = _green.bay_operators(track, w)
+        g_hat = jax.vmap(lambda q: transform_scalar(track, ops, q, 0.0))(kap - k_n)
+        return free_rail_transform(track, w, kap) * (delta - g_hat / (l * support_receptance_scalar(track, w)))
+
+    return jax.lax.map(per_kappa, kappa, batch_size=64)
+
+
 def moving_coefficients_scalar(track, omega, speed, n_max: int, n_kappa: int):
-    """Velocity-dependent ``a_{-n_max..n_max}(w0; v)`` [m/N] (T12) at one ``omega`` [rad/s]."""
+    """Velocity-dependent ``a_{-n_max..n_max}(w0; v)`` [m/N] (T12) at one ``omega`` [rad/s].
+
+    For the Timoshenko rail: the central rule on the bay-quadrature form, the inner and outer
+    rules on the support form (T12b) (:func:`railvib_jax._kappa_rules.timoshenko_rule`), and the
+    free rail's tail beyond ``K`` (:func:`free_rail_tail`) added to ``a_0``."""
+    if track.rail_model == "timoshenko":
+        (k_c, w_c), (k_s, w_s), k_top = timoshenko_rule(track, omega, speed, n_kappa)
+        a = w_c @ _bay_transforms(track, omega, speed, k_c, n_max) + w_s @ _support_transforms(
+            track, omega, speed, k_s, n_max
+        )
+        return a.at[n_max].add(free_rail_tail(track, omega, speed, k_top))
     kappa, weights = kappa_rule(track, omega, speed, n_kappa)
     return weights @ _bay_transforms(track, omega, speed, kappa, n_max)
 

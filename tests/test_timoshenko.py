@@ -262,9 +262,11 @@ def test_parametric_response_runs_and_its_euler_limit():
 @pytest.mark.slow
 def test_velocity_dependent_coefficients_tend_to_the_low_velocity_ones():
     """The moving-load coefficients (T12) of the Timoshenko rail at 0.5 m/s against its point
-    coefficients (T10c), to the kappa rule's error at this speed and node count, which is the
-    same for both rails: measured 2e-3 of |a_0| at 0 Hz for both (at 300 Hz 1e-4 Euler, 5e-4
-    Timoshenko); tolerance 5e-3."""
+    coefficients (T10c), relative to |a_0|, as for the Euler rail.  At 300 and 1000 Hz the
+    difference is the effect of the speed itself: it halves with the speed and does not move
+    with the node count (1024 or 4096): measured 1.4e-4 and 1.7e-3 (Euler 1.0e-4 and 1.2e-3).
+    At 0 Hz it is the hysteretic static limit (docs/theory.md section 4), 1.8e-3 (Euler 1.9e-3)
+    at any speed and node count.  Tolerance 5e-3."""
     for f in (0.0, 300.0, 1000.0):
         w = 2 * np.pi * f
         err = {}
@@ -284,3 +286,89 @@ def test_static_response_euler_limit():
     a, b = rv.static_response(euler, train), rv.static_response(_euler_limit(euler), train)
     for name in a._fields:
         assert float(getattr(b, name)) == pytest.approx(float(getattr(a, name)), rel=1e-11), name
+
+
+def _free_timoshenko(track, kappa, omega):
+    """The unsupported Timoshenko rail's transform [m/N], written from its field equations (T22):
+    with ``b = EI* kappa^2 - rho I w^2``, ``(1 + b / kGA*) / (kappa^2 b - m w^2 (1 + b / kGA*))``."""
+    loss = 1.0 - 1j * float(track.rail_loss_factor) * np.sign(omega)
+    ei = float(track.rail_bending_stiffness) * loss
+    kga = float(
+        track.rail_shear_coefficient * track.rail_shear_modulus * track.rail_mass_per_length / track.rail_density
+    )
+    kga = kga * loss
+    b = ei * kappa**2 - float(track.rail_density * track.rail_second_moment) * omega**2
+    return (1.0 + b / kga) / (kappa**2 * b - float(track.rail_mass_per_length) * omega**2 * (1.0 + b / kga))
+
+
+@pytest.mark.slow
+def test_velocity_dependent_coefficients_against_a_dense_reference():
+    """a_n(w0; v) (T12) of Table 1 with a Timoshenko rail at 300 Hz and 300 km/h, n_max 2, against a
+    reference built without the library's rules, relative to max |a_n|.
+
+    Reference, in three parts.  (1) |kappa| <= 120/m: the trapezoid of steps h = 0.03/m on the
+    bay-quadrature form of the integrand (_bay_transforms, 2 x 24 nodes in xi, within 1e-11 of
+    the integrand there), split at the hysteretic jump w0 + v kappa = 0.  On the analytic
+    integrand it errs by about exp(-2 pi delta / h) (the narrowest pole here is 0.06/m wide), and
+    by O(h^2) at the ends and the jump; measured |I(h) - I(2h)| = 2.4e-10, a quarter of
+    |I(h) - I(4h)| (the h^2 regime), which bounds it.  (2) 120/m < |kappa| <= K = 346/m: the
+    trapezoid of steps 0.02/m on the support form (T12b), the form that holds there (the 2 x 24
+    bay quadrature aliases beyond about 180/m), compared with the bay-quadrature form at a few
+    kappa first.  (3) |kappa| > K: adaptive quadrature of the free rail's transform, written here
+    from the field equations.  The support part of the integrand beyond K, below 1e-4 of it, is
+    left out by both; extrapolated from its decay below K, 1e-8.
+
+    Measured: the tail beyond K is 1.5e-3 of max |a_n| (the error of the former rule, which
+    stopped at K), the part 120/m < |kappa| <= K 2.8e-3 (free rail) and 3.8e-7 (support part);
+    |ours - ref| = 2.9e-9.  Tolerance: the stated accuracy, 1e-6 of max |a_n| (docs/theory.md
+    section 4), plus the reference's bound."""
+    from scipy import integrate
+
+    from railvib_jax import _kappa_rules, _velocity
+
+    track = tracks.table1(rail_model="timoshenko")
+    omega, v, n_max = 2 * np.pi * 300.0, 300 / 3.6, 2
+    ours = np.asarray(rv.moving_receptance_coefficients(track, omega, v, n_max))
+    top, k_jump = float(_kappa_rules._kappa_top(track, omega, v)), -omega / v
+    chunk, compiled = 2000, {}
+
+    def integrand(form, kappa):  # in chunks of one shape: one compilation per form
+        if form not in compiled:
+            compiled[form] = jax.jit(lambda kk: form(track, omega, v, kk, n_max))
+        pad = -len(kappa) % chunk
+        k = np.concatenate([kappa, np.full(pad, kappa[-1])]).reshape(-1, chunk)
+        return np.concatenate([np.asarray(compiled[form](kk)) for kk in k])[: len(kappa)]
+
+    def trapezoid(form, pieces, h):  # (rule of h, of 2h, of 4h) on each piece, summed
+        total = np.zeros((3, 2 * n_max + 1), complex)
+        for lo, hi in pieces:
+            n = 4 * int(np.ceil((hi - lo) / (4 * h)))
+            g = integrand(form, np.linspace(lo, hi, n + 1))
+            for i, step in enumerate((1, 2, 4)):
+                w = np.full(n // step + 1, (hi - lo) * step / n)
+                w[[0, -1]] /= 2
+                total[i] += w @ g[::step] / (2 * np.pi)
+        return total
+
+    # (1) the bay-quadrature form on |kappa| <= 120/m, split at the jump (one-sided limits).
+    inner = trapezoid(_velocity._bay_transforms, [(-120.0, k_jump - 1e-9), (k_jump + 1e-9, 120.0)], 0.03)
+    e2, e4 = np.max(np.abs(inner[1] - inner[0])), np.max(np.abs(inner[2] - inner[0]))
+    # (2) the support form beyond, after checking it against the bay-quadrature form.
+    probe = np.array([-150.0, -60.0, -3.0, 7.0, 40.0, 130.0])
+    bay, support = integrand(_velocity._bay_transforms, probe), integrand(_velocity._support_transforms, probe)
+    np.testing.assert_allclose(support, bay, rtol=0, atol=1e-9 * np.max(np.abs(bay)))
+    outer = trapezoid(_velocity._support_transforms, [(-top, -120.0), (120.0, top)], 0.02)[0]
+    # (3) the free rail beyond K.
+    tail = 0.0
+    for lo, hi in ((top, np.inf), (-np.inf, -top)):
+        for part, unit in ((np.real, 1.0), (np.imag, 1j)):
+            f = lambda k: part(_free_timoshenko(track, k, omega + v * k))  # noqa: E731
+            tail += unit * integrate.quad(f, lo, hi, epsabs=0.0, epsrel=1e-12, limit=200)[0] / (2 * np.pi)
+    ref = inner[0] + outer
+    ref[n_max] += tail
+    scale = np.max(np.abs(ref))
+    assert e2 < 0.5 * e4  # converging: the error of h is below |I(h) - I(2h)|
+    trap = e2
+    assert trap < 1e-8 * scale
+    assert abs(tail) > 1e-3 * scale  # the tail the former rule left out
+    assert np.max(np.abs(ours - ref)) < 1e-6 * scale + trap
