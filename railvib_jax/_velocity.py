@@ -29,7 +29,10 @@ Writing ``G`` as the free rail's Green's function less that of the support force
 
     g_n(w, kappa) = W(kappa, w) [delta_n0 - G^_w(kappa - k_n; 0) / (l alpha_s(w))],       (T12b)
 
-``W`` the free rail's transform (:func:`free_rail_transform`).  The Timoshenko rail's integrand
+``W`` the free rail's transform (:func:`free_rail_transform`).  (T12) of both rails and the
+(T16) correction of the Euler rail use it away from ``kappa = 0``, where it would lose digits
+to cancellation (:func:`_euler_transforms`, :func:`railvib_jax._kappa_rules.timoshenko_rule`);
+the Timoshenko (T16) correction keeps the bay-quadrature form.  The Timoshenko rail's integrand
 decays like ``W ~ 1 / ((kGA - m v^2) kappa^2)``, so the tail beyond ``K`` is 0.05-1.6 % of
 ``max |a_n|`` (Table 1's supports, 300-2000 Hz, 100-300 km/h); beyond ``K`` the support part of
 (T12b) is below 1e-4 of ``W``, and the free rail's part is added (:func:`free_rail_tail`).
@@ -213,20 +216,46 @@ def free_rail_tail(track, omega, speed, k_top):
     return total / (2.0 * np.pi)
 
 
-def _support_transforms(track, omega, speed, kappa, n_max: int):
+def _support_transforms(track, omega, speed, kappa, n_max: int, frozen: bool = False):
     """``g_n(w0 + v kappa, kappa)`` in the support form (T12b) for every node ``kappa``: shape
-    (n_kappa, 2 n_max + 1); one transform at a support per harmonic, no bay quadrature."""
+    (n_kappa, 2 n_max + 1); one transform at a support per harmonic, no bay quadrature.  With
+    ``frozen`` the frequency is ``w0`` at every node (as in :func:`_bay_transforms`)."""
     l = track.sleeper_spacing
     k_n = 2.0 * np.pi * np.arange(-n_max, n_max + 1) / l
     delta = (k_n == 0).astype(float)
 
+    def at(w, ops, alpha, kap):
+        g_hat = jax.vmap(lambda q: transform_scalar(track, ops, q, 0.0))(kap - k_n)
+        return free_rail_transform(track, w, kap) * (delta - g_hat / (l * alpha))
+
+    if frozen:
+        ops, alpha = _green.bay_operators(track, omega), support_receptance_scalar(track, omega)
+        return jax.lax.map(lambda kap: at(omega, ops, alpha, kap), kappa, batch_size=64)
+
     def per_kappa(kap):
         w = omega + speed * kap
-        ops = _green.bay_operators(track, w)
-        g_hat = jax.vmap(lambda q: transform_scalar(track, ops, q, 0.0))(kap - k_n)
-        return free_rail_transform(track, w, kap) * (delta - g_hat / (l * support_receptance_scalar(track, w)))
+        return at(w, _green.bay_operators(track, w), support_receptance_scalar(track, w), kap)
 
     return jax.lax.map(per_kappa, kappa, batch_size=64)
+
+
+#: Nodes nearest ``kappa = 0`` at which the Euler rail's integrand is taken in the bay-quadrature
+#: form (T12); the support form (T12b), a seventh of the cost per node, is used at the others.
+#: Where the frequency at the node and ``kappa`` tend to 0 together, (T12b) loses
+#: ``eps |W / g_n|`` to cancellation (``W`` grows like ``kappa^-2`` moving at ``w0 = 0``, like
+#: ``kappa^-4`` frozen); these nodes reach beyond ``|kappa| = 0.7 /m`` on every rule measured
+#: (docs/theory.md section 4).
+NEAR_ZERO_NODES = 128
+
+
+def _euler_transforms(track, omega, speed, kappa, n_max: int, frozen: bool = False):
+    """``g_n`` of the Euler rail at the nodes ``kappa``: (T12b), and (T12) at the
+    ``NEAR_ZERO_NODES`` nodes nearest ``kappa = 0``."""
+    if kappa.shape[0] <= NEAR_ZERO_NODES:
+        return _bay_transforms(track, omega, speed, kappa, n_max, frozen)
+    near = jnp.argsort(jnp.abs(kappa))[:NEAR_ZERO_NODES]
+    g = _support_transforms(track, omega, speed, kappa, n_max, frozen)
+    return g.at[near].set(_bay_transforms(track, omega, speed, kappa[near], n_max, frozen))
 
 
 def moving_coefficients_scalar(track, omega, speed, n_max: int, n_kappa: int):
@@ -242,7 +271,7 @@ def moving_coefficients_scalar(track, omega, speed, n_max: int, n_kappa: int):
         )
         return a.at[n_max].add(free_rail_tail(track, omega, speed, k_top))
     kappa, weights = kappa_rule(track, omega, speed, n_kappa)
-    return weights @ _bay_transforms(track, omega, speed, kappa, n_max)
+    return weights @ _euler_transforms(track, omega, speed, kappa, n_max)
 
 
 def moving_offset_coefficients_scalar(track, omega, speed, offsets, n_max: int, n_kappa: int):
@@ -259,8 +288,9 @@ def moving_offset_coefficients_scalar(track, omega, speed, offsets, n_max: int, 
 
     l = track.sleeper_spacing
     kappa, weights = correction_rule(track, omega, speed, n_kappa)
-    moving = _bay_transforms(track, omega, speed, kappa, n_max)
-    frozen = _bay_transforms(track, omega, speed, kappa, n_max, frozen=True)
+    transforms = _bay_transforms if track.rail_model == "timoshenko" else _euler_transforms
+    moving = transforms(track, omega, speed, kappa, n_max)
+    frozen = transforms(track, omega, speed, kappa, n_max, frozen=True)
     k_n = 2.0 * np.pi * np.arange(-n_max, n_max + 1) / l
     offsets = jnp.asarray(offsets)
     correction = (weights[None, :] * jnp.exp(1j * offsets[:, None] * kappa[None, :])) @ (moving - frozen)
