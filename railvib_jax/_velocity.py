@@ -253,8 +253,13 @@ def _euler_transforms(track, omega, speed, kappa, n_max: int, frozen: bool = Fal
     ``NEAR_ZERO_NODES`` nodes nearest ``kappa = 0``."""
     if kappa.shape[0] <= NEAR_ZERO_NODES:
         return _bay_transforms(track, omega, speed, kappa, n_max, frozen)
-    near = jnp.argsort(jnp.abs(kappa))[:NEAR_ZERO_NODES]
-    g = _support_transforms(track, omega, speed, kappa, n_max, frozen)
+    order = jnp.argsort(jnp.abs(kappa))
+    near = order[:NEAR_ZERO_NODES]
+    # (T12b) is not finite at kappa = 0 with w0 = 0 (a rule's empty panel puts nodes there), and
+    # its value at a replaced node would still carry a NaN derivative: it is evaluated at the
+    # nearest node kept instead.
+    safe = kappa.at[near].set(kappa[order[NEAR_ZERO_NODES]])
+    g = _support_transforms(track, omega, speed, safe, n_max, frozen)
     return g.at[near].set(_bay_transforms(track, omega, speed, kappa[near], n_max, frozen))
 
 

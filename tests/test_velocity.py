@@ -1,6 +1,7 @@
 """Spatial transform of G, velocity-dependent coefficients, and the roughness comparison."""
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 import pytest
 from conftest import assert_close
@@ -259,3 +260,32 @@ def test_soft_pads_transfer_at_offsets_against_a_dense_trapezoid():
     trap = e2**3 / e4**2  # eps(h) = C x^4 with eps(2h) = C x^2, eps(4h) = C x
     assert trap < 1e-7 * scale
     assert np.max(np.abs(ours - ref)) < (1e-5 + 1.5e-7) * scale + trap
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("which", ["point (T12)", "transfer (T16)"])
+def test_gradient_at_the_static_harmonic_against_finite_differences(table1, which):
+    """At w0 = 0 the rules put nodes at kappa = 0, where the support form (T12b) of the integrand
+    is not finite (those nodes take the bay-quadrature form): the reverse gradient of sum |a_n|^2
+    (or |c_n|^2 at offsets 0 and 2.5 m) with respect to the pad stiffness is finite and matches
+    central differences.  Central differences err by ~h^2 (measured: 1e-6 of the gradient at a
+    relative step 1e-3, 1e-8 at 1e-4), so the error of the one at h/10 is estimated from the two,
+    ``|fd(h) - fd(h/10)| / 99``; allowed twice that, plus rounding (eps / 1e-4 relative)."""
+    import dataclasses
+
+    offsets = jnp.array([0.0, 2.5])
+
+    def objective(k_p):
+        track = dataclasses.replace(table1, pad_stiffness=k_p)
+        if which == "point (T12)":
+            coefficients = rv.moving_receptance_coefficients(track, 0.0, 30.0, 2)
+        else:
+            coefficients = rv.moving_transfer_coefficients(track, 0.0, 30.0, offsets, 2)
+        return jnp.sum(jnp.abs(coefficients) ** 2)
+
+    k0 = float(table1.pad_stiffness)
+    grad = float(jax.jit(jax.grad(objective))(k0))
+    f = jax.jit(objective)
+    fd = [float((f(k0 + h) - f(k0 - h)) / (2 * h)) for h in (1e-3 * k0, 1e-4 * k0)]
+    assert np.isfinite(grad)
+    assert abs(grad - fd[1]) <= 2 * abs(fd[0] - fd[1]) / 99 + 1e-12 * abs(fd[1])
