@@ -213,8 +213,8 @@ def kappa_rule(track, omega, speed, n_kappa: int):
 
 
 #: The Timoshenko rule's nodes per node of ``n_kappa`` in its inner rule (:func:`timoshenko_rule`;
-#: the outer rule has half as many): its integrand, the support form (T12b), costs about a tenth of the
-#: bay-quadrature form per node.
+#: the outer rule has half as many): its integrand, the support form (T12b), needs no quadrature over
+#: the bay, so its nodes are cheap beside those of the bay-quadrature form.
 TIMOSHENKO_NODE_FACTOR = 4
 #: Half-width [1/m] of the Timoshenko rule's central rule, on which the bay-quadrature form (T12)
 #: is used: the support form loses ``eps |W| / |g_0|`` to cancellation, which grows like

@@ -240,7 +240,7 @@ def _support_transforms(track, omega, speed, kappa, n_max: int, frozen: bool = F
 
 
 #: Nodes nearest ``kappa = 0`` at which the Euler rail's integrand is taken in the bay-quadrature
-#: form (T12); the support form (T12b), a seventh of the cost per node, is used at the others.
+#: form (T12); the support form (T12b), which needs no quadrature over the bay, is used at the others.
 #: Where the frequency at the node and ``kappa`` tend to 0 together, (T12b) loses
 #: ``eps |W / g_n|`` to cancellation (``W`` grows like ``kappa^-2`` moving at ``w0 = 0``, like
 #: ``kappa^-4`` frozen); these nodes reach beyond ``|kappa| = 0.7 /m`` on every rule measured
