@@ -29,7 +29,7 @@ from .printing import field_table, pareto_line, ranking_table
 # JAX and the library are imported after the arguments are parsed (``_main``): ``--help`` and
 # bad arguments answer at once, and JAX is configured before the library is imported.
 
-__all__ = ["main"]
+__all__ = ["main", "traced_refusal"]
 
 #: make_problem / run_sweep parameter -> the flag that sets it.
 FLAGS = {
@@ -52,6 +52,19 @@ FLAGS = {
 
 def _one_line(message) -> str:
     return " ".join(str(message).split())
+
+
+def traced_refusal(exc: BaseException) -> str | None:
+    """The library's own message (one line) when ``exc`` is a check of a traced value that
+    refused it inside a compiled program (``equinox.error_if``, raised through a host callback
+    whose error text wraps the message in a traceback and advice), else ``None``."""
+    text = str(exc)
+    marker = "EquinoxRuntimeError: "
+    start = text.find(marker)
+    if start < 0:
+        return None
+    message = text[start + len(marker) :].split("\n\n", 1)[0]
+    return _one_line(message) or None
 
 
 def _construction(args, vehicle, speeds, weights, load_scale) -> int:
@@ -421,6 +434,12 @@ def _main(argv) -> int:
         return 2
     except KeyboardInterrupt:
         raise
+    except RuntimeError as exc:
+        refusal = traced_refusal(exc)
+        if refusal is None:
+            return _unexpected(exc)
+        print(f"railvib: error: {refusal}", file=sys.stderr)
+        return 2
     except Exception as exc:  # noqa: BLE001 - the command line never shows a traceback
         return _unexpected(exc)
     parser.error(f"unknown command {args.command!r}")

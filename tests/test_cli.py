@@ -126,3 +126,20 @@ def test_console_script_runs_and_fills_the_cache(tmp_path):
     )
     assert "pinned-pinned" in out.stdout
     assert any((tmp_path / "railvib-jax" / "jax").iterdir())
+
+
+def test_a_traced_refusal_reaches_the_command_line_as_its_message():
+    """A check of a traced value (``equinox.error_if``) raises through a host callback, whose
+    error text wraps the library's message in a traceback and equinox's advice: the command line
+    prints the message alone, and passes other runtime errors on (``traced_refusal`` is None)."""
+    import jax
+
+    import railvib_jax as rv
+
+    with pytest.raises(RuntimeError) as info:
+        jax.block_until_ready(jax.jit(lambda w: rv.receptance(rv.tracks.table1(), 0.0, 0.0, w))(1e9))
+    assert "Traceback" in str(info.value)
+    message = cli.traced_refusal(info.value)
+    assert message.startswith("receptance: omega is not finite or is above the validated range")
+    assert "\n" not in message and "Traceback" not in message and "equinox" not in message
+    assert cli.traced_refusal(RuntimeError("RESOURCE_EXHAUSTED: out of memory")) is None
