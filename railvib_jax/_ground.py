@@ -356,14 +356,20 @@ def ground_force_bands(
         points_per_band = _checks.integer(name, "points_per_band", points_per_band, 1, 256)
         v = _checks.real(name, "speeds", speeds, "m/s")
         if v is not None and (v.ndim > 1 or v.size == 0 or np.any(v <= 0)):
-            raise ValueError(
-                f"{name}: speeds must be a non-empty 1-d array of speeds > 0 m/s, got {np.ravel(v)[:4].tolist()}"
+            raise _checks.InputError(
+                name,
+                "speeds",
+                f"must be a non-empty 1-d array of speeds > 0 m/s, got {np.ravel(v)[:4].tolist()}",
+                separator=" ",
             )
         edges = _checks.real(name, "bands_hz", bands_hz, "Hz")
         if edges is not None:
             if edges.ndim != 2 or edges.shape[1] != 2 or not np.all((0 < edges[:, 0]) & (edges[:, 0] < edges[:, 1])):
-                raise ValueError(
-                    f"{name}: bands_hz must be (bands, 2) edges [Hz] with 0 < low < high, got shape {edges.shape}"
+                raise _checks.InputError(
+                    name,
+                    "bands_hz",
+                    f"must be (bands, 2) edges [Hz] with 0 < low < high, got shape {edges.shape}",
+                    separator=" ",
                 )
             _inputs.check_frequency(
                 name, track, 2 * np.pi * edges[:, 1], name="2 pi bands_hz", limit_hz=_inputs.vehicle_limit_hz(vehicle)
@@ -379,19 +385,23 @@ def ground_force_bands(
         for arg, value in (("spacing_half_width", spacing_half_width), ("contact_radius", contact_radius)):
             x = _checks.real(name, arg, value, "m")
             if x is not None and not (np.ndim(x) == 0 and 0.0 <= x <= 1.0):
-                raise ValueError(f"{name}: {arg}={np.ravel(x)[:1].tolist()} m must be a scalar in [0, 1] m")
+                detail = f"={np.ravel(x)[:1].tolist()} m must be a scalar in [0, 1] m"
+                raise _checks.InputError(name, arg, detail, separator="")
         if spread is not None:
             if not isinstance(spread, PositionSpread):
                 raise TypeError(f"{name}: spread must be a PositionSpread or None, got {type(spread).__name__}")
             n_wheels = vehicle.n_wheels if isinstance(vehicle, Train) else 1
             m, h = np.shape(spread.matrix), np.shape(spread.half_width)
             if len(m) != 2 or m[0] != n_wheels or h != (m[1],):
-                raise ValueError(
-                    f"{name}: spread.matrix must be ({n_wheels}, G) and spread.half_width (G,), got {m} and {h}"
+                raise _checks.InputError(
+                    name,
+                    "spread.matrix",
+                    f"must be ({n_wheels}, G) and spread.half_width (G,), got {m} and {h}",
+                    separator=" ",
                 )
             hw = _checks.real(name, "spread.half_width", spread.half_width, "m")
             if hw is not None and np.any(hw < 0):
-                raise ValueError(f"{name}: spread.half_width must be >= 0 m, got {hw.tolist()}")
+                raise _checks.InputError(name, "spread.half_width", f"must be >= 0 m, got {hw.tolist()}", separator=" ")
     track = tracks.traced_track(name, track)
     return _ground_force_bands(
         track,

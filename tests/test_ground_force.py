@@ -205,3 +205,31 @@ def test_contact_filter_series_against_bessel():
 
     x = np.linspace(1e-6, 6.0, 50)
     np.testing.assert_allclose(_ground.contact_filter(jnp.asarray(x), 1.0), (2 * j1(x) / x) ** 2, rtol=0, atol=1e-11)
+
+
+@pytest.mark.parametrize(
+    "change, parameter",
+    [
+        ({"speeds": np.array([30.0, -1.0])}, "speeds"),
+        ({"speeds": np.zeros(0)}, "speeds"),
+        ({"bands_hz": np.array([[40.0, 20.0]])}, "bands_hz"),
+        ({"bands_hz": np.array([20.0, 40.0])}, "bands_hz"),
+        ({"spacing_half_width": 2.0}, "spacing_half_width"),
+        ({"contact_radius": -0.01}, "contact_radius"),
+        ({"spread": rv.PositionSpread(np.ones((2, 1)), np.array([0.01]))}, "spread.matrix"),
+        ({"spread": rv.PositionSpread(np.ones((1, 1)), np.array([-0.01]))}, "spread.half_width"),
+    ],
+    ids=lambda x: x if isinstance(x, str) else "",
+)
+def test_bad_arguments_are_refused_by_name(change, parameter):
+    """Each bad argument is refused eagerly, before any work, by an InputError that names it
+    (the command line reports library refusals under their parameter's name)."""
+    args = {"speeds": np.array([30.0]), "bands_hz": np.array([[20.0, 40.0]])}
+    kwargs = {k: v for k, v in change.items() if k not in args}
+    args.update({k: v for k, v in change.items() if k in args})
+    with pytest.raises(rv.InputError) as info:
+        rv.ground_force_bands(
+            rv.tracks.table1(), WHEEL, rv.roughness.seed_spectrum(), args["speeds"], args["bands_hz"], **kwargs
+        )
+    assert info.value.function == "ground_force_bands" and info.value.parameter == parameter
+    assert str(info.value).startswith(f"ground_force_bands: {parameter}")
