@@ -12,10 +12,11 @@ real line):
   subtraction).
 
 * the integrand's two forms on the Euler rail (Table 1, 60 Hz, 60 m/s, n_max = 8, the sizes of a
-  train's coefficient table): the bay-quadrature form (T12) at every node (the previous
-  implementation) against the support form (T12b) with (T12) at the nodes nearest
-  ``kappa = 0`` (the library's), on the (T12) rule at 1024 nodes and on the (T16) correction
-  rule at 3072 (moving and frozen transforms): seconds per call and their ratio.
+  train's coefficient table): ``moving_receptance_coefficients`` at 1024 nodes,
+  ``moving_transfer_coefficients`` at 3072 and ``parametric_response(low_velocity=False)`` for
+  a wheel and a bogie, with the support form (T12b; this implementation) and with the
+  bay-quadrature form (T12) at every node (commit ``PREVIOUS``, extracted with ``git archive``
+  and imported under its own name, in the same process): seconds per call and their ratio.
 
 The trapezoid checks of the rules against independent dense grids are in the tests
 (tests/test_velocity.py, tests/test_trains.py); this script records what each budget costs.
@@ -38,7 +39,7 @@ import numpy as np  # noqa: E402
 import railvib_jax as rv  # noqa: E402
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
-from _common import best_of, write_result  # noqa: E402
+from _common import best_of, load_commit, write_result  # noqa: E402
 
 SPEED = 220 / 3.6  # [m/s]
 OMEGA = 2 * np.pi * 940.0  # [rad/s]
@@ -65,61 +66,46 @@ def transfer_rule(n_kappa):
     return jax.jit(lambda t: rv.moving_transfer_coefficients(t, OMEGA, SPEED, OFFSETS, N_MAX, n_kappa=n_kappa))
 
 
-def integrand_forms():
-    """Seconds per call of the (T12) and (T16) integrals with each form of the integrand."""
-    from railvib_jax import _kappa_rules, _velocity
+#: The last commit whose Euler integrand is the bay-quadrature form (T12) at every node.
+PREVIOUS = "4b0ea61"
 
-    track, omega, speed, n_max = rv.tracks.table1(), 2 * np.pi * 60.0, 60.0, 8
-    offsets = jnp.array([-2.5, 2.5])
-    forms = {"bay_quadrature_T12": _velocity._bay_transforms, "support_T12b": _velocity._euler_transforms}
-    out = {"frequency_hz": 60.0, "speed_m_per_s": speed, "n_max": n_max}
-    for name, transforms in forms.items():
 
-        def point(t, transforms=transforms):
-            kappa, weights = _kappa_rules.kappa_rule(t, omega, speed, 1024)
-            return weights @ transforms(t, omega, speed, kappa, n_max)
-
-        def correction(t, transforms=transforms):
-            kappa, weights = _kappa_rules.correction_rule(t, omega, speed, 3072)
-            bracket = transforms(t, omega, speed, kappa, n_max) - transforms(t, omega, speed, kappa, n_max, True)
-            return (weights[None, :] * jnp.exp(1j * offsets[:, None] * kappa[None, :])) @ bracket
-
-        timings = {}
-        for label, fn in (("t12_1024_s_per_call", point), ("t16_correction_3072_s_per_call", correction)):
-            f = jax.jit(fn)
-            f(track).block_until_ready()
-            timings[label] = best_of(lambda f=f: f(track).block_until_ready(), 3)
-        out[name] = timings
-    out["trains_60kmh_low_velocity_false"] = trains_by_form(forms)
-    out["speedup"] = {k: out["bay_quadrature_T12"][k] / out["support_T12b"][k] for k in out["support_T12b"]}
+def public_calls(lib):
+    """Seconds per call (compiled, best of 3) of the public velocity-dependent functions of
+    ``lib`` at the sizes of a train's coefficient table (Table 1, 60 Hz, 60 m/s, n_max = 8), and
+    of ``parametric_response(low_velocity=False)`` at 60 km/h for one wheel and a bogie."""
+    track, omega, speed, n_max = lib.tracks.table1(), 2 * np.pi * 60.0, 60.0, 8
+    wheel = lib.vehicles.seed_wheel()
+    calls = {
+        "t12_1024_s_per_call": lambda t: lib.moving_receptance_coefficients(t, omega, speed, n_max, n_kappa=1024),
+        "t16_3072_s_per_call": lambda t: lib.moving_transfer_coefficients(
+            t, omega, speed, jnp.array([-2.5, 2.5]), n_max, n_kappa=3072
+        ),
+        "wheel_60kmh_s_per_call": lambda t: (
+            lib.parametric_response(t, wheel, 60 / 3.6, low_velocity=False).rail_amplitude
+        ),
+        "bogie_60kmh_s_per_call": lambda t: (
+            lib.parametric_response(t, lib.trains.bogie(wheel), 60 / 3.6, low_velocity=False).rail_amplitude
+        ),
+    }
+    out = {}
+    for label, fn in calls.items():
+        f = jax.jit(fn)
+        f(track).block_until_ready()
+        out[label] = best_of(lambda f=f: f(track).block_until_ready(), 3)
+    out["bogie_over_wheel"] = out["bogie_60kmh_s_per_call"] / out["wheel_60kmh_s_per_call"]
     return out
 
 
-def trains_by_form(forms):
-    """``parametric_response(..., low_velocity=False)`` at 60 km/h on Table 1 for one wheel and a
-    bogie, compiled, seconds per call, with each form of the Euler integrand: the previous one is
-    put in place of the library's by rebinding ``_velocity._euler_transforms`` before tracing."""
-    from railvib_jax import _velocity
-
-    track, wheel = rv.tracks.table1(), rv.vehicles.seed_wheel()
-    library = _velocity._euler_transforms
-    out = {}
-    try:
-        for name, transforms in forms.items():
-            _velocity._euler_transforms = transforms
-            jax.clear_caches()  # the library's jitted programs were traced with the other form
-            row = {}
-            for label, vehicle in (("wheel", wheel), ("bogie", rv.trains.bogie(wheel))):
-                f = jax.jit(
-                    lambda t, v=vehicle: rv.parametric_response(t, v, 60 / 3.6, low_velocity=False).rail_amplitude
-                )
-                f(track).block_until_ready()
-                row[f"{label}_s_per_call"] = best_of(lambda f=f: f(track).block_until_ready(), 3)
-            row["bogie_over_wheel"] = row["bogie_s_per_call"] / row["wheel_s_per_call"]
-            out[name] = row
-    finally:
-        _velocity._euler_transforms = library
-        jax.clear_caches()
+def integrand_forms():
+    """The public functions with the support form (this implementation) and with the
+    bay-quadrature form at every node (commit ``PREVIOUS``, imported under its own name)."""
+    out = {"frequency_hz": 60.0, "speed_m_per_s": 60.0, "n_max": 8, "support_T12b": public_calls(rv)}
+    prev = load_commit(PREVIOUS, "railvib_velocity_prev")  # None without the git history
+    if prev is not None:
+        old = out["bay_quadrature_T12"] = public_calls(prev)
+        out["previous_commit"] = PREVIOUS
+        out["speedup"] = {k: old[k] / v for k, v in out["support_T12b"].items() if k.endswith("s_per_call")}
     return out
 
 
