@@ -133,9 +133,12 @@ def ballast_force(
         x = response.x
         shape = ((vehicle.n_wheels,) if isinstance(vehicle, Train) else ()) + (2 * int(n_harmonics) + 1,)
         if np.shape(x) != shape:
-            raise ValueError(
-                f"ballast_force: response.x has shape {np.shape(x)}, but n_harmonics={int(n_harmonics)} with this vehicle needs "
-                f"{shape}: pass the parametric_response of the same vehicle and n_harmonics"
+            raise _checks.InputError(
+                "ballast_force",
+                "response.x",
+                f"has shape {np.shape(x)}, but n_harmonics={int(n_harmonics)} with this vehicle needs "
+                f"{shape}: pass the parametric_response of the same vehicle and n_harmonics",
+                separator=" ",
             )
     per_wheel = _checks.boolean("ballast_force", "per_wheel", per_wheel)
     return _ballast_force(track, vehicle, speed, int(n_harmonics), x, per_wheel and isinstance(vehicle, Train))

@@ -73,8 +73,11 @@ def third_octave_bands(f_low_hz, f_high_hz):
         _checks.scalar("third_octave_bands", name, value)
         _checks.positive("third_octave_bands", name, value, "Hz")
     if not float(f_low_hz) <= float(f_high_hz):
-        raise ValueError(
-            f"third_octave_bands: f_low_hz={float(f_low_hz):g} Hz must be <= f_high_hz={float(f_high_hz):g} Hz"
+        raise _checks.InputError(
+            "third_octave_bands",
+            "f_low_hz",
+            f"{float(f_low_hz):g} Hz must be <= f_high_hz={float(f_high_hz):g} Hz",
+            separator="=",
         )
     centres = base10_third_octaves(f_low_hz, f_high_hz)
     return np.stack([centres / THIRD_OCTAVE_HALF_BAND, centres * THIRD_OCTAVE_HALF_BAND], axis=1)
@@ -89,9 +92,12 @@ def band_rule(points_per_band: int, function_name: str = "band_rule"):
         return composite_rule(1, p)
     if p % PANEL_POINTS:
         lo = PANEL_POINTS * (p // PANEL_POINTS)
-        raise ValueError(
-            f"{function_name}: points_per_band={p} cannot be split into Gauss-Legendre panels of {PANEL_POINTS}: "
-            f"give 1..{PANEL_POINTS} or a multiple of {PANEL_POINTS} (e.g. {lo} or {lo + PANEL_POINTS})"
+        raise _checks.InputError(
+            function_name,
+            "points_per_band",
+            f"{p} cannot be split into Gauss-Legendre panels of {PANEL_POINTS}: "
+            f"give 1..{PANEL_POINTS} or a multiple of {PANEL_POINTS} (e.g. {lo} or {lo + PANEL_POINTS})",
+            separator="=",
         )
     return composite_rule(p // PANEL_POINTS, PANEL_POINTS)
 
@@ -164,21 +170,28 @@ def check_band_level_inputs(
         try:
             bands = np.asarray(bands)
         except (TypeError, jax.errors.ConcretizationTypeError):  # traced edges: the node layout needs numbers
-            raise ValueError(f"{name}: bands_hz must be concrete numbers [Hz] (not traced)") from None
+            raise _checks.InputError(
+                name, "bands_hz", "must be concrete numbers [Hz] (not traced)", separator=" "
+            ) from None
         bands = _checks.real(name, "bands_hz", bands, "Hz")
         if bands.ndim == 1 and bands.shape == (2,):
             bands = bands[None, :]
         if bands.ndim != 2 or bands.shape[1] != 2 or bands.shape[0] < 1:
-            raise ValueError(f"{name}: bands_hz must have shape (bands, 2) [Hz], got {bands.shape}")
+            raise _checks.InputError(
+                name, "bands_hz", f"must have shape (bands, 2) [Hz], got {bands.shape}", separator=" "
+            )
         if np.any(bands[:, 0] <= 0) or np.any(bands[:, 1] <= bands[:, 0]):
-            raise ValueError(f"{name}: bands_hz: every band needs 0 < lower < upper [Hz], got {bands.tolist()}")
+            raise _checks.InputError(name, "bands_hz", f"every band needs 0 < lower < upper [Hz], got {bands.tolist()}")
         tracks.check_track(name, track)
         if all(_checks.is_concrete(v) for v in jax.tree_util.tree_leaves(track)):
             f_max = _inputs.concrete_max_frequency(track)
             if float(bands.max()) > f_max:
-                raise ValueError(
-                    f"{name}: bands_hz reach {float(bands.max()):.6g} Hz, above the validated range of this track, "
-                    f"{f_max:.6g} Hz (railvib_jax.max_frequency)"
+                raise _checks.InputError(
+                    name,
+                    "bands_hz",
+                    f"reach {float(bands.max()):.6g} Hz, above the validated range of this track, "
+                    f"{f_max:.6g} Hz (railvib_jax.max_frequency)",
+                    separator=" ",
                 )
         if points_per_band is None:
             widest = float(np.max(bands[:, 1] - bands[:, 0]))
@@ -343,7 +356,9 @@ def band_level(
             function_name="band_level",
         )
         if opts.bands_hz.shape[0] != 1:
-            raise ValueError(f"band_level: band_hz must be one band (lo, hi) [Hz], got shape {np.shape(band_hz)}")
+            raise _checks.InputError(
+                "band_level", "band_hz", f"must be one band (lo, hi) [Hz], got shape {np.shape(band_hz)}", separator=" "
+            )
     return _band_levels(
         track,
         vehicle,

@@ -106,22 +106,28 @@ def _check_bands(track, bands_hz):
     _checks.reject_low_precision(_NAME, bands_hz=bands_hz)
     arr = _checks.real(_NAME, "bands_hz", bands_hz, "Hz")
     if np.ndim(bands_hz) > 1:
-        raise ValueError(
-            f"{_NAME}: bands_hz must be a number or a 1-d array of band centres [Hz], got shape {np.shape(bands_hz)}"
+        raise _checks.InputError(
+            _NAME,
+            "bands_hz",
+            f"must be a number or a 1-d array of band centres [Hz], got shape {np.shape(bands_hz)}",
+            separator=" ",
         )
     if arr is None:
         return
     if arr.size == 0:
-        raise ValueError(f"{_NAME}: bands_hz is empty: give at least one band centre [Hz]")
+        raise _checks.InputError(_NAME, "bands_hz", "is empty: give at least one band centre [Hz]", separator=" ")
     _checks.positive(_NAME, "bands_hz", arr, "Hz")
     if not all(is_concrete(v) and np.ndim(v) == 0 for v in jax.tree_util.tree_leaves(track)):
         return  # traced track: checked at run time
     f_max = _inputs.concrete_max_frequency(track)
     top = float(np.max(arr))
     if top * HALF_BAND > f_max:
-        raise ValueError(
-            f"{_NAME}: bands_hz={top:g} Hz has its upper band edge {top * HALF_BAND:.6g} Hz above the validated range of "
-            f"this track (railvib_jax.max_frequency = {f_max:.6g} Hz): bands_hz must be in (0, {f_max / HALF_BAND:.6g}] Hz"
+        raise _checks.InputError(
+            _NAME,
+            "bands_hz",
+            f"{top:g} Hz has its upper band edge {top * HALF_BAND:.6g} Hz above the validated range of "
+            f"this track (railvib_jax.max_frequency = {f_max:.6g} Hz): bands_hz must be in (0, {f_max / HALF_BAND:.6g}] Hz",
+            separator="=",
         )
 
 
@@ -130,13 +136,18 @@ def _check_positions(positions):
     _checks.reject_low_precision(_NAME, positions=positions)
     arr = _checks.real(_NAME, "positions", positions, "m")
     if np.ndim(positions) != 1 or np.shape(positions)[0] < 2:
-        raise ValueError(
-            f"{_NAME}: positions must be a 1-d array of at least 2 distances [m], got shape {np.shape(positions)}"
+        raise _checks.InputError(
+            _NAME,
+            "positions",
+            f"must be a 1-d array of at least 2 distances [m], got shape {np.shape(positions)}",
+            separator=" ",
         )
     if arr is None:
         return
     if arr[0] != 0.0 or np.any(np.diff(arr) <= 0.0):
-        raise ValueError(f"{_NAME}: positions must start at 0 m (the response point) and increase strictly [m]")
+        raise _checks.InputError(
+            _NAME, "positions", "must start at 0 m (the response point) and increase strictly [m]", separator=" "
+        )
 
 
 def _band_energy(track, omega, x0, x):

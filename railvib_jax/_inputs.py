@@ -107,9 +107,12 @@ def check_frequency(function_name: str, track, omega, *, name: str = "omega", li
         f_max, what = float(limit_hz), "the vehicle's tabulated range"
     f = float(np.max(np.abs(arr))) / (2 * np.pi)
     if f > f_max:
-        raise ValueError(
-            f"{function_name}: {name}={2 * np.pi * f:.6g} rad/s ({f:.6g} Hz) is above {what}: "
-            f"|{name}| <= {2 * np.pi * f_max:.6g} rad/s ({f_max:.6g} Hz)"
+        raise _checks.InputError(
+            function_name,
+            name,
+            f"{2 * np.pi * f:.6g} rad/s ({f:.6g} Hz) is above {what}: "
+            f"|{name}| <= {2 * np.pi * f_max:.6g} rad/s ({f_max:.6g} Hz)",
+            separator="=",
         )
 
 
@@ -170,8 +173,11 @@ def check_roughness_range(function_name, roughness, omega0, speed) -> None:
     check_roughness(function_name, roughness)
     w = _checks.real(function_name, "omega0", omega0, "rad/s")
     if w is not None and np.any(w <= 0):
-        raise ValueError(
-            f"{function_name}: omega0={w.ravel()[np.argmax(w.ravel() <= 0)]:g} rad/s must be > 0 (one-sided spectra)"
+        raise _checks.InputError(
+            function_name,
+            "omega0",
+            f"{w.ravel()[np.argmax(w.ravel() <= 0)]:g} rad/s must be > 0 (one-sided spectra)",
+            separator="=",
         )
     v = _checks.real(function_name, "speed", speed, "m/s")
     lo, hi = roughness.wavenumber_range()

@@ -89,7 +89,9 @@ def bending_wave_speed(track, omega):
         _inputs.check_frequency("bending_wave_speed", track, omega)
         w = _checks.real("bending_wave_speed", "omega", omega, "rad/s")
         if w is not None and np.any(w == 0):
-            raise ValueError("bending_wave_speed: omega=0 rad/s has no phase speed: omega must be != 0")
+            raise _checks.InputError(
+                "bending_wave_speed", "omega", "0 rad/s has no phase speed: omega must be != 0", separator="="
+            )
     track = tracks.traced_track("bending_wave_speed", track)
     omega = _checks.traced(
         omega, jnp.all(jnp.asarray(omega) != 0), "bending_wave_speed: omega must be != 0 (no phase speed at 0 rad/s)"

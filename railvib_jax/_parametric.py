@@ -329,8 +329,11 @@ def check_parametric(
     tracks.check_track(function_name, track)
     _inputs.check_vehicle(function_name, vehicle)
     if isinstance(vehicle, Train) and solver == "three-term":
-        raise ValueError(
-            f"{function_name}: solver='three-term' (seed eq. 17) is for one wheel; a Train with {vehicle.n_wheels} wheels needs solver='direct' or 'iteration'"
+        raise _checks.InputError(
+            function_name,
+            "solver",
+            f"'three-term' (seed eq. 17) is for one wheel; a Train with {vehicle.n_wheels} wheels needs solver='direct' or 'iteration'",
+            separator="=",
         )
     _checks.scalar(function_name, "speed", speed)
     _inputs.check_positions(function_name, speed=(speed, "m/s"))
@@ -341,10 +344,13 @@ def check_parametric(
         f_top = n_harmonics * v_top / float(track.sleeper_spacing)
         f_max = min(_inputs.concrete_max_frequency(track), float(vehicle.max_frequency_hz()))
         if f_top > f_max:
-            raise ValueError(
-                f"{function_name}: speed={v_top:g} m/s with n_harmonics={n_harmonics} needs the receptances up to "
+            raise _checks.InputError(
+                function_name,
+                "speed",
+                f"{v_top:g} m/s with n_harmonics={n_harmonics} needs the receptances up to "
                 f"{f_top:.6g} Hz (n_harmonics x speed / sleeper_spacing), above the valid range {f_max:.6g} Hz "
-                "(of the track, or of the vehicle's table)"
+                "(of the track, or of the vehicle's table)",
+                separator="=",
             )
     return n_kappa
 

@@ -14,6 +14,8 @@ import functools
 
 import numpy as np
 
+from ._checks import InputError
+
 __all__ = ["gauss_legendre", "composite_rule", "MAX_NODES", "MAX_PANELS"]
 
 #: Largest Gauss-Legendre rule accepted.
@@ -24,7 +26,7 @@ MAX_PANELS = 1 << 16
 
 def _check_count(name, value, high):
     if not isinstance(value, (int, np.integer)) or isinstance(value, (bool, np.bool_)) or not 1 <= value <= high:
-        raise ValueError(f"quadrature: {name}={value!r} must be an integer in [1, {high}]")
+        raise InputError("quadrature", name, f"{value!r} must be an integer in [1, {high}]", separator="=")
     return int(value)
 
 

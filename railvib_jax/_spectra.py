@@ -374,7 +374,9 @@ def passage_energy(
         cross_terms = _checks.boolean(name, "cross_terms", cross_terms)
         doppler = _checks.boolean(name, "doppler", doppler)
         if cross_terms and doppler:
-            raise ValueError(f"{name}: cross_terms=True and doppler=True are two different energies: choose one")
+            raise _checks.InputError(
+                name, "cross_terms", "True and doppler=True are two different energies: choose one", separator="="
+            )
         n_nodes = check_energy_nodes(name, n_nodes, doppler)
         if cross_terms:  # eq. 23's exact limit has no harmonics: n_max is checked, not used
             _checks.integer(name, "n_max", 0 if n_max is None else n_max, 0, MAX_HARMONICS)

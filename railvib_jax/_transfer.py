@@ -361,7 +361,9 @@ def offset_coefficients_scalar(track, omega, offset, n_max: int, n_nodes: int | 
         nodes = default_transfer_nodes(n_max) if n_nodes is None else n_nodes
         c = quadrature_offset_coefficients_scalar(track, omega, d, n_max, nodes)
     else:
-        raise ValueError(f"offset_coefficients_scalar: method={method!r} must be one of {METHODS}")
+        raise _checks.InputError(
+            "offset_coefficients_scalar", "method", f"{method!r} must be one of {METHODS}", separator="="
+        )
     # Reciprocity: c_n(-d) = exp(+i k_n d) c_n(d).
     back = jnp.exp(1j * (2.0 * np.pi / l) * np.arange(-n_max, n_max + 1) * d)
     return jnp.where(offset < 0, back * c, c)

@@ -416,5 +416,7 @@ def moving_transfer_coefficients(track, omega, speed, offsets, n_max: int, *, n_
     _checks.scalar(name, "speed", speed)
     _checks.positive(name, "speed", speed, "m/s")
     if np.ndim(offsets) != 1:
-        raise ValueError(f"{name}: offsets must be a 1-d array of offsets [m], got shape {np.shape(offsets)}")
+        raise _checks.InputError(
+            name, "offsets", f"must be a 1-d array of offsets [m], got shape {np.shape(offsets)}", separator=" "
+        )
     return _moving_transfer(track, omega, speed, jnp.asarray(offsets, dtype=jnp.float64), n_max, n_kappa)

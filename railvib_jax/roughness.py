@@ -187,7 +187,9 @@ class ThirdOctaveSpectrum(RoughnessSpectrum):
             ordered = np.sort(lam)
             same = ordered[1:] == ordered[:-1]
             if np.any(same):
-                raise ValueError(_repeated_wavelength_message(ordered[1:][np.argmax(same)], name))
+                raise _checks.InputError(
+                    name, "wavelengths", _repeated_wavelength_detail(ordered[1:][np.argmax(same)]), separator=" "
+                )
         if traced_lev:
             object.__setattr__(
                 self,
@@ -225,8 +227,12 @@ class ThirdOctaveSpectrum(RoughnessSpectrum):
 register_bypassing_init(ThirdOctaveSpectrum, ["wavelengths", "levels_db"], [])
 
 
+def _repeated_wavelength_detail(value):  # after "wavelengths "
+    return f"must be distinct [m]: {value:g} m appears more than once"
+
+
 def _repeated_wavelength_message(value, function_name):
-    return f"{function_name}: wavelengths must be distinct [m]: {value:g} m appears more than once"
+    return f"{function_name}: wavelengths {_repeated_wavelength_detail(value)}"
 
 
 def third_octave_wavelengths(longest=0.5, shortest=0.005):
@@ -242,8 +248,11 @@ def third_octave_wavelengths(longest=0.5, shortest=0.005):
         _checks.scalar("third_octave_wavelengths", name, value)
         _checks.positive("third_octave_wavelengths", name, value, "m")
     if not float(shortest) <= float(longest):
-        raise ValueError(
-            f"third_octave_wavelengths: shortest={float(shortest):g} m must be <= longest={float(longest):g} m"
+        raise _checks.InputError(
+            "third_octave_wavelengths",
+            "shortest",
+            f"{float(shortest):g} m must be <= longest={float(longest):g} m",
+            separator="=",
         )
     return base10_third_octaves(shortest, longest)[::-1]
 

@@ -240,9 +240,12 @@ def field_errors(function_name: str, track, prefix: str = "track.") -> None:
         bad = np.abs(seat) > 0.5 * length
         if np.any(bad):
             i = int(np.argmax(bad.ravel()))
-            raise ValueError(
-                f"{function_name}: {prefix}rail_seat={seat.flat[i]:g} m lies outside the sleeper: it must satisfy "
-                f"{_SEAT_RULE} = {0.5 * length.flat[i]:g} m"
+            raise _checks.InputError(
+                function_name,
+                prefix + "rail_seat",
+                f"{seat.flat[i]:g} m lies outside the sleeper: it must satisfy "
+                f"{_SEAT_RULE} = {0.5 * length.flat[i]:g} m",
+                separator="=",
             )
 
 
@@ -258,9 +261,11 @@ def check_track(function_name: str, track, *, unbatched: bool = True) -> None:
     if unbatched:
         shapes = {np.shape(leaf) for leaf in jax.tree_util.tree_leaves(track)}
         if shapes != {()}:
-            raise ValueError(
-                f"{function_name}: track has array fields (shape {max(shapes, key=len)}), e.g. from tracks.stack: "
-                "use jax.vmap over the tracks"
+            raise _checks.InputError(
+                function_name,
+                "track",
+                f"has array fields (shape {max(shapes, key=len)}), e.g. from tracks.stack: use jax.vmap over the tracks",
+                separator=" ",
             )
 
 
@@ -455,7 +460,7 @@ def stack(tracks: list[Track]) -> Track:
     """
     tracks = list(tracks)
     if not tracks:
-        raise ValueError("stack: tracks must be a non-empty sequence of Track")
+        raise _checks.InputError("stack", "tracks", "must be a non-empty sequence of Track", separator=" ")
     structures = {jax.tree_util.tree_structure(t) for t in tracks}
     if len(structures) != 1:
         raise ValueError("stack: all tracks must share sleeper_model, sleeper_loading and rail_model")

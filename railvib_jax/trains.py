@@ -30,7 +30,8 @@ BOGIE_SPACING = 17.5
 COACH_LENGTH = 24.5
 
 _TRAIN = "trains.Train"
-_POSITIONS_RULE = "positions must start at 0 m (the leading wheel) and increase strictly [m]"
+_POSITIONS_DETAIL = "must start at 0 m (the leading wheel) and increase strictly [m]"
+_POSITIONS_RULE = f"positions {_POSITIONS_DETAIL}"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -55,14 +56,18 @@ class Train:
         wheels = tuple(self.wheels)
         object.__setattr__(self, "wheels", wheels)
         if not wheels or not all(isinstance(w, Vehicle) for w in wheels):
-            raise ValueError(f"{_TRAIN}: wheels must be a non-empty sequence of railvib_jax.vehicles wheel models")
+            raise _checks.InputError(
+                _TRAIN, "wheels", "must be a non-empty sequence of railvib_jax.vehicles wheel models", separator=" "
+            )
         # Shapes are static: checked at trace time too.  Values: now, or at run time if traced.
         p = _checks.real(_TRAIN, "positions", self.positions, "m")  # None if traced (its dtype checked)
         traced = p is None
         if traced:
             p = jnp.asarray(self.positions, dtype=jnp.float64)
         if np.shape(p) != (len(wheels),):
-            raise ValueError(_positions_shape_message(np.shape(p), len(wheels)))
+            raise _checks.InputError(
+                _TRAIN, "positions", _positions_shape_detail(np.shape(p), len(wheels)), separator=" "
+            )
         if traced:
             p = _checks.traced_in_range(
                 _TRAIN, "positions", p, "m", -math.inf, math.inf, lo_inclusive=False, hi_inclusive=False
@@ -75,10 +80,12 @@ class Train:
             )
         else:
             if p[0] != 0.0:
-                raise ValueError(_first_position_message(p[0], _TRAIN))
+                raise _checks.InputError(_TRAIN, "positions", _first_position_detail(p[0]), separator="[0]=")
             behind = p[1:] <= p[:-1]
             if np.any(behind):
-                raise ValueError(_position_order_message(p[1:][np.argmax(behind)], _TRAIN))
+                raise _checks.InputError(
+                    _TRAIN, "positions", _position_order_detail(p[1:][np.argmax(behind)]), separator=" "
+                )
         object.__setattr__(self, "positions", p)
 
     @property
@@ -119,32 +126,52 @@ register_bypassing_init(Train, ["wheels", "positions"], [])
 # (railvib_jax._checks.traced_rule writes them from the offending value).
 
 
-def _positions_shape_message(shape, n_wheels):
+# The ``_detail`` functions give the text after "function: parameter" (railvib_jax.InputError's
+# ``detail``), the ``_message`` functions the whole message.
+
+
+def _positions_shape_detail(shape, n_wheels):
     if len(shape) == 1:
         return (
-            f"{_TRAIN}: positions has {shape[0]} distances [m] but there are {n_wheels} wheels: "
+            f"has {shape[0]} distances [m] but there are {n_wheels} wheels: "
             "give one position per wheel (positions and wheels of the same length)"
         )
-    return f"{_TRAIN}: positions must be a 1-d array of {n_wheels} distances [m] (one per wheel), got shape {shape}"
+    return f"must be a 1-d array of {n_wheels} distances [m] (one per wheel), got shape {shape}"
+
+
+def _first_position_detail(value):  # after "positions[0]="
+    return f"{value:g} m, but {_POSITIONS_RULE}"
 
 
 def _first_position_message(value, function_name):
-    return f"{function_name}: positions[0]={value:g} m, but {_POSITIONS_RULE}"
+    return f"{function_name}: positions[0]={_first_position_detail(value)}"
+
+
+def _position_order_detail(value):  # after "positions "
+    return f"{_POSITIONS_DETAIL}: positions={value:g} m does not exceed the position before it"
 
 
 def _position_order_message(value, function_name):
-    return f"{function_name}: {_POSITIONS_RULE}: positions={value:g} m does not exceed the position before it"
+    return f"{function_name}: positions {_position_order_detail(value)}"
 
 
-def _axle_order_message(value, function_name):
+def _axle_order_detail(value):  # after "axle_spacing="
     return (
-        f"{function_name}: axle_spacing={value:g} m must be less than bogie_spacing "
+        f"{value:g} m must be less than bogie_spacing "
         "(a bogie's wheelbase is shorter than the distance between the bogie centres)"
     )
 
 
+def _axle_order_message(value, function_name):
+    return f"{function_name}: axle_spacing={_axle_order_detail(value)}"
+
+
+def _coach_overlap_detail(value):  # after "bogie_spacing "
+    return f"+ axle_spacing = {value:g} m must be less than coach_length (or the coaches overlap)"
+
+
 def _coach_overlap_message(value, function_name):
-    return f"{function_name}: bogie_spacing + axle_spacing = {value:g} m must be less than coach_length (or the coaches overlap)"
+    return f"{function_name}: bogie_spacing {_coach_overlap_detail(value)}"
 
 
 def single(wheel: Vehicle) -> Train:
@@ -180,7 +207,7 @@ def train(
     Traced spacings (``jax.grad``, ``jax.jit``) are checked at run time with the eager messages."""
     name = "trains.train"
     if not isinstance(n_coaches, int) or isinstance(n_coaches, bool) or not 1 <= n_coaches <= 64:
-        raise ValueError(f"{name}: n_coaches={n_coaches!r} must be an integer in [1, 64]")
+        raise _checks.InputError(name, "n_coaches", f"{n_coaches!r} must be an integer in [1, 64]", separator="=")
     a, s, c = (
         _checks.checked_positive(name, n, v, "m")
         for n, v in (("axle_spacing", axle_spacing), ("bogie_spacing", bogie_spacing), ("coach_length", coach_length))
@@ -188,9 +215,9 @@ def train(
     if all(is_concrete(v) for v in (a, s, c)):
         a, s, c = float(a), float(s), float(c)
         if not a < s:
-            raise ValueError(_axle_order_message(a, name))
+            raise _checks.InputError(name, "axle_spacing", _axle_order_detail(a), separator="=")
         if n_coaches > 1 and not s + a < c:
-            raise ValueError(_coach_overlap_message(s + a, name))
+            raise _checks.InputError(name, "bogie_spacing", _coach_overlap_detail(s + a), separator=" ")
         one = np.array([0.0, a, s, s + a])
         positions = (np.arange(n_coaches)[:, None] * c + one[None, :]).ravel()
     else:

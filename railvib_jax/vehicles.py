@@ -275,17 +275,29 @@ def tabulated(frequencies_hz, receptance, static_load, contact_stiffness=None) -
     """A vehicle from a table of complex contact-point receptances [m/N] at frequencies [Hz]."""
     f = _checks.real(_OWNER, "frequencies_hz", frequencies_hz, "Hz")
     if f is None:
-        raise ValueError(f"{_OWNER}.tabulated: frequencies_hz must be concrete numbers [Hz] (a table, not traced)")
+        raise _checks.InputError(
+            f"{_OWNER}.tabulated",
+            "frequencies_hz",
+            "must be concrete numbers [Hz] (a table, not traced)",
+            separator=" ",
+        )
     if receptance is None or isinstance(receptance, (bool, str, bytes)):
-        raise ValueError(
-            f"{_OWNER}.tabulated: receptance={receptance!r:.40} must be an array of (complex) numbers [m/N]"
+        raise _checks.InputError(
+            f"{_OWNER}.tabulated",
+            "receptance",
+            f"{receptance!r:.40} must be an array of (complex) numbers [m/N]",
+            separator="=",
         )
     try:
         rec = np.asarray(receptance)
     except Exception:  # noqa: BLE001
-        raise ValueError(f"{_OWNER}.tabulated: receptance must be an array of (complex) numbers [m/N]") from None
+        raise _checks.InputError(
+            f"{_OWNER}.tabulated", "receptance", "must be an array of (complex) numbers [m/N]", separator=" "
+        ) from None
     if rec.dtype.kind not in "iufc" or not np.all(np.isfinite(rec)):
-        raise ValueError(f"{_OWNER}.tabulated: receptance must be an array of finite (complex) numbers [m/N]")
+        raise _checks.InputError(
+            f"{_OWNER}.tabulated", "receptance", "must be an array of finite (complex) numbers [m/N]", separator=" "
+        )
     return TabulatedVehicle(
         frequencies_hz=f,
         receptance_real=np.ascontiguousarray(rec.real, dtype=np.float64),
