@@ -12,6 +12,7 @@ from optimise import cache, cli
 from optimise.cli import main
 
 
+@pytest.mark.slow
 def test_targets_json_and_track_file(tmp_path, capsys):
     assert main(["targets", "--json"]) == 0
     stiff = json.loads(capsys.readouterr().out)
@@ -61,6 +62,7 @@ def test_bad_track_files(tmp_path, content, message, capsys):
     assert message in err and err.count("\n") == 1
 
 
+@pytest.mark.slow
 def test_cache_switches(monkeypatch, capsys):
     """The persistent cache is on by default; --no-cache (before or after the subcommand) and
     RAILVIB_NO_CACHE=1 switch it off."""

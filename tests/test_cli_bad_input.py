@@ -629,6 +629,7 @@ def test_cli_module_runs():
     assert p.returncode == 0 and "optimise" in p.stdout and "sweep" in p.stdout
 
 
+@pytest.mark.slow
 def test_bad_input_quick(tmp_path, record_property):
     """A few cases as a user runs them: each its own ``python -m optimise.cli``."""
     check_outcomes(run_table(QUICK, tmp_path), record_property)

@@ -202,6 +202,7 @@ STATIC_RTOL = 1e-9
 
 @pytest.mark.parametrize("train_name", list(TRAINS))
 @pytest.mark.parametrize("track_name", list(STATIC_TRACKS))
+@pytest.mark.slow
 def test_static_response_against_finite_support_solve(track_name, train_name):
     track, train = STATIC_TRACKS[track_name], TRAINS[train_name]
     ref = _fe_static_response(track, train)

@@ -57,6 +57,7 @@ def test_positions_and_weights():
 
 
 @pytest.mark.parametrize("fc", [250.0, 1000.0, 4000.0])
+@pytest.mark.slow
 def test_against_dense_trapezoid(table1, fc):
     """T27 with the band means by a dense trapezoid of ``receptance`` (plain NumPy ratio and sum).
 
@@ -91,6 +92,7 @@ def _near_field_prediction(track, fc):
     return C * band(e[0]) / band(p_mean / (2 * beta)), float(np.max(beta * l)), float(np.mean(beta))
 
 
+@pytest.mark.slow
 def test_floquet_rate_with_near_field():
     """Nearly free rail (pads 1 MN/m, eta_r = 0.01), 2 kHz band, positions every quarter span.
 
@@ -121,6 +123,7 @@ def _free_beam_green(track, w, x):
 
 
 @pytest.mark.parametrize("eta", [0.02, 0.2])
+@pytest.mark.slow
 def test_free_beam_closed_form(eta):
     """Pads of 1 N/m make the rail free (support coupling ~ K_p |G| / (beta l) ~ 1e-8): T27 on the
     standard's positions against the closed-form free beam, band means by the trapezoid (m and
@@ -168,6 +171,7 @@ def test_gradient_against_finite_differences(table1, field):
     assert abs(grad - d_h) <= tol, (grad, d_h, tol)
 
 
+@pytest.mark.slow
 def test_jit_and_vmap_match_eager(table1):
     """Same numbers to the kernel's rounding (1e-11 relative at 2.5 kHz, docs/theory.md section 2:
     batched and single reductions round differently)."""

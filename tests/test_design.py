@@ -99,6 +99,7 @@ def _en15461_by_trapezoid(track, fc, m=4000):
 
 
 @pytest.mark.parametrize("name", ["table1", "soft pads"])
+@pytest.mark.slow
 def test_rolling_noise_proxy_against_a_dense_en15461_evaluation(name):
     """The proxy's definition with EN 15461 decay rates computed independently (dense trapezoid of
     the receptance, the standard's sum written out); 5e-3 dB covers the trapezoid's O(h^2)

@@ -36,6 +36,7 @@ _FAST_ENERGY_CASES = {(0.0, 0.3), (100.0, 0.0), (500.0, 0.3 + 2 * L), (927.0, 0.
         for x0 in (0.0, 0.3, 0.3 + 2 * L)
     ],
 )
+@pytest.mark.slow
 def test_green_energy_against_spatial_quadrature(f_hz, x0):
     """int |G|^2 dx (T14) against the trapezoid rule on |G|^2 from `receptance` over +-M bays.
     The omitted tails are below |G(M l)|^2 / (2 beta) (beta: decay in Np/m); the trapezoid

@@ -81,6 +81,7 @@ def test_theta_quadrature_all_tracks(name):
     x0=st.floats(-3 * L, 3 * L) | st.sampled_from([k * L for k in range(-3, 4)]),
     f_hz=st.floats(0.0, 2500.0),
 )
+@pytest.mark.slow
 def test_reciprocity_periodicity_conjugate(table1, x, x0, f_hz):
     """G(x|x0) = G(x0|x) = G(x+l|x0+l) and G at -w is the conjugate of G at +w.
 
@@ -107,6 +108,7 @@ def test_bay_symmetry(table1, y, f_hz):
     assert_close(g[1], g[0], rtol=1e-9)
 
 
+@pytest.mark.slow
 def test_static_limit_continuous():
     """G(w) -> G(0) as w -> 0: the static case is an ordinary point of the closed form.
 
@@ -219,6 +221,7 @@ def test_points_on_supports_from_rounding(table1, k):
     assert_close(g[2], rv.receptance(table1, L, 0.0, 2 * np.pi * 300.0), rtol=1e-9)
 
 
+@pytest.mark.slow
 def test_batched_over_tracks_at_supports_is_the_single_track():
     """Receivers at a mid-span and on two supports 3 and 4 bays from a mid-span source, batched over tracks and positions,
     give the single track's numbers to rounding.  XLA computes ``x0 + s l`` again in each fusion
@@ -250,6 +253,7 @@ def test_no_nan_at_singular_points(table1):
     assert np.all(np.isfinite(np.asarray(g)))
 
 
+@pytest.mark.slow
 def test_broadcasting_matches_elementwise(table1):
     x = np.linspace(-1.0, 2.0, 5)
     w = 2 * np.pi * np.array([0.0, 100.0, 1000.0])
@@ -259,6 +263,7 @@ def test_broadcasting_matches_elementwise(table1):
             assert grid[i, j] == pytest.approx(complex(rv.receptance(table1, xi, 0.3, wj)), rel=1e-13)
 
 
+@pytest.mark.slow
 def test_vmap_over_tracks_and_jit():
     pads = np.array([20e6, 60e6, 500e6])
     batch = rv.tracks.stack([rv.Track(pad_stiffness=kp) for kp in pads])
@@ -289,6 +294,7 @@ def test_bad_inputs(table1):
         rv.receptance({"pad_stiffness": 1e8}, 0.0, 0.0, 1.0)
 
 
+@pytest.mark.slow
 def test_point_receptance_matches_general_form(table1):
     x = np.array([-0.7, 0.0, 0.1, 0.325, 0.64, 3.3])
     w = 2 * np.pi * np.array([0.0, 80.0, 927.0, 2400.0])

@@ -34,6 +34,7 @@ def track():
     return rv.tracks.table1()
 
 
+@pytest.mark.slow
 def test_one_wheel_contact_force_is_the_averaged_rail_roughness_response(track):
     for f in (4.0, 31.5, 80.0, 250.0):
         t = transfer(track, WHEEL, 2 * np.pi * f, 30.0)
@@ -42,6 +43,7 @@ def test_one_wheel_contact_force_is_the_averaged_rail_roughness_response(track):
         assert abs(t.per_wheel[0] - t.ballast_force) <= 1e-12 * abs(t.ballast_force)
 
 
+@pytest.mark.slow
 def test_ballast_force_per_rail_force_is_one_statically(track):
     """At omega -> 0 every sleeper's bed force carries its pad force, and the pads carry the load:
     the bay mean of the bed force equals the force on the rail (T13 with p = 0)."""
@@ -49,6 +51,7 @@ def test_ballast_force_per_rail_force_is_one_statically(track):
     assert abs(ratio - 1.0) < 1e-6
 
 
+@pytest.mark.slow
 def test_far_apart_wheels_act_alone_and_their_terms_sum_to_the_ballast_force(track):
     f = 63.0
     omega = 2 * np.pi * f
@@ -65,6 +68,7 @@ def test_far_apart_wheels_act_alone_and_their_terms_sum_to_the_ballast_force(tra
     assert abs(b.per_wheel[0] - one.per_wheel[0]) > 1e-3 * abs(one.per_wheel[0]), "a bogie's wheels are coupled"
 
 
+@pytest.mark.slow
 def test_filon_rule_against_a_dense_trapezoid():
     """A smooth amplitude times e^{i tau w}: Filon against the trapezoid on 20001 nodes (its own
     error ~(tau h)^2 / 12 < 1e-6 relative); Filon's error falls by at least 4 (second order, faster
@@ -84,6 +88,7 @@ def test_filon_rule_against_a_dense_trapezoid():
         assert errors[0] / errors[1] > 3.0 and errors[1] / errors[2] > 3.0, (tau, errors)  # at least second order
 
 
+@pytest.mark.slow
 def test_expected_energy_against_monte_carlo(track):
     """A coach: E|sum_j u_j e^{i k p_j}|^2 over positions with uniform gap errors, against the
     mean over 20000 sampled geometries (the terms held, only the phases move: T28 as stated).

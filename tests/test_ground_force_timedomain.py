@@ -134,6 +134,7 @@ def test_bed_force_static_equilibrium():
 
 
 @pytest.mark.parametrize("q", [4, 26])
+@pytest.mark.slow
 def test_library_is_its_stated_model_on_fe_matrices(q):
     """The library's bay-averaged F and B equal the same model built from the time-domain
     module's FE matrices (bay means of the point receptance and of the bed force per unit force,
@@ -155,6 +156,7 @@ def test_library_is_its_stated_model_on_fe_matrices(q):
 
 
 @pytest.mark.parametrize("q", [q if q < 10 else pytest.param(q, marks=pytest.mark.slow) for q in Q_AT_SPEED])
+@pytest.mark.slow
 def test_ground_force_matches_time_domain(q):
     """The library's B, F and B/F at 5 m/s against the time-domain model (module docstring: the
     tolerance is the sum of the sideband, velocity, mesh and time-step terms, each computed

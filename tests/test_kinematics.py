@@ -37,6 +37,7 @@ def test_critical_speed_growth():
     assert peaks[0] < peaks[1] < peaks[2]
 
 
+@pytest.mark.slow
 def test_critical_speed_is_traceable():
     """critical_speed returns JAX arrays (no Python floats; the old code returned floats and
     failed under jit), works under jax.jit and agrees with the eager value; its speed is

@@ -125,6 +125,7 @@ def test_traced_checks_survive_jit_and_vmap(table1):
         rv.sleeper_passing_amplitude(rv.tracks.stack([table1, table1]), SEED, 10.0)
 
 
+@pytest.mark.slow
 def test_low_speed_limit(table1):
     """2|x_1| -> 2 P |a_1(0)| as v -> 0; the dynamic correction is O(v^2) (a_0 M W^2 terms)."""
     a1 = complex(rv.receptance_coefficients(table1, 0.0, 1)[2])
@@ -154,6 +155,7 @@ def test_iteration_matches_direct_below_resonance(table1):
         jax.block_until_ready(jax.jit(lambda v: rv.parametric_response(table1, SEED, v, solver="iteration").x)(45.0))
 
 
+@pytest.mark.slow
 def test_three_term_close_to_full_at_low_speed(table1):
     """Eq. 17 neglects a_{+-2} and the harmonics; at f_s <= 15 Hz it is within 0.1 %."""
     for v in (1.0, 5.0, 10.0):
@@ -175,6 +177,7 @@ def test_conjugate_structure_and_outputs(table1):
     assert_close(r.contact_force, SEED.mass * w**2 * x[n + 1 :], rtol=1e-12)
 
 
+@pytest.mark.slow
 def test_contact_spring_wheel_displacement(table1):
     k_h = float(vehicles.hertz_contact_stiffness(100e3))
     veh = vehicles.seed_wheel(contact_stiffness=k_h)

@@ -118,6 +118,7 @@ cost = 0.7
 """
 
 
+@pytest.mark.slow
 def test_a_sleeper_too_weak_for_the_line_is_refused_by_its_moment_check(tmp_path, capsys):
     """A light sleeper (2.0 m, M_k,r,pos 6 kN m) under 25 t axles: the AS 1085.14 rail-seat moment
     of 2.5 x the rail-seat load exceeds its characteristic moment, and the refusal names the check."""

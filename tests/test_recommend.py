@@ -243,7 +243,7 @@ def _write(path, text):
         ("unknown-pad", "--pads 'nosuch' is not in the catalogue"),
         ("pad-without-stiffness", "needs static_stiffness [N/m]"),
         ("binary-toml", "not a text (UTF-8) TOML file"),
-        ("infeasible", "no construction of the catalogue meets every constraint"),
+        pytest.param("infeasible", "no construction of the catalogue meets every constraint", marks=pytest.mark.slow),
         ("baseline", "--baseline 'x,y': expected RAIL,PAD,SLEEPER,USP,SPACING_m"),
         ("spacing", "--spacing '0.7:0.5': need 0.3 <= LOW <= HIGH <= 1.2 m"),
         ("bounds", "--bounds applies to field mode"),

@@ -20,6 +20,7 @@ WHEEL = rv.vehicles.seed_wheel(float(rv.vehicles.hertz_contact_stiffness(100e3))
 LAW = rv.roughness.seed_spectrum()
 
 
+@pytest.mark.slow
 def test_roughness_conversions(tmp_path):
     """Third-octave levels <-> spectral density: a table made from a power law returns its own
     levels (log-log interpolation is exact for a power law), the seed spectrum's 66 mm band
@@ -72,6 +73,7 @@ class _Flat(RoughnessSpectrum):
 jax.tree_util.register_pytree_node(_Flat, lambda s: ((), None), lambda aux, ch: _Flat())
 
 
+@pytest.mark.slow
 def test_roughness_spectrum_base_class():
     """Spectra are RoughnessSpectrum subclasses (the check is isinstance, not hasattr): a user's
     subclass drives contact_psd as Phi/v times the bay mean square; a look-alike with a `psd`

@@ -28,6 +28,7 @@ def test_frozen_model_is_the_seeds_eq19():
     assert errors[-1] < 1e-6, errors
 
 
+@pytest.mark.slow
 def test_low_speed_limit_is_the_frozen_model():
     """As v -> 0 the sidebands collapse onto w0: the coupled force tends to the frozen one,
     linearly in v (the receptance's derivative times W_n)."""
@@ -56,6 +57,7 @@ def test_coupled_model_converges_and_balances():
     )
 
 
+@pytest.mark.slow
 def test_departs_from_the_frozen_model_near_pinned_pinned_only():
     """At 220 km/h the frozen model is close away from f_pp (300 Hz: the receptance changes
     little within +-f_s) but not at f_pp with stiff pads, where the receptance changes by about

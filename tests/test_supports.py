@@ -127,6 +127,7 @@ def _static_tracks():
     return out
 
 
+@pytest.mark.slow
 def test_static_support_receptance_is_the_general_form_at_rest():
     """The static form (real, the beam sleeper's waves 0 and 1 conjugate at omega = 0) against
     the general complex form at omega = 0, value and gradient w.r.t. every float field.  The

@@ -92,6 +92,7 @@ def test_two_command_line_runs_on_a_new_store(tmp_path, cli_env):
             )
 
 
+@pytest.mark.slow
 def test_two_runs_share_the_units(tmp_path):
     """24 units of 2 designs, ``unit_done`` in chunks of 2 units, batches of 3 designs (a unit
     spans two batches): the two runs write the same flag chunks at once; no flag is lost, and

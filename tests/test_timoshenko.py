@@ -159,6 +159,7 @@ def test_static_deflection_is_the_greens_function():
 
 
 @pytest.mark.parametrize("track", [TIMO, SOFT], ids=["60E1 stiff pads", "60E1 soft pads"])
+@pytest.mark.slow
 def test_closed_form_coefficients_against_quadrature(track):
     """(T10c) against 48-node Gauss-Legendre quadrature of G(x|x) on the half bay (entire in x
     inside the bay), a_0..a_10 from 0 to 3 kHz and around f_pp; rounding model as for the

@@ -39,6 +39,7 @@ F_HZ = [0.0, 10.0, 50.0, 120.0, 300.0, 600.0, 900.0, 1000.0, 1300.0, 2000.0, 300
         pytest.param(BEAM, id="beam sleepers", marks=pytest.mark.slow),
     ],
 )
+@pytest.mark.slow
 def test_against_finite_support_direct_solve(track):
     """G(x|x0) for receivers over a sleeper, at mid-span, a quarter bay and up to 5 bays away, and
     sources over a sleeper and at mid-span.  Tolerance: the reference's own truncation error,

@@ -288,6 +288,7 @@ def test_same_message_under_vmap():
     assert np.array_equal(f(jnp.array([2.5, 3.0])), [[0.0, 2.5], [0.0, 3.0]])
 
 
+@pytest.mark.slow
 def test_grad_checks_a_load_the_result_is_linear_in():
     """The static deflection is linear in the wheels' loads, so its gradient does not depend on
     their values: the load's check still runs under grad (its gate is in the derivative)."""

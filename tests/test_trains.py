@@ -58,6 +58,7 @@ def test_transfer_coefficients_against_dense_quadrature(track):
             assert np.max(np.abs(c[k] - ref)) < 1e-12 * scale, (f_hz, d)
 
 
+@pytest.mark.slow
 def test_transfer_at_zero_offset_is_the_point_coefficient():
     omega = 2 * np.pi * np.array([0.0, 75.0, 928.7, 2000.0])
     a = receptance_coefficients(TABLE1, omega, 6)
@@ -319,6 +320,7 @@ def test_moving_transfer_resolves_the_poles_of_a_lightly_damped_track():
     assert np.max(np.abs(c - point)) < 1e-5 * np.max(np.abs(point))
 
 
+@pytest.mark.slow
 def test_static_deflection_of_a_train_against_the_lattice_method():
     """One wheel through the Floquet Green's function at 8 positions in the bay (superposition
     path) against the exact-static-stiffness lattice sum of the one-wheel method (independent):
@@ -364,6 +366,7 @@ EPS = np.finfo(float).eps
     [TABLE1, tracks.table1(pad_stiffness=20e6, rail_loss_factor=1e-4)],
     ids=["table1", "soft-pads-low-rail-loss"],
 )
+@pytest.mark.slow
 def test_real_form_solve_against_the_full_complex_system(track):
     """The direct solve of a train (the real form T17b: x_0 and x_-m eliminated, block LU with
     pivoting inside each harmonic) against LAPACK's LU of the whole complex system ``(I - A) x = b``
@@ -385,6 +388,7 @@ def test_real_form_solve_against_the_full_complex_system(track):
             assert err < tol, (vehicle.n_wheels, speed, err, tol)
 
 
+@pytest.mark.slow
 def test_block_solver_pivots_inside_a_block_and_differentiates():
     """The train's real solver against numpy's LU on random block diagonally dominant systems
     (4 x 4 blocks of 8) whose first pivot is 1e-14 (fails without the exchanges inside a block),

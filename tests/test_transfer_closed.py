@@ -131,6 +131,7 @@ def _grad_points(track):
 
 
 @pytest.mark.parametrize("name", list(TRACKS))
+@pytest.mark.slow
 def test_closed_form_against_quadrature_and_point_coefficients(name):
     """Offsets 0 to 6.7 bays (and -1.3: reciprocity), 0-2 kHz, f_pp and (no loss) a rigid support;
     c_n(omega; 0) = a_n."""
@@ -151,6 +152,7 @@ def test_closed_form_against_quadrature_and_point_coefficients(name):
 
 
 @pytest.mark.parametrize("name", ["table1", pytest.param("timoshenko", marks=pytest.mark.slow)])
+@pytest.mark.slow
 def test_gradients_against_central_differences(name):
     """d/d(pad_stiffness) and d/d(offset) against central differences.  Relative steps h = 1e-4
     (of K_p) and 1e-5 (of l): truncation |f'''| h^2 / 6 ~ 1e-9 relative, rounding eps |f| / h
@@ -176,6 +178,7 @@ def test_method_argument_is_validated():
 
 
 @pytest.mark.parametrize("name", ["table1", "soft"])
+@pytest.mark.slow
 def test_all_offsets_at_once_against_quadrature(name):
     """``closed_cross_coefficients`` (one call for all offsets of a frequency, the shared
     frequency-only work) against the quadrature of each offset on its own, at the offsets of a
@@ -223,6 +226,7 @@ def test_jets_against_forward_mode(name):
             assert np.max(np.abs(g - r)) <= 1e-14 * np.max(np.abs(r)), (w, np.max(np.abs(g - r)) / np.max(np.abs(r)))
 
 
+@pytest.mark.slow
 def test_harmonic_window_against_all_harmonics():
     """``closed_cross_coefficients`` for the window ``k = first..first + 2 n`` (``first`` traced,
     as in the train windows of T17b) against the same harmonics of the full ``-2n..2n`` call (the
