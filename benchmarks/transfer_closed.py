@@ -1,18 +1,17 @@
 """Benchmark: the transfer coefficients c_n(omega; d) (T15) in closed form (T15a) against the
-Gauss-Legendre quadrature of the two arcs, and what that does to trains.
+Gauss-Legendre quadrature of the two arcs.
 
-In one process, closed form and quadrature side by side:
+In one process, closed form and quadrature side by side: ``transfer_coefficients`` under
+``jit(vmap)`` over 64 frequencies (0-2 kHz) x 4 offsets (0.3, 1.2, 2.5, 17.5 m), ``n_max = 8``
+(the ``2N`` of a train at the default ``N = 4``), Table 1: compile time, the median of 7 runs
+after a warm-up, the agreement (relative to the largest ``|c_n|`` at that track and
+frequency); and the same over a batch of 16 tracks (a larger batch: arithmetic rather than
+per-operation overhead).
 
-* ``transfer_coefficients`` under ``jit(vmap)`` over 64 frequencies (0-2 kHz) x 4 offsets
-  (0.3, 1.2, 2.5, 17.5 m), ``n_max = 8`` (the ``2N`` of a train at the default ``N = 4``), Table 1:
-  compile time, the median of 7 runs after a warm-up, the agreement (relative to the largest ``|c_n|`` at that track and frequency);
-  and the same over a batch of 16 tracks (a larger batch: arithmetic rather than per-operation
-  overhead);
-* the public ``sleeper_passing_amplitude`` for one wheel, a bogie and a coach over 100 tracks x 64
-  speeds (as benchmarks/parametric.py), evaluations/s, with the closed form (the default) and with
-  the quadrature put back into the train's coefficient tensor (``railvib_jax._train``'s
-  ``offset_coefficients_scalar`` replaced for the measurement, the caches cleared), and the
-  agreement of the amplitudes.
+The trains that use these coefficients are timed against the previous implementation in
+benchmarks/trains.py (the train system reads only its harmonic windows of ``c_n``, through
+``railvib_jax._transfer.closed_cross_coefficients``, so the public switch ``method=`` of
+``transfer_coefficients`` does not reach it).
 
     python benchmarks/transfer_closed.py     # writes benchmarks/results/transfer_closed.json
 """
@@ -32,7 +31,6 @@ jax.config.update("jax_enable_x64", True)
 import numpy as np  # noqa: E402
 
 import railvib_jax as rv  # noqa: E402
-from railvib_jax import _train, _transfer, trains  # noqa: E402
 
 sys.path.insert(0, str(__import__("pathlib").Path(__file__).resolve().parent))
 from _common import write_result  # noqa: E402
@@ -89,46 +87,6 @@ def transfer_benchmark(n_tracks=1, repeats=7):
     return out
 
 
-def _quadrature_in_trains(enable):
-    """Put the quadrature (or back the closed form) into the train's coefficient tensor."""
-    if enable:
-        _train.offset_coefficients_scalar = functools.partial(_transfer.offset_coefficients_scalar, method="quadrature")
-    else:
-        _train.offset_coefficients_scalar = _transfer.offset_coefficients_scalar
-    jax.clear_caches()
-
-
-def trains_benchmark(n_tracks=100, repeats=3):
-    speeds = np.linspace(5.0, 100.0, 64)
-    wheel = rv.vehicles.seed_wheel()
-    batch = batch_of_tracks(rv, n_tracks)
-    vehicles = (("wheel", wheel), ("bogie", trains.bogie(wheel)), ("coach", trains.coach(wheel)))
-    out, amplitudes = {}, {}
-    for method in ("closed", "quadrature"):
-        _quadrature_in_trains(method == "quadrature")
-        out[method], amplitudes[method] = {}, {}
-        for name, vehicle in vehicles:
-            fn = jax.vmap(lambda t, v=vehicle: jax.vmap(lambda s: rv.sleeper_passing_amplitude(t, v, s))(speeds))
-            run, compile_s = compiled(fn, batch)
-            amplitudes[method][name] = np.asarray(run(batch))
-            run_s = median_time(lambda run=run: run(batch).block_until_ready(), repeats)
-            out[method][name] = {
-                "compile_s": compile_s,
-                "run_s": run_s,
-                "evaluations_per_s": n_tracks * speeds.size / run_s,
-            }
-        for name in ("bogie", "coach"):
-            out[method][name]["slowdown_vs_wheel"] = out[method][name]["run_s"] / out[method]["wheel"]["run_s"]
-    _quadrature_in_trains(False)
-    for name, _ in vehicles:
-        a, b = amplitudes["closed"][name], amplitudes["quadrature"][name]
-        out.setdefault("speedup_closed_vs_quadrature", {})[name] = (
-            out["quadrature"][name]["run_s"] / out["closed"][name]["run_s"]
-        )
-        out.setdefault("max_rel_diff_closed_vs_quadrature", {})[name] = float(np.max(np.abs(a - b) / np.abs(b)))
-    return out
-
-
 def main():
     result = {
         "jax_version": jax.__version__,
@@ -138,7 +96,6 @@ def main():
         "offsets_m": OFFSETS.tolist(),
         "transfer_coefficients_64_omegas_x_4_offsets": transfer_benchmark(),
         "transfer_coefficients_16_tracks_x_64_omegas_x_4_offsets": transfer_benchmark(16),
-        "trains_100_tracks_x_64_speeds": trains_benchmark(),
     }
     write_result("transfer_closed", result)
 
