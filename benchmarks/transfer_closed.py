@@ -9,9 +9,8 @@ frequency); and the same over a batch of 16 tracks (a larger batch: arithmetic r
 per-operation overhead).
 
 The trains that use these coefficients are timed against the previous implementation in
-benchmarks/trains.py (the train system reads only its harmonic windows of ``c_n``, through
-``railvib_jax._transfer.closed_cross_coefficients``, so the public switch ``method=`` of
-``transfer_coefficients`` does not reach it).
+benchmarks/trains.py: the train system computes only the harmonic windows of ``c_n`` it needs,
+in closed form, and the ``method=`` switch of ``transfer_coefficients`` does not reach it.
 
     python benchmarks/transfer_closed.py     # writes benchmarks/results/transfer_closed.json
 """

@@ -385,8 +385,8 @@ def ground_force_bands(
         for arg, value in (("spacing_half_width", spacing_half_width), ("contact_radius", contact_radius)):
             x = _checks.real(name, arg, value, "m")
             if x is not None and not (np.ndim(x) == 0 and 0.0 <= x <= 1.0):
-                detail = f"={np.ravel(x)[:1].tolist()} m must be a scalar in [0, 1] m"
-                raise _checks.InputError(name, arg, detail, separator="")
+                detail = f"{np.ravel(x)[:1].tolist()} m must be a scalar in [0, 1] m"
+                raise _checks.InputError(name, arg, detail, separator="=")
         if spread is not None:
             if not isinstance(spread, PositionSpread):
                 raise TypeError(f"{name}: spread must be a PositionSpread or None, got {type(spread).__name__}")

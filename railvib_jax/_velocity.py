@@ -37,8 +37,7 @@ decays like ``W ~ 1 / ((kGA - m v^2) kappa^2)``, so the tail beyond ``K`` is 0.0
 ``max |a_n|`` (Table 1's supports, 300-2000 Hz, 100-300 km/h); beyond ``K`` the support part of
 (T12b) is below 1e-4 of ``W``, and the free rail's part is added (:func:`free_rail_tail`).
 For that rail the 2 x 24-node bay quadrature of (T12) aliases beyond ``|kappa| ~ 180/m`` (2 %
-of ``W`` at 300/m), and (T12b) is used outside ``|kappa| <= 1/m``, where it would lose digits
-to cancellation (:func:`railvib_jax._kappa_rules.timoshenko_rule`).
+of ``W`` at 300/m), a second reason for (T12b) there.
 """
 
 from __future__ import annotations
