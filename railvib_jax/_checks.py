@@ -10,6 +10,8 @@ Two tiers (docs/theory.md, "Conventions"):
   with the same rule.  :func:`traced_rule` (and :func:`traced_in_range`,
   :func:`checked_in_range` built on it) also names the offending value in the eager message's
   words, and runs under ``grad`` even where the result is linear in the value.
+  :func:`checked_rule` applies one rule (a predicate and the text it refuses with) to concrete
+  and traced values alike: an object's rule is written once.
 
 :func:`public` wraps every public function: its result is refused if not finite.  The rules of
 the objects (a track's fields, vehicles, roughness, a track's validated frequency range) are in
@@ -53,6 +55,7 @@ __all__ = [
     "traced_in_range",
     "checked_in_range",
     "checked_positive",
+    "checked_rule",
     "finite_output",
     "public",
     "require_x64",
@@ -422,3 +425,26 @@ def checked_positive(function_name, name, value, unit, *, allow_zero=False):
     return checked_in_range(
         function_name, name, value, unit, 0.0, math.inf, lo_inclusive=allow_zero, hi_inclusive=False
     )
+
+
+def _rule_message(value, function_name, name, separator, detail) -> str:
+    """The :class:`InputError` text of a :func:`checked_rule` for the offending ``value``."""
+    return f"{function_name}: {name}{separator}{detail(value)}"
+
+
+def checked_rule(function_name, name, value, bad, reported, detail: Callable[[float], str], *, separator=" "):
+    """``value``, refused if any element of ``bad`` holds: one rule for concrete and traced values.
+
+    Concrete ``bad``: :class:`InputError` ``(function_name, name, detail(v), separator)`` now, ``v``
+    the element of ``reported`` at the first bad one, and ``value`` returned as it is.  Traced:
+    the same message at run time (:func:`traced_rule`), and ``value`` returned carrying the check.
+    Write ``bad`` with :func:`_order_key` (which takes NumPy and traced values alike) so that both
+    compare exactly; ``detail`` is a module-level function (the run-time messages are hashed).
+    """
+    if is_traced((bad, reported)):
+        return traced_rule(function_name, value, bad, reported, _rule_message, name, separator, detail)
+    bad = np.ravel(np.asarray(bad))
+    if np.any(bad):
+        offending = _Reported(float(np.ravel(np.asarray(reported, dtype=np.float64))[np.argmax(bad)]))
+        raise InputError(function_name, name, detail(offending), separator=separator)
+    return value

@@ -173,23 +173,14 @@ class ThirdOctaveSpectrum(RoughnessSpectrum):
                 f"{name}: need at least 2 bands, and wavelengths and levels_db 1-d of equal length: got shapes "
                 f"{np.shape(lam)} and {np.shape(lev)}"
             )
+        lam = _checks.checked_positive(name, "wavelengths", lam, "m")
+        ordered = jnp.sort(lam) if traced_lam else np.sort(lam)
+        key = _checks._order_key
+        lam = _checks.checked_rule(
+            name, "wavelengths", lam, key(ordered[1:]) == key(ordered[:-1]), ordered[1:], _repeated_wavelength_detail
+        )
         if traced_lam:
-            lam = _checks.traced_in_range(
-                name, "wavelengths", lam, "m", 0.0, np.inf, lo_inclusive=False, hi_inclusive=False
-            )
-            ordered = jnp.sort(lam)
-            same = _checks._order_key(ordered[1:]) == _checks._order_key(ordered[:-1])
-            object.__setattr__(
-                self, "wavelengths", _checks.traced_rule(name, lam, same, ordered[1:], _repeated_wavelength_message)
-            )
-        else:
-            _checks.positive(name, "wavelengths", lam, "m")
-            ordered = np.sort(lam)
-            same = ordered[1:] == ordered[:-1]
-            if np.any(same):
-                raise _checks.InputError(
-                    name, "wavelengths", _repeated_wavelength_detail(ordered[1:][np.argmax(same)]), separator=" "
-                )
+            object.__setattr__(self, "wavelengths", lam)
         if traced_lev:
             object.__setattr__(
                 self,
@@ -229,10 +220,6 @@ register_bypassing_init(ThirdOctaveSpectrum, ["wavelengths", "levels_db"], [])
 
 def _repeated_wavelength_detail(value):  # after "wavelengths "
     return f"must be distinct [m]: {value:g} m appears more than once"
-
-
-def _repeated_wavelength_message(value, function_name):
-    return f"{function_name}: wavelengths {_repeated_wavelength_detail(value)}"
 
 
 def third_octave_wavelengths(longest=0.5, shortest=0.005):

@@ -61,31 +61,19 @@ class Train:
             )
         # Shapes are static: checked at trace time too.  Values: now, or at run time if traced.
         p = _checks.real(_TRAIN, "positions", self.positions, "m")  # None if traced (its dtype checked)
-        traced = p is None
-        if traced:
-            p = jnp.asarray(self.positions, dtype=jnp.float64)
+        if p is None:
+            p = _checks.traced_in_range(
+                _TRAIN, "positions", self.positions, "m", -math.inf, math.inf, lo_inclusive=False, hi_inclusive=False
+            )
         if np.shape(p) != (len(wheels),):
             raise _checks.InputError(
                 _TRAIN, "positions", _positions_shape_detail(np.shape(p), len(wheels)), separator=" "
             )
-        if traced:
-            p = _checks.traced_in_range(
-                _TRAIN, "positions", p, "m", -math.inf, math.inf, lo_inclusive=False, hi_inclusive=False
-            )
-            p = _checks.traced_rule(
-                _TRAIN, p, _checks._order_key(p[:1]) != _checks._order_key(0.0), p[:1], _first_position_message
-            )
-            p = _checks.traced_rule(
-                _TRAIN, p, _checks._order_key(p[1:]) <= _checks._order_key(p[:-1]), p[1:], _position_order_message
-            )
-        else:
-            if p[0] != 0.0:
-                raise _checks.InputError(_TRAIN, "positions", _first_position_detail(p[0]), separator="[0]=")
-            behind = p[1:] <= p[:-1]
-            if np.any(behind):
-                raise _checks.InputError(
-                    _TRAIN, "positions", _position_order_detail(p[1:][np.argmax(behind)]), separator=" "
-                )
+        key = _checks._order_key
+        p = _checks.checked_rule(
+            _TRAIN, "positions", p, key(p[:1]) != key(0.0), p[:1], _first_position_detail, separator="[0]="
+        )
+        p = _checks.checked_rule(_TRAIN, "positions", p, key(p[1:]) <= key(p[:-1]), p[1:], _position_order_detail)
         object.__setattr__(self, "positions", p)
 
     @property
@@ -122,12 +110,8 @@ class Train:
 register_bypassing_init(Train, ["wheels", "positions"], [])
 
 
-# The messages of the train checks, one function each: the same text eagerly and at run time
-# (railvib_jax._checks.traced_rule writes them from the offending value).
-
-
-# The ``_detail`` functions give the text after "function: parameter" (railvib_jax.InputError's
-# ``detail``), the ``_message`` functions the whole message.
+# The text of each train rule after "function: parameter" (railvib_jax.InputError's ``detail``),
+# from the offending value: the same eagerly and at run time (railvib_jax._checks.checked_rule).
 
 
 def _positions_shape_detail(shape, n_wheels):
@@ -143,16 +127,8 @@ def _first_position_detail(value):  # after "positions[0]="
     return f"{value:g} m, but {_POSITIONS_RULE}"
 
 
-def _first_position_message(value, function_name):
-    return f"{function_name}: positions[0]={_first_position_detail(value)}"
-
-
 def _position_order_detail(value):  # after "positions "
     return f"{_POSITIONS_DETAIL}: positions={value:g} m does not exceed the position before it"
-
-
-def _position_order_message(value, function_name):
-    return f"{function_name}: positions {_position_order_detail(value)}"
 
 
 def _axle_order_detail(value):  # after "axle_spacing="
@@ -162,16 +138,8 @@ def _axle_order_detail(value):  # after "axle_spacing="
     )
 
 
-def _axle_order_message(value, function_name):
-    return f"{function_name}: axle_spacing={_axle_order_detail(value)}"
-
-
 def _coach_overlap_detail(value):  # after "bogie_spacing "
     return f"+ axle_spacing = {value:g} m must be less than coach_length (or the coaches overlap)"
-
-
-def _coach_overlap_message(value, function_name):
-    return f"{function_name}: bogie_spacing {_coach_overlap_detail(value)}"
 
 
 def single(wheel: Vehicle) -> Train:
@@ -212,20 +180,12 @@ def train(
         _checks.checked_positive(name, n, v, "m")
         for n, v in (("axle_spacing", axle_spacing), ("bogie_spacing", bogie_spacing), ("coach_length", coach_length))
     )
-    if all(is_concrete(v) for v in (a, s, c)):
-        a, s, c = float(a), float(s), float(c)
-        if not a < s:
-            raise _checks.InputError(name, "axle_spacing", _axle_order_detail(a), separator="=")
-        if n_coaches > 1 and not s + a < c:
-            raise _checks.InputError(name, "bogie_spacing", _coach_overlap_detail(s + a), separator=" ")
-        one = np.array([0.0, a, s, s + a])
-        positions = (np.arange(n_coaches)[:, None] * c + one[None, :]).ravel()
-    else:
-        a, s, c = (jnp.asarray(v, dtype=jnp.float64) for v in (a, s, c))
-        key = _checks._order_key
-        a = _checks.traced_rule(name, a, key(a) >= key(s), a, _axle_order_message)
-        if n_coaches > 1:
-            c = _checks.traced_rule(name, c, key(s + a) >= key(c), s + a, _coach_overlap_message)
-        one = jnp.stack([jnp.zeros(()), a, s, s + a])
-        positions = (jnp.arange(n_coaches)[:, None] * c + one[None, :]).ravel()
+    key = _checks._order_key
+    a = _checks.checked_rule(name, "axle_spacing", a, key(a) >= key(s), a, _axle_order_detail, separator="=")
+    if n_coaches > 1:
+        c = _checks.checked_rule(name, "bogie_spacing", c, key(s + a) >= key(c), s + a, _coach_overlap_detail)
+    xp = np if all(is_concrete(v) for v in (a, s, c)) else jnp
+    a, s, c = (xp.asarray(v, dtype=xp.float64) for v in (a, s, c))
+    one = xp.stack([xp.zeros(()), a, s, s + a])
+    positions = (xp.arange(n_coaches)[:, None] * c + one[None, :]).ravel()
     return Train((wheel,) * (4 * n_coaches), positions)
