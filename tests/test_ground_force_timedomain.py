@@ -43,6 +43,7 @@ at 5 m/s (1e-5..4e-4, second order in v).  The library also equals its stated mo
 the FE matrices to the FE mesh error (1e-7 at 32 elements per bay).
 """
 
+import functools
 import math
 
 import numpy as np
@@ -80,12 +81,15 @@ def _library(track, omega0, speed):
     return complex(g.contact_force[0]), complex(g.ballast_force)
 
 
+@functools.cache
 def _time_domain(track, speed, q, **kw):
+    """The time-domain run, once per module: each of the tests below reads some of the same runs."""
     return tdr.ground_force_over_roughness(
         track, WHEEL_MASS, LOAD, K_H, speed, R0, L / q, n_harmonics=1, steps_per_period=40, **kw
     )
 
 
+@functools.cache
 def _low_velocity(track, omega0, elements_per_bay=8):
     """The exact low-velocity limit of the FE model and the second-order sideband estimate."""
     qs = tdr.quasi_static_ground_transfer(track, WHEEL_MASS, K_H, omega0, elements_per_bay=elements_per_bay)
@@ -166,7 +170,7 @@ def test_ground_force_matches_time_domain(q):
     track = _track(w0)
     f_lib, b_lib = _library(track, w0, SPEED)
     td = _time_domain(track, SPEED, q, time_step_check=True)
-    td10 = _time_domain(track, 2 * SPEED, q // 2)
+    td10 = _time_domain(track, 2 * SPEED, q // 2, time_step_check=True)  # the run the next tests read too
     lv8, lv16 = _low_velocity(track, w0, 8), _low_velocity(track, w0, 16)
     t_f = td["b_time_error"][1] / abs(td["b"][1])
     t_b = td["bed_time_error"][1] / abs(td["bed"][1])

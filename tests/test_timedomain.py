@@ -1,5 +1,7 @@
 """The parametric solver against an independent time-domain simulation (tests/references/timedomain.py)."""
 
+import functools
+
 import jax
 import numpy as np
 import pytest
@@ -14,6 +16,21 @@ TRACK = rv.Track(
 K_H = 1.4e9
 
 
+@functools.cache
+def _time_domain(speed, elements_per_bay=8, steps_per_bay=128):
+    """(wheel x_1, rail x_1, ballast force x_1) of the time-domain model, once per module."""
+    return td.moving_wheel_harmonic(
+        TRACK,
+        600.0,
+        100e3,
+        K_H,
+        speed,
+        elements_per_bay=elements_per_bay,
+        steps_per_bay=steps_per_bay,
+        return_ballast=True,
+    )
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("speed", [15.0, 30.0])  # f_s = 23 and 46 Hz (resonance near 60 Hz)
 def test_moving_wheel_time_domain(speed):
@@ -24,10 +41,8 @@ def test_moving_wheel_time_domain(speed):
     load (first order in v: 2 % at 15 m/s, 4 % at 30 m/s for this track)."""
     veh = rv.vehicles.rigid_wheel(600.0, 100e3, contact_stiffness=K_H)
     n = rv.DEFAULT_HARMONICS
-    coarse_w, coarse_r = td.moving_wheel_harmonic(
-        TRACK, 600.0, 100e3, K_H, speed, elements_per_bay=8, steps_per_bay=128
-    )
-    fine_w, fine_r = td.moving_wheel_harmonic(TRACK, 600.0, 100e3, K_H, speed, elements_per_bay=16, steps_per_bay=256)
+    coarse_w, coarse_r, _ = _time_domain(speed)
+    fine_w, fine_r, _ = _time_domain(speed, 16, 256)
     assert abs(fine_r - coarse_r) < 2e-4 * abs(fine_r) and abs(fine_w - coarse_w) < 2e-4 * abs(fine_w)
     exact = rv.parametric_response(TRACK, veh, speed, low_velocity=False)
     x1 = complex(exact.x[n + 1])
@@ -51,7 +66,7 @@ def test_ballast_force_time_domain(speed):
     from railvib_jax._ballast import ballast_force_harmonics
 
     veh = rv.vehicles.rigid_wheel(600.0, 100e3, contact_stiffness=K_H)
-    _, _, b_td = td.moving_wheel_harmonic(TRACK, 600.0, 100e3, K_H, speed, return_ballast=True)
+    _, _, b_td = _time_domain(speed)
     b = np.asarray(
         jax.jit(ballast_force_harmonics, static_argnums=(3, 4))(TRACK, veh, speed, rv.DEFAULT_HARMONICS, 1)
     )  # one program
