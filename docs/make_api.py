@@ -53,9 +53,11 @@ or Track field) by a run-time check that stops the program with the same message
 non-finite result is refused the same way, never returned. [docs/validation.md](validation.md),
 part 1, says what is refused and how it is tested.
 
-**Numerical options** are keyword-only and named alike everywhere: `n_harmonics` (the parametric
-truncation), `n_max` (a Fourier truncation), `n_nodes` / `n_panels` (quadrature), `*_hz` for a
-value in Hz (everything else is SI: rad/s, m, N, kg).
+**Numerical options** are named alike everywhere: `n_harmonics` (the parametric truncation),
+`n_max` (a Fourier truncation), `n_nodes` / `n_panels` (quadrature), `*_hz` for a value in Hz
+(everything else is SI: rad/s, m, N, kg). They are keyword-only, except `n_max` of the four
+coefficient functions (`receptance_coefficients`, `transfer_coefficients` and their `moving_`
+forms), where it sets the shape of the result and may be given by position.
 
 ## Examples
 
