@@ -150,10 +150,9 @@ def single(wheel: Vehicle) -> Train:
 def bogie(wheel: Vehicle, axle_spacing=AXLE_SPACING) -> Train:
     """Two identical wheels ``axle_spacing`` [m] apart (one rail of one bogie); a traced spacing
     (``jax.grad``, ``jax.jit``) is checked at run time with the eager message."""
-    axle_spacing = _checks.checked_positive("trains.bogie", "axle_spacing", axle_spacing, "m")
-    if is_concrete(axle_spacing):
-        return Train((wheel, wheel), np.array([0.0, float(axle_spacing)]))
-    return Train((wheel, wheel), jnp.stack([jnp.zeros(()), jnp.asarray(axle_spacing, dtype=jnp.float64)]))
+    a = _checks.checked_positive("trains.bogie", "axle_spacing", axle_spacing, "m")
+    xp = np if is_concrete(a) else jnp
+    return Train((wheel, wheel), xp.stack([xp.zeros(()), xp.asarray(a, dtype=xp.float64)]))
 
 
 def coach(wheel: Vehicle, axle_spacing=AXLE_SPACING, bogie_spacing=BOGIE_SPACING) -> Train:
