@@ -137,12 +137,15 @@ def harmonic_windows(track, train, speed, n_harmonics: int, low_velocity: bool =
     # At W_n only the window k = -N - n..N - n (2N + 1 of the 4N + 1 coefficients).
     firsts = jnp.asarray(-n - harm, dtype=jnp.float64)
     cross = jax.vmap(lambda w, k0: closed_cross_coefficients(track, w, offsets, n, k0))(omegas, firsts)  # (N, P, 2N+1)
-    rows = np.arange(n)[:, None]
-    point_win = point[rows, np.abs(k_win)]  # (N, 2N+1)
+    # a_k = a_|k|: row n - 1 is a_(N+n)..a_0 then a_1..a_(N-n), by static slices (no gather).
+    point_win = jnp.stack([jnp.concatenate([point[i, n + i + 1 :: -1], point[i, 1 : n - i]]) for i in range(n)])
     cross_win = jnp.moveaxis(cross, 1, 0)  # (P, N, 2N+1)
-    k_n = 2.0 * jnp.pi * k_win / l
-    own = point_win[None] * jnp.exp(1j * k_n[None] * p[:, None, None])
-    pair = cross_win * jnp.exp(1j * k_n[None] * p[jj][:, None, None])
+    # exp(i k_k p) for the window's k = -2N..N-1 once per wheel; row n - 1 takes k = -N-n..N-n.
+    k_all = 2.0 * jnp.pi * np.arange(-2 * n, n) / l
+    phase = jnp.exp(1j * k_all[None, :] * p[:, None])  # (W, 3N)
+    phase_win = jnp.stack([phase[:, n - i - 1 : 3 * n - i] for i in range(n)], axis=1)  # (W, N, 2N+1)
+    own = point_win[None] * phase_win
+    pair = cross_win * jnp.stack([phase_win[j] for j in jj]) if len(jj) else cross_win  # (P, N, 2N+1)
     return static, _by_pair(n_w, own, pair, ii, jj, True)
 
 

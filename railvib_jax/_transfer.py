@@ -59,8 +59,8 @@ the rail loss keeps it above ``eta_r |16 tau|`` (a lossless rail, limiting loss 
 ``|c_0|`` at f_pp itself, 1e-8 at 1e-4 Hz from it, as T10a).
 
 :func:`closed_cross_coefficients` evaluates this for several offsets at one frequency, sharing
-what depends on the frequency alone (the bay, the projectors, the derivative forms, the
-by-parts weights), and works in jets, ``H = R4 N C4`` (``C4 = ((-A)^i e3)_i`` as columns):
+what depends on the frequency alone (the bay, the projectors, the derivative forms, ``Q(p)``),
+and works in jets, ``H = R4 N C4`` (``C4 = ((-A)^i e3)_i`` as columns):
 ``R4 Phi(x) = Psi(x) R4`` and ``Phi(x) C4 = C4 Psi(-x)^T`` make the arc starts ``Psi(r) R4 Y_0 C4``
 and ``R4 Y_1 C4 Psi(l - r)^T`` (``Psi(r) = Psi(r/2)^2``, from the half arcs of T15b); the
 derivatives are ``g^(j) = <G_j, H>``, ``G_j = sum_i C(j, i) T_i^T T_(j-i)`` with ``e0^T A^i = T_i R4``
@@ -213,13 +213,38 @@ def _derivative_forms(rail):
     return jnp.stack([sum(comb(j, i) * t[i][:, None] * t[j - i][None, :] for i in range(j + 1)) for j in range(9)])
 
 
-def _form_support(model: str):
-    """The entries ``(a, b)`` of each ``G_j`` (j = 0..8) that can be nonzero: ``a + b = j`` mod 2
-    (``T[i, a] = 0`` unless ``a = i`` mod 2); Euler (``sigma = 0``, ``T[i] = lam^(i // 4) e_(i mod 4)``):
-    ``b = j - a`` mod 4 only."""
-    if model == "euler":
-        return tuple(tuple((a, (j - a) % 4) for a in range(4)) for j in range(9))
-    return tuple(tuple((a, b) for a in range(4) for b in range(4) if (a + b - j) % 2 == 0) for j in range(9))
+def _euler_form_terms():
+    """``(a, b, C, e)`` per j = 0..8 with ``G_j[a, b] = C lam^e`` for the Euler rail (``sigma = 0``,
+    ``T[i] = lam^(i // 4) e_(i mod 4)``): ``G_j[a, b] = sum C(j, i) lam^(i // 4 + (j - i) // 4)``
+    over ``i = a`` and ``j - i = b`` (mod 4), one power of lam per entry; entries that vanish are
+    left out."""
+    terms = []
+    for j in range(9):
+        row = []
+        for a in range(4):
+            b = (j - a) % 4
+            powers = {i // 4 + (j - i) // 4 for i in range(a, j + 1, 4)}
+            assert len(powers) <= 1
+            c = sum(comb(j, i) for i in range(a, j + 1, 4))
+            if c:
+                row.append((a, b, float(c), powers.pop()))
+        terms.append(tuple(row))
+    return tuple(terms)
+
+
+_EULER_FORM_TERMS = _euler_form_terms()
+
+
+def _form_entries(rail):
+    """``[(a, b, G_j[a, b]), ...]`` for j = 0..8: the entries of the derivative forms
+    (:func:`_derivative_forms`) that can be nonzero.  Euler: ``C lam^e`` from static integers
+    (:func:`_euler_form_terms`); Timoshenko: ``a + b = j`` mod 2 (``T[i, a] = 0`` unless
+    ``a = i`` mod 2)."""
+    if rail.model == "euler":
+        lam_powers = (1.0, rail.lam, rail.lam * rail.lam)
+        return [[(a, b, c * lam_powers[e]) for a, b, c, e in row] for row in _EULER_FORM_TERMS]
+    forms = _derivative_forms(rail)
+    return [[(a, b, forms[j, a, b]) for a in range(4) for b in range(4) if (a + b - j) % 2 == 0] for j in range(9)]
 
 
 def closed_cross_coefficients(track, omega, offsets, n_max: int, first=None):
@@ -229,9 +254,9 @@ def closed_cross_coefficients(track, omega, offsets, n_max: int, first=None):
     scalar): the harmonic windows of (T17b) differ from one frequency to the next.
 
     Everything that depends on ``omega`` alone (the bay, the projectors in jet form, the
-    derivative forms ``G_j``, the by-parts weights ``s_j(p)``) is computed once and shared by the
-    offsets; per offset there remain two jet propagators with their tau-derivatives and a few 4x4
-    products.  In the jets ``H = R4 N C4`` (``R4 Phi(x) = Psi(x) R4``, ``Phi(x) C4 = C4
+    derivative forms ``G_j``, ``Q(p)``) is computed once and shared by the offsets; per offset there
+    remain two jet propagators with their tau-derivatives, a few 4x4 products and the by-parts
+    sums ``S_p`` by Horner.  In the jets ``H = R4 N C4`` (``R4 Phi(x) = Psi(x) R4``, ``Phi(x) C4 = C4
     Psi(-x)^T``) the arc starts are ``H_0 = Psi(r) Y^_0`` and ``H_1 = Y^_1 Psi(l - r)^T``,
     ``Y^_q = R4 Y_q C4``, with ``Psi(r) = Psi(r/2)^2`` and ``Psi(l - r) = Psi((l - r)/2)^2`` from the
     half arcs of (T15b); the bay mean is ``(2 / (l L)) sum_q <Psi(h_q) H_q, Omega dPsi(h_q)/dtau>``.
@@ -242,28 +267,37 @@ def closed_cross_coefficients(track, omega, offsets, n_max: int, first=None):
     rows, cols = _powers(rail.a, 4)  # R4 = (e0^T A^i), C4^T = ((-A)^i e3), (4, 4) each
     e_hat = _green.matmul(_green.matmul(rows[None], bay.decaying), cols.T[None])  # R4 E_j C4, (2, 4, 4)
     z = _green.matmul(rows, cols.T)  # R4 C4: column 0 is R4 e3, row 0 is e0^T C4
-    forms = _derivative_forms(rail)  # (9, 4, 4)
-    support = _form_support(rail.model)
-    form_entries = [jnp.stack([forms[j, a, b] for a, b in support[j]]) for j in range(9)]
+    form_entries = _form_entries(rail)  # the nonzero entries of G_0..G_8
     # The jumps at the supports from the support law where it is soft (see the module docstring):
     # J - I = -g_s e3 e0^T makes them the derivatives of the rank-one (J^-1 - I) N_1 and N_0 (J - I),
     # in jets g_s (R4 e3) (row 0 of H_1) and -g_s (column 0 of H_0) (e0^T C4).
     alpha_s = support_receptance_scalar(track, omega)
     soft = l**3 < SOFT_SUPPORT * jnp.abs(alpha_s) * track.rail_bending_stiffness
     g_s = jnp.where(soft, 1.0 / (jnp.where(soft, alpha_s, 1.0) * load), 0.0)
-    # By parts (T15a): S_p(D) = sum_j D_j s_j(p), s_j = sum_(m>j) q_m p^(m-1-j) by Horner
-    # (s_8 = q_9, s_(j-1) = q_j + p s_j), and Q(p) = p s_0.
+    # By parts (T15a): S_p(D) = sum_m q_m P_m(p) with P_m = sum_(j<m) D_j p^(m-1-j) by Horner per
+    # offset (P_1 = D_0, P_(m+1) = p P_m + D_m), over the m where q_m can be nonzero (odd m; Euler,
+    # sigma = 0: m = 1, 5, 9), and Q(p) = sum_m q_m p^m.
     q = _annihilator(rail)
+    terms = (1, 5, 9) if rail.model == "euler" else (1, 3, 5, 7, 9)
     first = -n_max if first is None else first
     harmonics = first + np.arange(2.0 * n_max + 1.0)
     mean = harmonics == 0.0  # where the bay mean (T15b) replaces the by-parts form
     # A stand-in p = 1 at k = 0 keeps the unused branch (and its gradient) finite.
     p = jnp.where(mean, 1.0, -1j * (2.0 * np.pi / l) * harmonics)
-    s = [q[9] + 0.0 * p]
-    for j in range(8, 0, -1):
-        s.append(q[j] + p * s[-1])
-    weights = jnp.stack(s[::-1])  # s_0..s_8, (9, 2 n_max + 1)
-    scale = -1.0 / (l * load * p * weights[0])  # -1 / (l L Q(p))
+    q_of_p = sum(q[m] * p**m for m in terms)
+    scale = -1.0 / (l * load * q_of_p)  # -1 / (l L Q(p))
+
+    def by_parts(jumps):
+        """``S_p(D)`` for the jumps ``D_0..D_8`` (a list of arrays (2,)): (2, 2 n_max + 1)."""
+        row = p[None, :]
+        acc = jumps[0][:, None] + 0.0 * row
+        total = q[1] * acc
+        for m in range(2, 10):
+            acc = row * acc + jumps[m - 1][:, None]
+            if m in terms:
+                total = total + q[m] * acc
+        return total
+
     sig = rail.sigma
     log_mu = jnp.log(bay.mu)
 
@@ -282,15 +316,9 @@ def closed_cross_coefficients(track, omega, offsets, n_max: int, first=None):
         h_rcv = jnp.where(soft, g_s * z[:, 0][:, None] * h1[0][None, :], flip(h0) - h1)
         h_src = jnp.where(soft, -g_s * h0[:, 0][:, None] * z[0][None, :], flip(h1) - h0)
         hh = jnp.stack([h_rcv, h_src])
-        # g^(j) over the entries where G_j can be nonzero, by static slices.
-        jumps = jnp.stack(
-            [
-                jnp.sum(form_entries[j][None] * jnp.stack([hh[:, a, b] for a, b in support[j]], -1), -1)
-                for j in range(9)
-            ],
-            -1,
-        )  # (2, 9)
-        boundary = jnp.sum(jumps[:, :, None] * weights[None], axis=1)  # S_p(D_rcv), S_p(D_src)
+        # g^(j) over the entries where G_j can be nonzero, as sums of products (no stacked reduction).
+        jumps = [sum(g * hh[:, a, b] for a, b, g in entries) for entries in form_entries]
+        boundary = by_parts(jumps)  # S_p(D_rcv), S_p(D_src)
         # exp(-i k r) for the window as powers of exp(-i k_1 r) (one complex exponential, not one
         # per harmonic).
         step = jnp.exp(-1j * (2.0 * np.pi / l) * r)

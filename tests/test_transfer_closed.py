@@ -226,6 +226,20 @@ def test_jets_against_forward_mode(name):
             assert np.max(np.abs(g - r)) <= 1e-14 * np.max(np.abs(r)), (w, np.max(np.abs(g - r)) / np.max(np.abs(r)))
 
 
+def test_euler_form_entries_are_the_derivative_forms():
+    """The Euler forms from static integers (``_form_entries``: one monomial ``C lam^e`` per entry)
+    against ``_derivative_forms`` (the Cayley-Hamilton sums, written for any rail) at several
+    frequencies: the same entries, and every entry left out is zero."""
+    for w in 2 * np.pi * np.array([0.0, 50.0, 900.0]):
+        rail = _rail.rail_at(TRACKS["table1"], w)
+        forms = np.asarray(_transfer._derivative_forms(rail))
+        kept = np.zeros_like(forms)
+        for j, entries in enumerate(_transfer._form_entries(rail)):
+            for a, b, g in entries:
+                kept[j, a, b] = np.asarray(g)
+        assert np.max(np.abs(kept - forms)) <= 1e-15 * np.max(np.abs(forms)), w
+
+
 @pytest.mark.slow
 def test_harmonic_window_against_all_harmonics():
     """``closed_cross_coefficients`` for the window ``k = first..first + 2 n`` (``first`` traced,
