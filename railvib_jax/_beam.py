@@ -56,6 +56,11 @@ assert K_X_MAX ** (4 * N_TERMS) / math.factorial(4 * N_TERMS) < 1e-19
 _DCOEFFS = np.array(
     [[(j + 1.0) / math.factorial(4 * j + 4 + r) for j in range(N_TERMS)] for r in range(4)], dtype=np.float64
 )
+# d^2/dlam^2: row r holds (j + 1)(j + 2)/(4j + 8 + r)!, the series of x^-(r+8) d^2F_r/dlam^2.
+_D2COEFFS = np.array(
+    [[(j + 1.0) * (j + 2.0) / math.factorial(4 * j + 8 + r) for j in range(N_TERMS)] for r in range(4)],
+    dtype=np.float64,
+)
 
 
 def _horner(coeffs, t):
@@ -72,8 +77,14 @@ def _horner(coeffs, t):
     return [part.reshape(t.shape) for part in jnp.split(acc, 4)]
 
 
+@jax.custom_jvp
 def krylov(lam, x):
     """Scaled Krylov functions ``(S, T, U, V)`` of ``w'''' = lam w`` at ``x``.
+
+    Differentiated by its own rule, not through the Horner loop: ``d/dlam`` is
+    :func:`krylov_derivative` and ``d/dx`` is ``(S, T, U, V)' = (lam V, S, T, U)`` (term by term;
+    the truncated series agree with it to the first omitted term), so reverse mode stores eight
+    values per point instead of the loop's carries and needs no reverse loop.
 
     Args:
         lam: ``k^4`` [1/m^4], complex, any shape broadcasting with ``x``.
@@ -87,12 +98,51 @@ def krylov(lam, x):
     return s, x * t, x**2 * u, x**3 * v
 
 
+@krylov.defjvp
+def _krylov_jvp(primals, tangents):
+    lam, x = primals
+    d_lam, d_x = tangents
+    s, t, u, v = krylov(lam, x)
+    ds, dt, du, dv = krylov_derivative(lam, x)
+    tangent = (ds * d_lam + lam * v * d_x, dt * d_lam + s * d_x, du * d_lam + t * d_x, dv * d_lam + u * d_x)
+    return (s, t, u, v), tangent
+
+
+@jax.custom_jvp
 def krylov_derivative(lam, x):
-    """``d(S, T, U, V)/dlam`` at ``x`` [m^4, m^5, m^6, m^7]: the series differentiated term by term."""
+    """``d(S, T, U, V)/dlam`` at ``x`` [m^4, m^5, m^6, m^7]: the series differentiated term by term.
+
+    Differentiated by its own rule as :func:`krylov` is: ``d/dlam`` the second derivative series,
+    ``d/dx`` that of ``(lam V, S, T, U)``, i.e. ``(V + lam dV/dlam, dS/dlam, dT/dlam, dU/dlam)``.
+    """
     x = jnp.asarray(x)
     s, t, u, v = _horner(_DCOEFFS, jnp.asarray(lam * x**4))
     x4 = x**4
     return x4 * s, x4 * x * t, x4 * x**2 * u, x4 * x**3 * v
+
+
+def _krylov_second_derivative(lam, x):
+    """``d^2(S, T, U, V)/dlam^2`` at ``x`` [m^8, m^9, m^10, m^11]."""
+    x = jnp.asarray(x)
+    s, t, u, v = _horner(_D2COEFFS, jnp.asarray(lam * x**4))
+    x8 = x**8
+    return x8 * s, x8 * x * t, x8 * x**2 * u, x8 * x**3 * v
+
+
+@krylov_derivative.defjvp
+def _krylov_derivative_jvp(primals, tangents):
+    lam, x = primals
+    d_lam, d_x = tangents
+    ds, dt, du, dv = krylov_derivative(lam, x)
+    v = krylov(lam, x)[3]
+    d2s, d2t, d2u, d2v = _krylov_second_derivative(lam, x)
+    tangent = (
+        d2s * d_lam + (v + lam * dv) * d_x,
+        d2t * d_lam + ds * d_x,
+        d2u * d_lam + dt * d_x,
+        d2v * d_lam + du * d_x,
+    )
+    return (ds, dt, du, dv), tangent
 
 
 def krylov_rows(lam, s, t, u, v):

@@ -17,6 +17,7 @@ once per track, and each speed needs the bay operators at ``W_1..W_N`` only.
 
 from __future__ import annotations
 
+import functools
 from typing import NamedTuple
 
 import jax
@@ -118,6 +119,29 @@ def coefficient_table(track, speed, n_harmonics: int, low_velocity: bool = True,
     return static, rows
 
 
+def _band_by_slices(full, n: int):
+    """``B[m, n] = full[N + n, m - n + 2N]`` (m, n = -N..N at index N + m, N + n) of ``full``
+    ((2N+1, 4N+1), rows n = -N..N, columns j = -2N..2N): ``full.ravel()[2N + 4N (N + n) + N + m]``,
+    one slice and a reshape, which reverse mode transposes to a pad."""
+    if n == 0:
+        return full
+    return full.reshape(-1)[2 * n : 2 * n + 4 * n * (2 * n + 1)].reshape(2 * n + 1, 4 * n)[:, : 2 * n + 1].T
+
+
+@functools.partial(jax.custom_jvp, nondiff_argnums=(1,))
+def _band(full, n: int):
+    """:func:`_band_by_slices` by a gather (the faster form in the forward pass); its tangent by
+    slices (a gather's transpose is a scatter, the slower form in reverse mode)."""
+    m = np.arange(-n, n + 1)
+    idx = (m[:, None] - m[None, :]) + 2 * n
+    return full[np.broadcast_to(np.arange(2 * n + 1)[None, :], idx.shape), idx]
+
+
+@_band.defjvp
+def _band_jvp(n, primals, tangents):
+    return _band(primals[0], n), _band_by_slices(tangents[0], n)
+
+
 def system(track, vehicle, speed, n_harmonics: int, low_velocity: bool = True, n_kappa: int = 0):
     """``(A, b, D)`` of ``x = A x + b`` (seed eq. 15): A [-] (2N+1, 2N+1), b [m], ``D(W_m)`` [N/m].
 
@@ -131,8 +155,7 @@ def system(track, vehicle, speed, n_harmonics: int, low_velocity: bool = True, n
     b = -vehicle.static_load * static[n : 3 * n + 1]
     table = jnp.concatenate([static[None], rows], axis=0)  # rows n = 0..N, columns j = -2N..2N
     full = jnp.concatenate([jnp.conj(table[:0:-1, ::-1]), table], axis=0)  # rows n = -N..N
-    idx = (m[:, None] - m[None, :]) + 2 * n
-    amat = -full[np.broadcast_to(np.arange(2 * n + 1)[None, :], idx.shape), idx] * d[None, :]
+    amat = -_band(full, n) * d[None, :]
     return amat, b, d
 
 

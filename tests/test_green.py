@@ -301,3 +301,38 @@ def test_point_receptance_matches_general_form(table1):
     fast = np.asarray(rv.point_receptance(table1, x[:, None], w[None, :]))
     general = np.asarray(rv.receptance(table1, x[:, None], x[:, None], w[None, :]))
     assert_close(fast, general, rtol=1e-11)
+
+
+def test_krylov_derivative_rules_against_differentiating_the_series():
+    """``krylov`` and ``krylov_derivative`` carry their own derivative rules (the lam-derivative
+    series, ``(S, T, U, V)' = (lam V, S, T, U)``); first and second derivatives in lam and x agree
+    with forward mode through the Horner loops themselves (``.fun``, the undecorated series) to
+    rounding, over ``|k x| <= 12`` and complex lam (loss)."""
+    from railvib_jax import _beam
+
+    lam = np.array([0.0, 3.0, 40.0 - 2.0j, 1.5e3 + 30.0j]) + 0j
+    x = np.array([0.0, 0.3, 0.6, 0.31])
+    d_lam, d_x = np.array([1.0, 0.5 - 1.0j, 2.0, 1.0j]), np.array([1.0, -2.0, 0.5, 3.0])
+    for fn in (_beam.krylov, _beam.krylov_derivative):
+        for order in (1, 2):
+
+            def derivative(f, order=order):
+                g = lambda a, b: jax.jvp(f, (a, b), (d_lam, d_x))[1]  # noqa: E731
+                return g if order == 1 else (lambda a, b: jax.jvp(g, (a, b), (d_lam, d_x))[1])
+
+            got = derivative(fn)(lam, x)
+            want = derivative(fn.fun)(lam, x)
+            for g, w in zip(got, want):
+                assert np.max(np.abs(np.asarray(g) - np.asarray(w))) <= 1e-13 * np.max(np.abs(np.asarray(w))), (
+                    fn,
+                    order,
+                )
+    # Reverse mode of the rule against central differences in x: error eps |f| / h + h^2 |f'''| / 6,
+    # below 1e-8 of max(1, |f'|) here (|k x| <= 12, h = 1e-6 m).
+    f = lambda a, b: jax.numpy.sum(jax.numpy.abs(jax.numpy.stack(_beam.krylov_derivative(a, b))) ** 2)  # noqa: E731
+    g_lam, g_x = jax.grad(f, argnums=(0, 1))(lam, x)
+    h = 1e-6
+    for i in range(len(x)):
+        e = np.eye(len(x))[i]
+        fd = (f(lam, x + h * e) - f(lam, x - h * e)) / (2 * h)
+        assert abs(float(g_x[i]) - float(fd)) <= 1e-8 * max(1.0, abs(float(fd))), i

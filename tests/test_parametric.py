@@ -389,3 +389,24 @@ def test_gradient_with_respect_to_a_tabulated_vehicle(table1):
     fd = (float(amp(shifted(h))) - float(amp(shifted(-h)))) / (2 * h)
     assert float(g.receptance_real[1]) == pytest.approx(fd, rel=1e-6)
     assert np.isfinite(float(jax.jit(rv.max_frequency)(table1)))  # a JAX scalar now, jit-able
+
+
+def test_band_forms_agree_and_transpose():
+    """``A[m, n] = full[N + n, m - n + 2N]``: the gather (forward pass) and the slice-and-reshape
+    form (its tangent) are the same entries exactly, and reverse mode (the slices transposed, a pad)
+    equals forward mode's transpose: ``<ct, J t> = <J^T ct, t>`` for random ``t``, ``ct``."""
+    from railvib_jax import _parametric
+
+    rng = np.random.default_rng(1)
+    for n in range(6):
+        full = rng.normal(size=(2 * n + 1, 4 * n + 1)) + 1j * rng.normal(size=(2 * n + 1, 4 * n + 1))
+        m = np.arange(-n, n + 1)
+        want = np.array([[full[n + c, r - c + 2 * n] for c in m] for r in m])
+        assert np.array_equal(np.asarray(_parametric._band(full, n)), want)
+        assert np.array_equal(np.asarray(_parametric._band_by_slices(full, n)), want)
+        t = rng.normal(size=full.shape) + 1j * rng.normal(size=full.shape)
+        ct = rng.normal(size=want.shape) + 1j * rng.normal(size=want.shape)
+        jt = jax.jvp(lambda f, n=n: _parametric._band(f, n), (full,), (t,))[1]
+        jct = jax.vjp(lambda f, n=n: _parametric._band(f, n), full)[1](ct)[0]
+        lhs, rhs = np.sum(np.conj(ct) * np.asarray(jt)), np.sum(np.conj(np.asarray(jct)) * t)
+        assert abs(lhs - rhs) <= 1e-13 * abs(lhs), n
