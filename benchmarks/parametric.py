@@ -10,7 +10,9 @@ In one process, on all cores of the machine (2 here):
 * a NumPy baseline of the quadrature method (benchmarks/numpy_baseline.py) on 200 speeds of
   one track, against the public function on the same speeds;
 * the reverse-mode gradient of a 64-speed objective with respect to every track field, as a
-  ratio to the forward pass, and its compile time;
+  ratio to the forward pass, and its compile time: for one track, and batched (``vmap`` over 200
+  tracks of ``grad``) with this implementation and the one before (commit ``GRADIENT_PREVIOUS``,
+  same process, same batch);
 * the accuracy of the default truncation: 2|x_1| at N = 4 against N = 12 on the tracks of the
   seed's Figs. 6-13 at f_s = 5-150 Hz.
 
@@ -40,6 +42,8 @@ from _common import best_of, load_commit, write_result  # noqa: E402
 
 #: The last commit of the previous implementation (quadrature coefficients, LAPACK, eigenvalues).
 PREVIOUS = "e349410"
+#: The last commit before the derivative rules of the Krylov series and the band's tangent.
+GRADIENT_PREVIOUS = "676fe83"
 
 
 def batch_of_tracks(lib, n_tracks, seed=0):
@@ -90,6 +94,32 @@ def truncation_accuracy():
         return np.asarray(jax.jit(jax.vmap(f))(batch, speeds))
 
     return float(np.max(np.abs(amplitudes(rv.DEFAULT_HARMONICS) / amplitudes(12) - 1)))
+
+
+def batched_gradient(lib, speeds, n_tracks=200, repeats=5):
+    """The forward pass and the reverse-mode gradient with respect to every track field of
+    ``sum over speeds of 2|x_1|``, each under ``vmap`` over ``n_tracks`` tracks: compile times, run
+    times, their ratio, and the values (for the agreement of two implementations)."""
+    veh = lib.vehicles.seed_wheel()
+    batch = batch_of_tracks(lib, n_tracks)
+    total = lambda t: jnp.sum(jax.vmap(lambda v: lib.sleeper_passing_amplitude(t, veh, v))(speeds))  # noqa: E731
+    t0 = time.perf_counter()
+    fwd = jax.jit(jax.vmap(total)).lower(batch).compile()
+    compile_fwd = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    grad = jax.jit(jax.vmap(jax.grad(total))).lower(batch).compile()
+    compile_grad = time.perf_counter() - t0
+    values = jax.tree_util.tree_map(np.asarray, grad(batch))
+    t_fwd = best_of(lambda: fwd(batch).block_until_ready(), repeats)
+    t_grad = best_of(lambda: jax.block_until_ready(grad(batch)), repeats)
+    out = {
+        "forward_compile_s": compile_fwd,
+        "grad_compile_s": compile_grad,
+        "forward_s": t_fwd,
+        "reverse_grad_s": t_grad,
+        "ratio_grad_to_forward": t_grad / t_fwd,
+    }
+    return out, values
 
 
 def trains_benchmark(speeds, n_tracks=100):
@@ -168,6 +198,22 @@ def main():
         "reverse_grad_s": t_grad,
         "ratio_grad_to_forward": t_grad / t_fwd,
     }
+    batched, values = batched_gradient(rv, speeds)
+    result["batched_gradient_200_tracks_x_64_speeds"] = {"new": batched}
+    before = load_commit(GRADIENT_PREVIOUS, "railvib_grad_prev")
+    if before is not None:
+        old, old_values = batched_gradient(before, speeds)
+        worst = max(
+            float(np.max(np.abs(getattr(values, f) - getattr(old_values, f))) / np.max(np.abs(getattr(old_values, f))))
+            for f in rv.tracks.FLOAT_FIELDS
+            if np.max(np.abs(getattr(old_values, f))) > 0
+        )
+        result["batched_gradient_200_tracks_x_64_speeds"].update(
+            previous=old,
+            previous_commit=GRADIENT_PREVIOUS,
+            speedup_of_gradient_vs_previous=old["reverse_grad_s"] / batched["reverse_grad_s"],
+            max_rel_diff_vs_previous=worst,
+        )
     result["trains_100_tracks_x_64_speeds"] = trains_benchmark(speeds)
     result["default_accuracy"] = {
         "quantity": "max relative change of 2|x_1|, default N vs N = 12, Figs. 6-13 tracks, f_s = 5-150 Hz",

@@ -4,7 +4,8 @@ coach over 100 tracks x 64 speeds (``jit(vmap(vmap))``, as benchmarks/transfer_c
 whole coefficient tensor, the per-offset closed form and the pivoted complex solve of size
 W (2N + 1)), extracted with ``git archive`` and imported under its own name, in one process:
 compile time, evaluations/s, the slow-down of each train against one wheel, the speed-up against
-the previous implementation and the largest relative difference of the amplitudes.
+the previous implementation and the largest relative difference of the amplitudes; the same
+against commit ``BEFORE`` (the same solver, before the latest changes to the cross coefficients).
 
     python benchmarks/trains.py     # writes benchmarks/results/trains.json
 """
@@ -31,6 +32,9 @@ from parametric import batch_of_tracks  # noqa: E402
 
 #: The last commit of the previous train solver.
 PREVIOUS = "48343ab"
+#: The last commit before the cross coefficients' by-parts sums by Horner and the windows' phases
+#: once per wheel (the same solver as now).
+BEFORE = "676fe83"
 
 
 def time_vehicles(lib, n_tracks=100, repeats=3):
@@ -68,6 +72,15 @@ def main():
         result["previous_commit"] = PREVIOUS
         result["speedup_vs_previous"] = {k: old[k]["run_s"] / new[k]["run_s"] for k in new}
         result["max_rel_diff_vs_previous"] = {
+            k: float(np.max(np.abs(new_amp[k] - old_amp[k]) / np.abs(old_amp[k]))) for k in new
+        }
+    before = load_commit(BEFORE, "railvib_trains_before")
+    if before is not None:
+        old, old_amp = time_vehicles(before)
+        result["before"] = old
+        result["before_commit"] = BEFORE
+        result["speedup_vs_before"] = {k: old[k]["run_s"] / new[k]["run_s"] for k in new}
+        result["max_rel_diff_vs_before"] = {
             k: float(np.max(np.abs(new_amp[k] - old_amp[k]) / np.abs(old_amp[k]))) for k in new
         }
     write_result("trains", result)
