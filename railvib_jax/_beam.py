@@ -77,7 +77,6 @@ def _horner(coeffs, t):
     return [part.reshape(t.shape) for part in jnp.split(acc, 4)]
 
 
-@jax.custom_jvp
 def krylov(lam, x):
     """Scaled Krylov functions ``(S, T, U, V)`` of ``w'''' = lam w`` at ``x``.
 
@@ -93,48 +92,63 @@ def krylov(lam, x):
     Returns:
         Tuple of four complex arrays: S [-], T [m], U [m^2], V [m^3].
     """
-    x = jnp.asarray(x)
-    s, t, u, v = _horner(_COEFFS, jnp.asarray(lam * x**4))
+    return _krylov(*_canonical(lam, x))
+
+
+def _canonical(*args):
+    """The arguments as results of a JAX operation: a value vmapped from a NumPy array stays a
+    NumPy constant inside the batch tracer, which a custom derivative rule traced under ``jit`` and
+    ``jvp`` refuses ("non-canonical constant")."""
+    return tuple(jnp.asarray(a) + 0 for a in args)
+
+
+@jax.custom_jvp
+def _krylov(lam, x):
+    """:func:`krylov` on JAX arrays, with its derivative rule."""
+    s, t, u, v = _horner(_COEFFS, lam * x**4)
     return s, x * t, x**2 * u, x**3 * v
 
 
-@krylov.defjvp
+@_krylov.defjvp
 def _krylov_jvp(primals, tangents):
     lam, x = primals
     d_lam, d_x = tangents
-    s, t, u, v = krylov(lam, x)
-    ds, dt, du, dv = krylov_derivative(lam, x)
+    s, t, u, v = _krylov(lam, x)
+    ds, dt, du, dv = _krylov_derivative(lam, x)
     tangent = (ds * d_lam + lam * v * d_x, dt * d_lam + s * d_x, du * d_lam + t * d_x, dv * d_lam + u * d_x)
     return (s, t, u, v), tangent
 
 
-@jax.custom_jvp
 def krylov_derivative(lam, x):
     """``d(S, T, U, V)/dlam`` at ``x`` [m^4, m^5, m^6, m^7]: the series differentiated term by term.
 
     Differentiated by its own rule as :func:`krylov` is: ``d/dlam`` the second derivative series,
     ``d/dx`` that of ``(lam V, S, T, U)``, i.e. ``(V + lam dV/dlam, dS/dlam, dT/dlam, dU/dlam)``.
     """
-    x = jnp.asarray(x)
-    s, t, u, v = _horner(_DCOEFFS, jnp.asarray(lam * x**4))
+    return _krylov_derivative(*_canonical(lam, x))
+
+
+@jax.custom_jvp
+def _krylov_derivative(lam, x):
+    """:func:`krylov_derivative` on JAX arrays, with its derivative rule."""
+    s, t, u, v = _horner(_DCOEFFS, lam * x**4)
     x4 = x**4
     return x4 * s, x4 * x * t, x4 * x**2 * u, x4 * x**3 * v
 
 
 def _krylov_second_derivative(lam, x):
     """``d^2(S, T, U, V)/dlam^2`` at ``x`` [m^8, m^9, m^10, m^11]."""
-    x = jnp.asarray(x)
-    s, t, u, v = _horner(_D2COEFFS, jnp.asarray(lam * x**4))
+    s, t, u, v = _horner(_D2COEFFS, lam * x**4)
     x8 = x**8
     return x8 * s, x8 * x * t, x8 * x**2 * u, x8 * x**3 * v
 
 
-@krylov_derivative.defjvp
+@_krylov_derivative.defjvp
 def _krylov_derivative_jvp(primals, tangents):
     lam, x = primals
     d_lam, d_x = tangents
-    ds, dt, du, dv = krylov_derivative(lam, x)
-    v = krylov(lam, x)[3]
+    ds, dt, du, dv = _krylov_derivative(lam, x)
+    v = _krylov(lam, x)[3]
     d2s, d2t, d2u, d2v = _krylov_second_derivative(lam, x)
     tangent = (
         d2s * d_lam + (v + lam * dv) * d_x,

@@ -313,7 +313,7 @@ def test_krylov_derivative_rules_against_differentiating_the_series():
     lam = np.array([0.0, 3.0, 40.0 - 2.0j, 1.5e3 + 30.0j]) + 0j
     x = np.array([0.0, 0.3, 0.6, 0.31])
     d_lam, d_x = np.array([1.0, 0.5 - 1.0j, 2.0, 1.0j]), np.array([1.0, -2.0, 0.5, 3.0])
-    for fn in (_beam.krylov, _beam.krylov_derivative):
+    for fn in (_beam._krylov, _beam._krylov_derivative):
         for order in (1, 2):
 
             def derivative(f, order=order):
