@@ -102,11 +102,18 @@ def _canonical(*args):
     return tuple(jnp.asarray(a) + 0 for a in args)
 
 
+def _series(coeffs, lam, x, power: int):
+    """``x^power (s, x t, x^2 u, x^3 v)`` with ``(s, t, u, v)`` the four series of ``coeffs`` at
+    ``lam x^4``: the Krylov functions (power 0) and their lam-derivatives (4, 8)."""
+    s, t, u, v = _horner(coeffs, lam * x**4)
+    scale = x**power
+    return scale * s, scale * x * t, scale * x**2 * u, scale * x**3 * v
+
+
 @jax.custom_jvp
 def _krylov(lam, x):
     """:func:`krylov` on JAX arrays, with its derivative rule."""
-    s, t, u, v = _horner(_COEFFS, lam * x**4)
-    return s, x * t, x**2 * u, x**3 * v
+    return _series(_COEFFS, lam, x, 0)
 
 
 @_krylov.defjvp
@@ -131,16 +138,7 @@ def krylov_derivative(lam, x):
 @jax.custom_jvp
 def _krylov_derivative(lam, x):
     """:func:`krylov_derivative` on JAX arrays, with its derivative rule."""
-    s, t, u, v = _horner(_DCOEFFS, lam * x**4)
-    x4 = x**4
-    return x4 * s, x4 * x * t, x4 * x**2 * u, x4 * x**3 * v
-
-
-def _krylov_second_derivative(lam, x):
-    """``d^2(S, T, U, V)/dlam^2`` at ``x`` [m^8, m^9, m^10, m^11]."""
-    s, t, u, v = _horner(_D2COEFFS, lam * x**4)
-    x8 = x**8
-    return x8 * s, x8 * x * t, x8 * x**2 * u, x8 * x**3 * v
+    return _series(_DCOEFFS, lam, x, 4)
 
 
 @_krylov_derivative.defjvp
@@ -149,7 +147,7 @@ def _krylov_derivative_jvp(primals, tangents):
     d_lam, d_x = tangents
     ds, dt, du, dv = _krylov_derivative(lam, x)
     v = _krylov(lam, x)[3]
-    d2s, d2t, d2u, d2v = _krylov_second_derivative(lam, x)
+    d2s, d2t, d2u, d2v = _series(_D2COEFFS, lam, x, 8)  # d^2/dlam^2 [m^8, m^9, m^10, m^11]
     tangent = (
         d2s * d_lam + (v + lam * dv) * d_x,
         d2t * d_lam + ds * d_x,
