@@ -18,6 +18,13 @@ real line):
   bay-quadrature form (T12) at every node (commit ``PREVIOUS``, extracted with ``git archive``
   and imported under its own name, in the same process): seconds per call and their ratio.
 
+* the Timoshenko rail's (T16) (60E1 on Table 1's supports, n_max = 3, offsets 0 and 2.5 m):
+  seconds per call at 60 Hz and 60 m/s (n_max = 8, the train's size), those of
+  ``parametric_response(low_velocity=False)`` at 60 km/h for a wheel and a bogie, and the error at d = 0
+  against (T12) at 4096 nodes at 300, 940 and 2000 Hz (100 and 300 km/h), this implementation
+  (support form, reach 120/m, twice the nodes, the free rail's tail by contours) against commit
+  ``TIMOSHENKO_PREVIOUS`` (bay-quadrature form, reach 80/m, no tail) in the same process.
+
 The trapezoid checks of the rules against independent dense grids are in the tests
 (tests/test_velocity.py, tests/test_trains.py); this script records what each budget costs.
 
@@ -109,8 +116,51 @@ def integrand_forms():
     return out
 
 
+#: The last commit whose Timoshenko (T16) correction stops at 80/m with no tail.
+TIMOSHENKO_PREVIOUS = "dc3d9b5"
+
+
+def timoshenko_transfer(lib):
+    """Seconds per call and error at d = 0 against (T12) of ``lib``'s Timoshenko (T16)."""
+    track = lib.tracks.timoshenko_60e1()
+    offsets = jnp.array([0.0, 2.5])
+    f = jax.jit(lambda t, w, v: lib.moving_transfer_coefficients(t, w, v, offsets, 8))
+    f(track, 2 * np.pi * 60.0, 60.0).block_until_ready()
+    out = {"s_per_call_60hz_60ms_nmax8": best_of(lambda: f(track, 2 * np.pi * 60.0, 60.0).block_until_ready(), 3)}
+    wheel = lib.vehicles.seed_wheel()
+    for label, vehicle in (("wheel", wheel), ("bogie", lib.trains.bogie(wheel))):
+        g = jax.jit(
+            lambda t, vehicle=vehicle: lib.parametric_response(t, vehicle, 60 / 3.6, low_velocity=False).rail_amplitude
+        )
+        g(track).block_until_ready()
+        out[f"{label}_60kmh_s_per_call"] = best_of(lambda g=g: g(track).block_until_ready(), 3)
+    out["bogie_over_wheel"] = out["bogie_60kmh_s_per_call"] / out["wheel_60kmh_s_per_call"]
+    errors = {}
+    for f_hz, kmh in ((300.0, 100.0), (300.0, 300.0), (940.0, 100.0), (940.0, 300.0), (2000.0, 100.0), (2000.0, 300.0)):
+        omega, v = 2 * np.pi * f_hz, kmh / 3.6
+        point = np.asarray(lib.moving_receptance_coefficients(track, omega, v, 3, n_kappa=4096))
+        c = np.asarray(lib.moving_transfer_coefficients(track, omega, v, offsets, 3))[0]
+        errors[f"{f_hz:g}hz_{kmh:g}kmh"] = float(np.max(np.abs(c - point)) / np.max(np.abs(point)))
+    out["offset_0_vs_t12_4096"] = errors
+    return out
+
+
+def timoshenko_section():
+    out = {"now": timoshenko_transfer(rv)}
+    prev = load_commit(TIMOSHENKO_PREVIOUS, "railvib_timoshenko_prev")
+    if prev is not None:
+        out[TIMOSHENKO_PREVIOUS] = timoshenko_transfer(prev)
+        out["speedup"] = {
+            k: out[TIMOSHENKO_PREVIOUS][k] / v
+            for k, v in out["now"].items()
+            if k.endswith("s_per_call") or k.startswith("s_per_call")
+        }
+    return out
+
+
 def main():
     out = {"jax_version": jax.__version__, "speed_m_per_s": SPEED, "frequency_hz": 940.0, "n_max": N_MAX}
+    out["timoshenko_t16"] = timoshenko_section()
     out["integrand_forms"] = integrand_forms()
     for name, track in cases().items():
         ref_point = np.asarray(point_rule(4096)(track))

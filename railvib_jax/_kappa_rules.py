@@ -32,6 +32,8 @@ __all__ = [
     "correction_rule",
     "timoshenko_rule",
     "CORRECTION_NODES",
+    "TIMOSHENKO_CORRECTION_KAPPA",
+    "TIMOSHENKO_CORRECTION_FACTOR",
     "VELOCITY_TRANSFER_RANGE",
 ]
 
@@ -303,14 +305,28 @@ def timoshenko_rule(track, omega, speed, n_kappa: int):
 #: The velocity correction of the transfer coefficients is integrated over ``|kappa| <= K_c``
 #: [1/m]: beyond it the correction decays like ``kappa^-7`` (viscous loss) or, where the sign of
 #: the frequency flips (hysteretic loss), like ``eta / (EI kappa^4)``, below ``2 eta / (3 EI K_c^3)``
-#: in all.
+#: in all; that free rail's part of it is added (railvib_jax._velocity.offset_tail).
 CORRECTION_KAPPA = 80.0
 #: Nodes of the correction rule (:func:`correction_rule`).  Measured at 220 km/h, n_max 3,
 #: offsets 0, 2.5 and 17.5 m, against 6144 nodes, relative to max |c_n(d = 0)|: Table 1 at 940 Hz
 #: 7e-8; 60 MN/m viscous pads on a lossless rail (poles 0.007 /m wide) at 940 Hz 1.1e-6 and at
 #: 300 Hz 9e-7 (the rule resolves those poles).  The
-#: truncation at ``K_c = 40`` instead of 80 changes the result by 3e-6 of ``|a_0|`` (Table 1).
+#: truncation at ``K_c = 40`` instead of 80 changes the result by 3e-6 of ``|a_0|`` (Table 1)
+#: without the free rail's tail.
 CORRECTION_NODES = 3072
+#: The Timoshenko rail's correction reaches ``K_c = POLE_SCAN_KAPPA``: its bracket decays only
+#: like ``kappa^-2``, and beyond ``K_c`` only the free rail's part is added
+#: (railvib_jax._velocity.offset_tail), while the supports' part of the integrand (T12b) is
+#: 1e-4 of ``W`` beyond 120/m and more at 80/m.  Measured at d = 0 against (T12) at 4096 nodes
+#: (60E1 on Table 1's supports, 940 Hz, 100 and 300 km/h): 2.8e-6 and 3.3e-6 of max |a_n| with
+#: ``K_c = 80``, 5e-7 and 1.2e-6 with 120 (both with twice the nodes).
+TIMOSHENKO_CORRECTION_KAPPA = POLE_SCAN_KAPPA
+#: The Timoshenko rail's correction rule has this many times ``n_kappa`` nodes: its poles
+#: keep their weight out to ``K_c`` (the bracket decays like ``kappa^-2``), about one per ``2 pi /
+#: l`` per wave and term, more than the Euler rule's pole slots (``CORRECTION_NODES`` nodes
+#: are 1.6e-4 off at 940 Hz, 100 km/h; twice as many 2.8e-6, four times 2.4e-6, with ``K_c =
+#: 80``).  Its nodes take the support form (T12b), as the Euler rail's do.
+TIMOSHENKO_CORRECTION_FACTOR = 2
 #: Offsets [m] up to which the velocity correction of a transfer coefficient is computed.  The
 #: rule resolves ``exp(i kappa d)`` at 17.5 m (the errors above) and not at 100 m; beyond this
 #: range the low-velocity transfer (T15) is used: the coupling there is the far tail of the
@@ -326,7 +342,11 @@ CORRECTION_POLE_SHARE = 2
 
 
 def correction_rule(track, omega, speed, n_kappa: int):
-    """Nodes and weights (``1/2pi`` included) of the (T16) correction on ``|kappa| <= K_c``.
+    """Nodes and weights (``1/2pi`` included) of the (T16) correction on ``|kappa| <= K_c``, and
+    ``K_c`` [1/m] (``CORRECTION_KAPPA``, or less where the moving frequency would leave the
+    validated range), where the free rail's tail takes over (railvib_jax._velocity.offset_tail).
+    The Timoshenko rail's rule reaches ``TIMOSHENKO_CORRECTION_KAPPA`` with
+    ``TIMOSHENKO_CORRECTION_FACTOR`` times the nodes.
 
     Composite Gauss-Legendre, ``CORRECTION_PANEL_NODES`` nodes per panel.  Breakpoints: a grid
     ``kappa = K_c sinh(3 t) / sinh 3`` on uniform ``t`` (panels about 1 /m wide near ``kappa =
@@ -341,17 +361,19 @@ def correction_rule(track, omega, speed, n_kappa: int):
     0`` first.  As in (T12) the search runs at ``|w0|`` on the primal values and is mirrored, so
     that the rule at ``-w0`` is the mirror image of the rule at ``w0``.
     """
-    panels = max(3, n_kappa // CORRECTION_PANEL_NODES)
+    timoshenko = track.rail_model == "timoshenko"
+    reach = TIMOSHENKO_CORRECTION_KAPPA if timoshenko else CORRECTION_KAPPA
+    panels = max(3, n_kappa * (TIMOSHENKO_CORRECTION_FACTOR if timoshenko else 1) // CORRECTION_PANEL_NODES)
     n_poles = (panels - 1) // CORRECTION_POLE_SHARE
     n_base = panels - 1 - n_poles
-    k_top = jnp.minimum(CORRECTION_KAPPA, 0.9 * (_inputs.max_omega(track) - jnp.abs(omega)) / speed)
+    k_top = jnp.minimum(reach, 0.9 * (_inputs.max_omega(track) - jnp.abs(omega)) / speed)
     grid = k_top * np.sinh(3.0 * np.linspace(-1.0, 1.0, n_base - 1)) / np.sinh(3.0)
     fixed = [grid, jnp.zeros(1), jnp.clip(-omega / speed, -k_top, k_top)[None]]
     n_fixed = grid.size + 2
     points, widths, is_pole = fixed, [jnp.ones(n_fixed)], [jnp.zeros(n_fixed, dtype=bool)]
     if n_poles:
         flip = jnp.where(omega < 0, -1.0, 1.0)
-        n_scan = int(round(2.0 * CORRECTION_KAPPA / POLE_SCAN_STEP))
+        n_scan = int(round(2.0 * reach / POLE_SCAN_STEP))
         primal = jax.lax.stop_gradient((track, flip * omega, speed, k_top))
         # One search batched over both rates: the moving term's zeros and the frozen term's.
         searches = dispersion_zeros(
@@ -370,4 +392,4 @@ def correction_rule(track, omega, speed, n_kappa: int):
     kappa, weights = split_rule(
         jnp.concatenate(points), jnp.concatenate(widths), jnp.concatenate(is_pole), CORRECTION_PANEL_NODES
     )
-    return kappa.ravel(), weights.ravel() / (2.0 * np.pi)
+    return kappa.ravel(), weights.ravel() / (2.0 * np.pi), k_top

@@ -29,10 +29,11 @@ Writing ``G`` as the free rail's Green's function less that of the support force
 
     g_n(w, kappa) = W(kappa, w) [delta_n0 - G^_w(kappa - k_n; 0) / (l alpha_s(w))],       (T12b)
 
-``W`` the free rail's transform (:func:`free_rail_transform`).  (T12) of both rails and the
-(T16) correction of the Euler rail use it away from ``kappa = 0``, where it would lose digits
-to cancellation (:func:`_euler_transforms`, :func:`railvib_jax._kappa_rules.timoshenko_rule`);
-the Timoshenko (T16) correction keeps the bay-quadrature form.  The Timoshenko rail's integrand
+``W`` the free rail's transform (:func:`free_rail_transform`).  (T12) and the (T16) correction
+of both rails use it away from ``kappa = 0``, where it would lose digits to cancellation
+(:func:`_split_transforms`, :func:`railvib_jax._kappa_rules.timoshenko_rule`).  Beyond the
+correction rule's reach the free rail's part of the (T16) bracket is added along contours in the
+complex ``kappa``-plane (:func:`offset_tail`).  The Timoshenko rail's integrand
 decays like ``W ~ 1 / ((kGA - m v^2) kappa^2)``, so the tail beyond ``K`` is 0.05-1.6 % of
 ``max |a_n|`` (Table 1's supports, 300-2000 Hz, 100-300 km/h); beyond ``K`` the support part of
 (T12b) is below 1e-4 of ``W``, and the free rail's part is added (:func:`free_rail_tail`).
@@ -58,7 +59,7 @@ from ._kappa_rules import (
     timoshenko_rule,
 )
 from ._quadrature import gauss_legendre
-from ._supports import hysteretic, support_receptance_scalar
+from ._supports import support_receptance_scalar
 
 __all__ = [
     "transform_scalar",
@@ -68,6 +69,8 @@ __all__ = [
     "moving_transfer_coefficients",
     "free_rail_transform",
     "free_rail_tail",
+    "free_rail_pole_bound",
+    "offset_tail",
 ]
 
 _SMALL = 1e-3  # |lam - kappa^4| l^4 below this: quadrature instead of (T11)
@@ -165,24 +168,115 @@ def _bay_transforms(track, omega, speed, kappa, n_max: int, frozen: bool = False
     return jax.lax.map(per_kappa, kappa, batch_size=64)
 
 
-def free_rail_transform(track, omega, kappa):
+def _free_rail_stiffnesses(track, branch):
+    """``(EI*, kGA*)`` [N m^2, N] of the rail with hysteretic loss on the ``branch`` (the sign of
+    the frequency: ``K (1 - i eta branch)``); ``kGA*`` is None for the Euler rail."""
+    eta = _rail._loss(track)
+    bending = track.rail_bending_stiffness * (1.0 - 1j * eta * branch)
+    if track.rail_model == "euler":
+        return bending, None
+    shear = track.rail_shear_coefficient * track.rail_shear_modulus * track.rail_mass_per_length / track.rail_density
+    return bending, shear * (1.0 - 1j * eta * branch)
+
+
+def free_rail_transform(track, omega, kappa, branch=None):
     """``W(kappa, w) = int G_free(x) exp(-i kappa x) dx`` [m^2/N] of the unsupported rail at ``omega``
     [rad/s] (even in ``kappa`` [1/m]): ``1 / (EI* kappa^4 - m w^2)`` for the Euler rail; for the
     Timoshenko rail (T22), with ``b = EI* kappa^2 - rho I w^2``,
-    ``W = (1 + b / kGA*) / (kappa^2 b - m w^2 (1 + b / kGA*))``."""
-    eta = _rail._loss(track)
-    bending = hysteretic(track.rail_bending_stiffness, eta, omega)
+    ``W = (1 + b / kGA*) / (kappa^2 b - m w^2 (1 + b / kGA*))``.
+
+    ``branch`` (default ``sign(omega)``) is the sign of the frequency in the hysteretic
+    stiffnesses: given, ``W`` is that branch's rational function of ``kappa`` and ``omega``,
+    which may then be complex (the contours of :func:`offset_tail`)."""
+    bending, shear = _free_rail_stiffnesses(track, jnp.sign(omega) if branch is None else branch)
     m_w2 = track.rail_mass_per_length * omega**2
     if track.rail_model == "euler":
         return 1.0 / (bending * kappa**4 - m_w2)
-    shear = hysteretic(
-        track.rail_shear_coefficient * track.rail_shear_modulus * track.rail_mass_per_length / track.rail_density,
-        eta,
-        omega,
-    )
     b = bending * kappa**2 - track.rail_density * track.rail_second_moment * omega**2
     flex = 1.0 + b / shear
     return flex / (kappa**2 * b - m_w2 * flex)
+
+
+def free_rail_pole_bound(track, omega, speed, branch):
+    """An upper bound [1/m] of ``|kappa|`` at the poles of ``W(kappa, w0 + v kappa)``
+    (:func:`free_rail_transform` on ``branch``; ``omega`` w0 [rad/s], ``speed`` v [m/s], 0 for
+    the frozen ``W(kappa, w0)``): Fujiwara's bound ``2 max(|p3/p4|, |p2/p4|^(1/2), |p1/p4|^(1/3),
+    |p0/(2 p4)|^(1/4))`` on the quartic ``P(kappa) = kappa^2 b - m w^2 (1 + b / kGA*)``, ``b =
+    EI* kappa^2 - rho I w^2``, ``w = w0 + v kappa``, whose coefficients are
+
+        p4 = (EI* - rho I v^2)(1 - m v^2 / kGA*)
+        p3 = -2 rho I w0 v - 2 (m / kGA*) w0 v (EI* - 2 rho I v^2)
+        p2 = -rho I w0^2 - m v^2 - (m / kGA*) w0^2 (EI* - 6 rho I v^2)
+        p1 = -2 m w0 v + 4 (m / kGA*) rho I w0^3 v
+        p0 = -m w0^2 + (m / kGA*) rho I w0^4
+
+    (the Euler rail: ``rho I = 0``, ``1 / kGA* = 0``)."""
+    bending, shear = _free_rail_stiffnesses(track, branch)
+    m, w0, v = track.rail_mass_per_length, omega, speed
+    if shear is None:
+        rot, flex = 0.0, 0.0
+    else:
+        rot, flex = track.rail_density * track.rail_second_moment, m / shear
+    p4 = (bending - rot * v**2) * (1.0 - flex * v**2)
+    p3 = -2.0 * rot * w0 * v - 2.0 * flex * w0 * v * (bending - 2.0 * rot * v**2)
+    p2 = -rot * w0**2 - m * v**2 - flex * w0**2 * (bending - 6.0 * rot * v**2)
+    p1 = -2.0 * m * w0 * v + 4.0 * flex * rot * w0**3 * v
+    p0 = -m * w0**2 + flex * rot * w0**4
+    terms = jnp.stack(
+        [jnp.abs(p3 / p4), jnp.abs(p2 / p4) ** 0.5, jnp.abs(p1 / p4) ** (1 / 3), jnp.abs(p0 / (2.0 * p4)) ** 0.25]
+    )
+    return 2.0 * jnp.max(terms, axis=0)
+
+
+#: Gauss-Legendre nodes on each line of the contours of :func:`offset_tail`.
+CONTOUR_NODES = 32
+
+
+def offset_tail(track, omega, speed, k_top, offsets):
+    """``(1/2pi) int_{|kappa| > K} exp(i kappa d) [W(kappa, w0 + v kappa) - W(kappa, w0)] dkappa``
+    [m/N] for each offset ``d`` in ``offsets`` [m] (``W``: :func:`free_rail_transform`; ``K =
+    k_top`` [1/m], ``omega`` w0 [rad/s], ``speed`` v [m/s]): the free rail's part of the (T16)
+    correction beyond its rule (docs/theory.md section 10).
+
+    Each half-line is turned onto a vertical line, ``int_a^{+-inf} = int`` over ``kappa = a + i s
+    tau``, ``tau >= 0``, ``s = sign d`` (+1 at ``d = 0``), where ``exp(i kappa d) = exp(i a d)
+    exp(-tau |d|)`` decays instead of oscillating: exact by Cauchy's theorem where no pole of
+    ``W`` lies beyond ``K`` (``W`` decays like ``kappa^-2`` or faster, so the arcs at infinity
+    vanish, at ``d = 0`` too).  The moving term's hysteretic stiffnesses jump where ``w0 + v kappa``
+    changes sign (``kappa_j = -w0 / v``): a half-line that holds ``kappa_j`` is two pieces, each
+    with its own branch, turned at ``K`` and at ``kappa_j``.  On each line ``tau = c (1 - u) / u``,
+    ``c = |a| / (1 + |a d|)`` (the scale of ``W`` or of ``exp(-tau |d|)``, the smaller), and
+    ``CONTOUR_NODES``-point Gauss-Legendre in ``u`` on ``(0, 1]``: the integrand is smooth there,
+    ``W c / u^2`` tending to a constant as ``u -> 0``.  Where a pole may lie beyond ``K``
+    (:func:`free_rail_pole_bound` ``>= K``: within about a kilohertz of the top of the validated
+    range at high speed) the tail is 0.
+    """
+    t, w = (a[None, :] for a in gauss_legendre(CONTOUR_NODES))  # (1, nodes) against the offsets
+    d = jnp.asarray(offsets)[:, None]  # (offsets, 1)
+    s = jnp.where(d < 0, -1.0, 1.0)
+
+    def line(a, f):
+        """``int_a^{+inf} exp(i kappa d) f(kappa) dkappa`` along ``kappa = a + i s tau``."""
+        c = jnp.abs(a) / (1.0 + jnp.abs(a * d))
+        tau = c * (1.0 - t) / t
+        kappa = a + 1j * s * tau
+        return jnp.sum(1j * s * w * c / t**2 * jnp.exp(1j * a * d - tau * jnp.abs(d)) * f(kappa), axis=-1)
+
+    moving = lambda branch: lambda k: free_rail_transform(track, omega + speed * k, k, branch)  # noqa: E731
+    frozen = lambda k: free_rail_transform(track, omega, k)  # noqa: E731
+    k_jump = -omega / speed
+    total = 0.0
+    reach = free_rail_pole_bound(track, omega, 0.0, jnp.sign(omega))
+    for side in (1.0, -1.0):
+        a = side * k_top
+        branch = jnp.where(omega + speed * a == 0, side, jnp.sign(omega + speed * a))
+        jump = side * k_jump > k_top
+        k_safe = jnp.where(jump, k_jump, 2.0 * a)
+        beyond = jnp.where(jump, line(k_safe, moving(-branch)) - line(k_safe, moving(branch)), 0.0)
+        total = total + side * (line(a, moving(branch)) + beyond - line(a, frozen))
+        reach = jnp.maximum(reach, free_rail_pole_bound(track, omega, speed, branch))
+        reach = jnp.maximum(reach, jnp.where(jump, free_rail_pole_bound(track, omega, speed, -branch), 0.0))
+    return jnp.where(reach < k_top, total / (2.0 * np.pi), 0.0)
 
 
 #: Gauss-Legendre nodes on each of the three panels per side of :func:`free_rail_tail`.
@@ -238,7 +332,7 @@ def _support_transforms(track, omega, speed, kappa, n_max: int, frozen: bool = F
     return jax.lax.map(per_kappa, kappa, batch_size=64)
 
 
-#: Nodes nearest ``kappa = 0`` at which the Euler rail's integrand is taken in the bay-quadrature
+#: Nodes nearest ``kappa = 0`` at which the integrand is taken in the bay-quadrature
 #: form (T12); the support form (T12b), which needs no quadrature over the bay, is used at the others.
 #: Where the frequency at the node and ``kappa`` tend to 0 together, (T12b) loses
 #: ``eps |W / g_n|`` to cancellation (``W`` grows like ``kappa^-2`` moving at ``w0 = 0``, like
@@ -247,9 +341,9 @@ def _support_transforms(track, omega, speed, kappa, n_max: int, frozen: bool = F
 NEAR_ZERO_NODES = 128
 
 
-def _euler_transforms(track, omega, speed, kappa, n_max: int, frozen: bool = False):
-    """``g_n`` of the Euler rail at the nodes ``kappa``: (T12b), and (T12) at the
-    ``NEAR_ZERO_NODES`` nodes nearest ``kappa = 0``."""
+def _split_transforms(track, omega, speed, kappa, n_max: int, frozen: bool = False):
+    """``g_n`` at the nodes ``kappa``: (T12b), and (T12) at the ``NEAR_ZERO_NODES`` nodes nearest
+    ``kappa = 0`` (the Euler rail's (T12) rule and both rails' (T16) correction rule)."""
     if kappa.shape[0] <= NEAR_ZERO_NODES:
         return _bay_transforms(track, omega, speed, kappa, n_max, frozen)
     order = jnp.argsort(jnp.abs(kappa))
@@ -275,7 +369,7 @@ def moving_coefficients_scalar(track, omega, speed, n_max: int, n_kappa: int):
         )
         return a.at[n_max].add(free_rail_tail(track, omega, speed, k_top))
     kappa, weights = kappa_rule(track, omega, speed, n_kappa)
-    return weights @ _euler_transforms(track, omega, speed, kappa, n_max)
+    return weights @ _split_transforms(track, omega, speed, kappa, n_max)
 
 
 def moving_offset_coefficients_scalar(track, omega, speed, offsets, n_max: int, n_kappa: int):
@@ -285,19 +379,21 @@ def moving_offset_coefficients_scalar(track, omega, speed, offsets, n_max: int, 
     ``c_n(w0; v; d) = c_n(w0; d) + exp(-i k_n d) int dkappa/2pi exp(i kappa d) [g_n(w0 + v kappa,
     kappa) - g_n(w0, kappa)]``: the low-velocity ``c_n`` (T15, closed form T15a) plus the velocity
     correction, whose integrand decays like ``kappa^-7`` instead of ``kappa^-4`` (so the
-    oscillating factor ``exp(i kappa d)`` need only be resolved where the correction lives).
-    Beyond ``|d| > VELOCITY_TRANSFER_RANGE`` only the low-velocity part is kept.
+    oscillating factor ``exp(i kappa d)`` need only be resolved where the correction lives;
+    the Timoshenko rail's like ``kappa^-2``), integrated by :func:`correction_rule` and, beyond
+    its reach, for the free rail's part, by :func:`offset_tail`.  Beyond ``|d| >
+    VELOCITY_TRANSFER_RANGE`` only the low-velocity part is kept.
     """
     from ._transfer import offset_coefficients_scalar
 
     l = track.sleeper_spacing
-    kappa, weights = correction_rule(track, omega, speed, n_kappa)
-    transforms = _bay_transforms if track.rail_model == "timoshenko" else _euler_transforms
-    moving = transforms(track, omega, speed, kappa, n_max)
-    frozen = transforms(track, omega, speed, kappa, n_max, frozen=True)
+    kappa, weights, k_top = correction_rule(track, omega, speed, n_kappa)
+    moving = _split_transforms(track, omega, speed, kappa, n_max)
+    frozen = _split_transforms(track, omega, speed, kappa, n_max, frozen=True)
     k_n = 2.0 * np.pi * np.arange(-n_max, n_max + 1) / l
     offsets = jnp.asarray(offsets)
     correction = (weights[None, :] * jnp.exp(1j * offsets[:, None] * kappa[None, :])) @ (moving - frozen)
+    correction = correction.at[:, n_max].add(offset_tail(track, omega, speed, k_top, offsets))
     correction = jnp.where(jnp.abs(offsets)[:, None] <= VELOCITY_TRANSFER_RANGE, correction, 0.0)
     low = jax.vmap(lambda d: offset_coefficients_scalar(track, omega, d, n_max))(offsets)
     return low + jnp.exp(-1j * offsets[:, None] * k_n[None, :]) * correction
@@ -401,7 +497,8 @@ def moving_transfer_coefficients(track, omega, speed, offsets, n_max: int, *, n_
         offsets: 1-d array of offsets ``d`` [m].
         n_max: highest harmonic (static int >= 0).
         n_kappa: nodes of the wavenumber rule of the velocity correction (keyword, static,
-            32-65536; default ``CORRECTION_NODES`` = 3072, accuracy in docs/theory.md section 10).
+            32-65536; default ``CORRECTION_NODES`` = 3072, accuracy in docs/theory.md section 10;
+            the Timoshenko rail's rule has twice as many).
 
     Returns:
         complex128 array (len(offsets), 2 n_max + 1) [m/N].

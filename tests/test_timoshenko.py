@@ -373,3 +373,123 @@ def test_velocity_dependent_coefficients_against_a_dense_reference():
     assert trap < 1e-8 * scale
     assert abs(tail) > 1e-3 * scale  # the tail the former rule left out
     assert np.max(np.abs(ours - ref)) < 1e-6 * scale + trap
+
+
+def _tail_reference(track, omega, v, top, d):
+    """``(1/2pi) int_{|kappa| > top} exp(i kappa d) [W(kappa, w0 + v kappa) - W(kappa, w0)] dkappa``
+    on the real line by QUADPACK (``_free_timoshenko``, or the Euler rail's ``1 / (EI* kappa^4 - m
+    w^2)``), split at the hysteretic jump ``kappa = -w0 / v``: QAWO (weights cos, sin) on each piece
+    to 1e5/m (the rest, below ``2 |W(1e5)| / |d|`` a side, is counted in the error); at ``d = 0`` plain
+    quadrature in ``u = 1/kappa`` out to ``u = 0``.  Absolute
+    tolerance 1e-10 of the tail's size ``top |W(top)|`` (relative 1e-12 on each piece).
+    Returns the value and the sum of QUADPACK's error estimates."""
+    from scipy import integrate
+
+    def free(k, w):
+        if track.rail_model == "timoshenko":
+            return _free_timoshenko(track, k, w)
+        loss = 1.0 - 1j * float(track.rail_loss_factor) * np.sign(w)
+        return 1.0 / (float(track.rail_bending_stiffness) * loss * k**4 - float(track.rail_mass_per_length) * w**2)
+
+    bracket = lambda k: free(k, omega + v * k) - free(k, omega)  # noqa: E731
+    far, k_jump = 1e5, -omega / v
+    size = top * max(abs(bracket(top)), abs(bracket(-top)))
+    opts = dict(epsabs=1e-10 * size, epsrel=1e-12, limit=2000)
+    value, error = 0j, 0.0
+    for side in (1.0, -1.0):
+        cuts = [top, abs(k_jump)] if side * k_jump > top else [top]
+        cuts = cuts + [np.inf if d == 0 else far]
+        for lo, hi in zip(cuts[:-1], cuts[1:]):
+            for part, unit in ((np.real, 1.0), (np.imag, 1j)):
+                g = lambda k: part(bracket(side * k))  # noqa: B023, E731
+                if d == 0:
+                    pieces = [integrate.quad(lambda u: g(1.0 / u) / u**2, 1.0 / hi, 1.0 / lo, **opts)]  # noqa: B023
+                else:
+                    pieces = [
+                        integrate.quad(g, lo, hi, weight="cos", wvar=d, **opts),
+                        integrate.quad(g, lo, hi, weight="sin", wvar=side * d, **opts),
+                    ]
+                value += unit * (pieces[0][0] + (1j * pieces[1][0] if d != 0 else 0.0))
+                error += sum(p[1] for p in pieces)
+        if d != 0:  # beyond 1e5/m, where |W| falls like kappa^-2 or faster
+            error += 2.0 * abs(bracket(side * far)) / abs(d)
+    return value / (2 * np.pi), error / (2 * np.pi)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    "rail, f_hz, kmh",
+    [
+        ("timoshenko", 300.0, 100.0),
+        ("timoshenko", 2000.0, 300.0),
+        ("timoshenko", -940.0, 300.0),
+        ("euler", 1500.0, 30.0),
+    ],
+)
+def test_offset_tail_against_adaptive_quadrature(rail, f_hz, kmh):
+    """The free rail's part of the (T16) correction beyond the rule's reach (offset_tail, along
+    vertical contours in the complex kappa-plane) against QUADPACK on the real line, at offsets
+    0, 0.3, +-2.5 and 17.5 m (_tail_reference: no contour, no change of branch).  The cases put
+    the hysteretic jump inside the reach (300 Hz at 100 km/h, -940 Hz at 300 km/h) and beyond it
+    (2000 Hz at 300 km/h, 1500 Hz at 30 km/h: the moving term changes branch in the tail).
+
+    Measured |ours - ref| relative to |tail(d = 0)|: 1e-13 at d = 0 (Euler 6e-11); at the other
+    offsets, for the Timoshenko rail, within the reference's own error (its truncation at 1e5/m:
+    5e-8 at 0.3 m, 5e-9 at 2.5 m), for the Euler rail 5e-9 at 0.3 m; a 16-node contour rule errs
+    by 1e-6 to 1e-5.  Tolerance: 1e-8 of |tail(0)| plus the reference's error.  For the Timoshenko rail the tail is 1e-5 to 1e-4 of max |a_n|,
+    what the correction lacked before it was added."""
+    from railvib_jax import _velocity
+
+    track = TIMO if rail == "timoshenko" else tracks.table1()
+    omega, v, top = 2 * np.pi * f_hz, kmh / 3.6, 120.0 if rail == "timoshenko" else 80.0
+    offsets = np.array([0.0, 0.3, 2.5, -2.5, 17.5])
+    ours = np.asarray(jax.jit(_velocity.offset_tail)(track, omega, v, top, offsets))
+    ref = [_tail_reference(track, omega, v, top, d) for d in offsets]
+    scale = abs(ref[0][0])
+    for got, (want, error) in zip(ours, ref):
+        assert abs(got - want) <= 1e-8 * scale + error
+    if rail == "timoshenko":
+        a = np.asarray(rv.moving_receptance_coefficients(track, omega, v, 1))
+        assert scale > 1e-5 * np.max(np.abs(a))
+
+
+def test_free_rail_pole_bound_holds():
+    """Fujiwara's bound on the poles of W (free_rail_pole_bound, from the quartic's coefficients
+    written out) against the roots of the same quartic found by numpy from the denominator of W
+    sampled at five points (an independent expansion), for both rails, both branches, moving and
+    frozen; and the bound is within a factor 4 of the largest root (Fujiwara's is within 2 of a
+    quartic's largest root by its form; twice that allows for the two-term maximum)."""
+    from railvib_jax import _velocity
+
+    for track in (TIMO, tracks.table1()):
+        for f_hz, v in ((0.0, 80.0), (300.0, 30.0), (2000.0, 83.0), (-940.0, 60.0), (940.0, 0.0)):
+            omega = 2 * np.pi * f_hz
+            for branch in (1.0, -1.0):
+                bound = float(_velocity.free_rail_pole_bound(track, omega, v, branch))
+                k = (np.arange(5.0) - 2.3) * (1.0 + bound)  # no sample at kappa = 0, a pole at w = 0
+                den = 1.0 / np.asarray(_velocity.free_rail_transform(track, omega + v * k, k, branch))
+                if track.rail_model == "timoshenko":  # the denominator of W is P / (1 + b / kGA*)
+                    ei, kga = _velocity._free_rail_stiffnesses(track, branch)
+                    b = ei * k**2 - float(track.rail_density * track.rail_second_moment) * (omega + v * k) ** 2
+                    den = den * (1.0 + b / kga)
+                roots = np.roots(np.polyfit(k, den, 4))
+                assert np.max(np.abs(roots)) <= bound * (1 + 1e-6)
+                assert bound <= 4.0 * np.max(np.abs(roots))
+
+
+@pytest.mark.slow
+def test_moving_transfer_at_offset_zero_is_the_moving_point_coefficient():
+    """c_n(w0; v; 0) (T16: the low-velocity point coefficient plus the correction rule and the
+    free rail's tail) against a_n(w0; v) (T12 at 4096 nodes: an independent rule, tan- and
+    sinh-mapped, no subtraction, within 1e-6 of a dense reference above) for Table 1's supports
+    with a 60E1 Timoshenko rail, n_max 3, at 300 and 940 Hz (100, 300 km/h) and 2000 Hz (300 km/h).
+
+    Measured 2.5e-7 to 2.1e-6 of max |a_n| (before the tail and the Timoshenko rule's reach and
+    nodes: 2.7e-5 to 5e-4).  What is left is the supports' part of the integrand beyond 120/m,
+    which neither adds.  Tolerance: the stated accuracy of (T16), 1e-5 of max |c_n(0)|
+    (docs/theory.md section 10)."""
+    for f_hz, kmh in ((300.0, 100.0), (940.0, 100.0), (940.0, 300.0), (2000.0, 300.0)):
+        omega, v = 2 * np.pi * f_hz, kmh / 3.6
+        a = np.asarray(rv.moving_receptance_coefficients(TIMO, omega, v, 3, n_kappa=4096))
+        c = np.asarray(rv.moving_transfer_coefficients(TIMO, omega, v, np.array([0.0, 2.5]), 3))[0]
+        assert np.max(np.abs(c - a)) < 1e-5 * np.max(np.abs(a)), (f_hz, kmh)
