@@ -19,8 +19,7 @@ real line):
   and imported under its own name, in the same process): seconds per call and their ratio.
 
 * the Timoshenko rail's (T16) (60E1 on Table 1's supports, n_max = 3, offsets 0 and 2.5 m):
-  seconds per call at 60 Hz and 60 m/s (n_max = 8, the train's size), those of
-  ``parametric_response(low_velocity=False)`` at 60 km/h for a wheel and a bogie, and the error at d = 0
+  seconds per call at 60 Hz and 60 m/s (n_max = 8, the train's size) and the error at d = 0
   against (T12) at 4096 nodes at 300, 940 and 2000 Hz (100 and 300 km/h), this implementation
   (support form, reach 120/m, twice the nodes, the free rail's tail by contours) against commit
   ``TIMOSHENKO_PREVIOUS`` (bay-quadrature form, reach 80/m, no tail) in the same process.
@@ -29,10 +28,13 @@ The trapezoid checks of the rules against independent dense grids are in the tes
 (tests/test_velocity.py, tests/test_trains.py); this script records what each budget costs.
 
     python benchmarks/velocity_rule.py     # writes benchmarks/results/velocity_rule.json
+    python benchmarks/velocity_rule.py --timoshenko     # that section alone, the rest kept
 """
 
 from __future__ import annotations
 
+import datetime
+import json
 import pathlib
 import sys
 
@@ -127,14 +129,6 @@ def timoshenko_transfer(lib):
     f = jax.jit(lambda t, w, v: lib.moving_transfer_coefficients(t, w, v, offsets, 8))
     f(track, 2 * np.pi * 60.0, 60.0).block_until_ready()
     out = {"s_per_call_60hz_60ms_nmax8": best_of(lambda: f(track, 2 * np.pi * 60.0, 60.0).block_until_ready(), 3)}
-    wheel = lib.vehicles.seed_wheel()
-    for label, vehicle in (("wheel", wheel), ("bogie", lib.trains.bogie(wheel))):
-        g = jax.jit(
-            lambda t, vehicle=vehicle: lib.parametric_response(t, vehicle, 60 / 3.6, low_velocity=False).rail_amplitude
-        )
-        g(track).block_until_ready()
-        out[f"{label}_60kmh_s_per_call"] = best_of(lambda g=g: g(track).block_until_ready(), 3)
-    out["bogie_over_wheel"] = out["bogie_60kmh_s_per_call"] / out["wheel_60kmh_s_per_call"]
     errors = {}
     for f_hz, kmh in ((300.0, 100.0), (300.0, 300.0), (940.0, 100.0), (940.0, 300.0), (2000.0, 100.0), (2000.0, 300.0)):
         omega, v = 2 * np.pi * f_hz, kmh / 3.6
@@ -150,15 +144,18 @@ def timoshenko_section():
     prev = load_commit(TIMOSHENKO_PREVIOUS, "railvib_timoshenko_prev")
     if prev is not None:
         out[TIMOSHENKO_PREVIOUS] = timoshenko_transfer(prev)
-        out["speedup"] = {
-            k: out[TIMOSHENKO_PREVIOUS][k] / v
-            for k, v in out["now"].items()
-            if k.endswith("s_per_call") or k.startswith("s_per_call")
-        }
+        key = "s_per_call_60hz_60ms_nmax8"
+        out["speedup"] = out[TIMOSHENKO_PREVIOUS][key] / out["now"][key]
     return out
 
 
 def main():
+    if "--timoshenko" in sys.argv:  # that section alone, into the results as they are
+        path = pathlib.Path(__file__).resolve().parent / "results" / "velocity_rule.json"
+        out = json.loads(path.read_text())
+        out["timoshenko_t16"] = {"date": str(datetime.date.today()), **timoshenko_section()}
+        write_result("velocity_rule", out)
+        return
     out = {"jax_version": jax.__version__, "speed_m_per_s": SPEED, "frequency_hz": 940.0, "n_max": N_MAX}
     out["timoshenko_t16"] = timoshenko_section()
     out["integrand_forms"] = integrand_forms()
