@@ -5,7 +5,7 @@ whole coefficient tensor, the per-offset closed form and the pivoted complex sol
 W (2N + 1)), extracted with ``git archive`` and imported under its own name, in one process:
 compile time, evaluations/s, the slow-down of each train against one wheel, the speed-up against
 the previous implementation and the largest relative difference of the amplitudes; the same
-against commit ``BEFORE`` (the same solver, before the latest changes to the cross coefficients).
+against commit ``BEFORE`` (the same solver, every pair's offset computed).
 
     python benchmarks/trains.py     # writes benchmarks/results/trains.json
 """
@@ -32,9 +32,8 @@ from parametric import batch_of_tracks  # noqa: E402
 
 #: The last commit of the previous train solver.
 PREVIOUS = "48343ab"
-#: The last commit before the cross coefficients' by-parts sums by Horner and the windows' phases
-#: once per wheel (the same solver as now).
-BEFORE = "676fe83"
+#: The last commit before equal offsets were computed once (the same solver as now).
+BEFORE = "bdf14f5"
 
 
 def compile_vehicles(lib, n_tracks=100):

@@ -28,7 +28,14 @@ import jax.numpy as jnp
 import numpy as np
 
 from . import _checks, _green
-from ._parametric import DEFAULT_HARMONICS, ParametricResponse, check_parametric, solve, traced_checks
+from ._parametric import (
+    DEFAULT_HARMONICS,
+    ParametricResponse,
+    check_parametric,
+    solve,
+    traced_checks,
+    train_offset_classes,
+)
 from ._supports import sleeper_transmissibility, support_receptance_scalar
 from ._velocity import transform_scalar
 from .trains import Train
@@ -57,7 +64,7 @@ def ballast_force_harmonics(
     n = n_harmonics
     harmonics = tuple(range(p_max + 1)) if harmonics is None else tuple(harmonics)
     if x is None:
-        x = solve(track, vehicle, speed, n).x
+        x = solve(track, vehicle, speed, n, offset_classes=train_offset_classes(vehicle)).x
     else:  # the run-time checks solve() makes
         speed = traced_checks(track, vehicle, speed, n)
     l = track.sleeper_spacing

@@ -239,8 +239,27 @@ def _response(x, stiffness, compliance, w1, n, radius, margin, near, iterations,
     )
 
 
+def train_offset_classes(vehicle):
+    """:func:`railvib_jax._train.offset_classes` of a train (None for one wheel or traced
+    positions): a static argument of :func:`solve`, taken where the positions are still concrete."""
+    from ._train import offset_classes
+
+    return offset_classes(vehicle) if isinstance(vehicle, Train) else None
+
+
 def _solve_train(
-    track, train, speed, n, solver, low_velocity, diagnostics, max_iterations, tolerance, n_kappa, refuse_divergence
+    track,
+    train,
+    speed,
+    n,
+    solver,
+    low_velocity,
+    diagnostics,
+    max_iterations,
+    tolerance,
+    n_kappa,
+    refuse_divergence,
+    offset_classes,
 ):
     """:func:`solve` for a :class:`railvib_jax.trains.Train` (T17): leading wheel axis.  The direct
     solve uses the real form (T17b, :func:`railvib_jax._train.solve_train`); the full matrix is
@@ -251,13 +270,13 @@ def _solve_train(
     rest = (None, None, None, jnp.array(0), jnp.array(True))
     x = None
     if diagnostics or solver == "iteration":
-        amat, b, d = train_system(track, train, speed, n, low_velocity, n_kappa)
+        amat, b, d = train_system(track, train, speed, n, low_velocity, n_kappa, offset_classes)
         x, *rest = _diagnose_and_iterate(amat, b, solver, diagnostics, max_iterations, tolerance, refuse_divergence)
         stiffness = d[:, n + 1 :]
         if x is not None:
             x = x.reshape(train.n_wheels, 2 * n + 1)
     if x is None:
-        x, stiffness = solve_train(track, train, speed, n, low_velocity, n_kappa)
+        x, stiffness = solve_train(track, train, speed, n, low_velocity, n_kappa, offset_classes)
     return _response(x, stiffness, train.contact_compliance[:, None], w1, n, *rest)
 
 
@@ -273,6 +292,7 @@ def solve(
     tolerance=1e-12,
     n_kappa=0,
     refuse_divergence=False,
+    offset_classes=None,
 ) -> ParametricResponse:
     """The kernel of :func:`parametric_response` for one speed (pure; no eager checks)."""
     n = n_harmonics
@@ -290,6 +310,7 @@ def solve(
             tolerance,
             n_kappa,
             refuse_divergence,
+            offset_classes,
         )
     w1 = 2.0 * jnp.pi * speed / track.sleeper_spacing
     amat, b, _ = system(track, vehicle, speed, n, low_velocity, n_kappa)
@@ -319,6 +340,7 @@ _solve_jit = jax.jit(
         "max_iterations",
         "n_kappa",
         "refuse_divergence",
+        "offset_classes",
     ),
 )
 
@@ -459,6 +481,7 @@ def parametric_response(
         tolerance=tolerance,
         n_kappa=n_kappa if not low_velocity else 0,
         refuse_divergence=solver == "iteration" and _checks.is_traced((track, vehicle, speed, tolerance)),
+        offset_classes=train_offset_classes(vehicle),
     )
     if solver == "iteration" and _checks.is_concrete(result.converged) and not bool(np.all(result.converged)):
         raise ValueError(

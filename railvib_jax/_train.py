@@ -22,7 +22,8 @@ Only the coefficients the system needs are computed: at ``W_n`` (n = 1..N) the w
 the track alone (so under ``vmap`` over speeds it is computed once per track).  The transfer
 coefficients of every wheel pair at one frequency come from one call of
 :func:`railvib_jax._transfer.closed_cross_coefficients`, which shares the work that depends on
-the frequency alone.
+the frequency alone, once per distinct offset where ``classes`` (:func:`offset_classes`, a static
+argument of every function below) says which pairs share one.
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ import numpy as np
 from ._coefficients import half_coefficients_scalar
 from ._kappa_rules import CORRECTION_NODES
 from ._linalg_real import solve_blocks
+from ._precision import is_concrete
 from ._transfer import closed_cross_coefficients, offset_coefficients_scalar
 from ._velocity import moving_coefficients_scalar, moving_offset_coefficients_scalar
 
@@ -47,7 +49,55 @@ def pairs(n_wheels: int, symmetric: bool):
     return i, j
 
 
-def coefficient_tensor(track, train, speed, n_harmonics: int, low_velocity: bool = True, n_kappa: int = 0):
+def offset_classes(train):
+    """A static tuple (hashable, for ``jax.jit``'s static arguments) numbering the offsets
+    ``p_j - p_i`` of the ordered pairs ``pairs(W, False)`` so that equal offsets share a number, or
+    None where the positions are traced.
+
+    Computed where the positions are still concrete (at the public API, before its ``jit``): the
+    coefficients depend on the offset alone (T15), so a coach's two bogies, whose six pairs have
+    four offsets, need four.  Traced positions (``jax.grad`` with respect to a spacing, a ``vmap``
+    over trains) give None: every pair is computed.
+    """
+    if not is_concrete(train.positions):
+        return None
+    p = np.asarray(train.positions, dtype=np.float64)
+    ii, jj = pairs(train.n_wheels, False)
+    return tuple(int(k) for k in np.unique(p[jj] - p[ii], return_inverse=True)[1].reshape(-1))
+
+
+def pair_offsets(train, ii, jj, classes=None):
+    """``(distinct, which)``: the offsets ``d = p_j - p_i`` [m] of the pairs ``(ii, jj)`` (receiver
+    ``i``, source ``j``) and, with ``classes`` from :func:`offset_classes`, each value once:
+    ``distinct`` (U,) and ``which`` (P,) the row of ``distinct`` for each pair (without
+    ``classes``, every pair's offset and ``which = 0..P-1``)."""
+    p = jnp.asarray(train.positions, dtype=jnp.float64)
+    offsets = p[jj] - p[ii]
+    if classes is None:
+        return offsets, np.arange(len(ii))
+    fi, fj = pairs(train.n_wheels, False)
+    number = {(int(i), int(j)): c for i, j, c in zip(fi, fj, classes)}
+    first = {}  # class -> the first pair that has it
+    for k, (i, j) in enumerate(zip(ii, jj)):
+        first.setdefault(number[int(i), int(j)], k)
+    rows = list(first)
+    which = np.array([rows.index(number[int(i), int(j)]) for i, j in zip(ii, jj)])
+    return _rows(offsets, np.array(list(first.values()))), which
+
+
+def _rows(values, which):
+    """``values[which]`` along the first axis, and ``values`` itself where ``which`` is every row in
+    order.  A gather, which reads ``values`` once it is computed: a stack of static slices lets
+    XLA fuse the computation of ``values`` into the stack and repeat it for every copy (measured:
+    the coach's coefficients computed six times instead of four)."""
+    if np.array_equal(which, np.arange(values.shape[0])):
+        return values
+    return jnp.take(values, jnp.asarray(which), axis=0)
+
+
+def coefficient_tensor(
+    track, train, speed, n_harmonics: int, low_velocity: bool = True, n_kappa: int = 0, classes=None
+):
     """``T[i, j, N + n, 2N + k] = a^(ij)_k(W_n)`` [m/N] for n = -N..N, k = -2N..2N."""
     n = n_harmonics
     n_w = train.n_wheels
@@ -57,7 +107,7 @@ def coefficient_tensor(track, train, speed, n_harmonics: int, low_velocity: bool
     p = jnp.asarray(train.positions, dtype=jnp.float64)
     k_j = 2.0 * jnp.pi * np.arange(-2 * n, 2 * n + 1) / l
     ii, jj = pairs(n_w, low_velocity)
-    offsets = p[jj] - p[ii]  # receiver i, source j: d = x_i - x_j = p_j - p_i
+    offsets, which = pair_offsets(train, ii, jj, classes)  # receiver i, source j: d = x_i - x_j = p_j - p_i
     if low_velocity:
         point = jax.vmap(lambda w: half_coefficients_scalar(track, w, 2 * n))(omegas)
         point = jnp.concatenate([point[:, :0:-1], point], axis=-1)  # (N+1, 4N+1)
@@ -67,6 +117,7 @@ def coefficient_tensor(track, train, speed, n_harmonics: int, low_velocity: bool
         cross = jax.vmap(
             lambda w: moving_offset_coefficients_scalar(track, w, speed, offsets, 2 * n, CORRECTION_NODES)
         )(omegas)
+    cross = jnp.moveaxis(_rows(jnp.moveaxis(cross, 1, 0), which), 0, 1)  # (N+1, pairs, 4N+1)
     cross = cross * jnp.exp(1j * k_j[None, None, :] * p[jj][None, :, None])  # a^(ij)_k = e^{i k_k p_j} c_k
     cross = jnp.moveaxis(cross, 1, 0)  # (pairs, N+1, 4N+1)
     table = jnp.zeros((n_w, n_w, n + 1, 4 * n + 1), dtype=point.dtype)
@@ -80,12 +131,12 @@ def coefficient_tensor(track, train, speed, n_harmonics: int, low_velocity: bool
     return jnp.concatenate([negative, table], axis=2)
 
 
-def train_system(track, train, speed, n_harmonics: int, low_velocity: bool = True, n_kappa: int = 0):
+def train_system(track, train, speed, n_harmonics: int, low_velocity: bool = True, n_kappa: int = 0, classes=None):
     """``(A, b, D)`` of (T17) with unknowns ordered (wheel, harmonic): A (W(2N+1), W(2N+1)) [-],
     b [m], ``D[j, N + n] = D_j(W_n)`` [N/m]."""
     n = n_harmonics
     n_w = train.n_wheels
-    tensor = coefficient_tensor(track, train, speed, n, low_velocity, n_kappa)
+    tensor = coefficient_tensor(track, train, speed, n, low_velocity, n_kappa, classes)
     w1 = 2.0 * jnp.pi * speed / track.sleeper_spacing
     m = np.arange(-n, n + 1)
     d = jax.vmap(train.dynamic_stiffness, out_axes=1)(w1 * m)  # (W, 2N+1)
@@ -109,7 +160,7 @@ def _by_pair(n_w, own, cross, ii, jj, symmetric):
     return jnp.stack([jnp.stack([own[i] if i == j else cross[index[i, j]] for j in range(n_w)]) for i in range(n_w)])
 
 
-def harmonic_windows(track, train, speed, n_harmonics: int, low_velocity: bool = True, n_kappa: int = 0):
+def harmonic_windows(track, train, speed, n_harmonics: int, low_velocity: bool = True, n_kappa: int = 0, classes=None):
     """``(static, window)`` [m/N]: ``static[i, j, m] = a^(ij)_m(0)``, m = 0..N, and
     ``window[i, j, n - 1, w] = a^(ij)_(w - N - n)(W_n)``, n = 1..N, w = 0..2N: the coefficients of
     (T17) that the real form (T17b) and ``x^(i)_0`` use."""
@@ -119,15 +170,15 @@ def harmonic_windows(track, train, speed, n_harmonics: int, low_velocity: bool =
     harm = np.arange(1, n + 1)
     k_win = np.arange(2 * n + 1)[None, :] - n - harm[:, None]  # (N, 2N+1): k = w - N - n
     if not low_velocity:
-        tensor = coefficient_tensor(track, train, speed, n, low_velocity, n_kappa)
+        tensor = coefficient_tensor(track, train, speed, n, low_velocity, n_kappa, classes)
         return tensor[:, :, n, 2 * n : 3 * n + 1], tensor[:, :, n + harm[:, None], 2 * n + k_win]
     w1 = 2.0 * jnp.pi * speed / l
     p = jnp.asarray(train.positions, dtype=jnp.float64)
     ii, jj = pairs(n_w, True)
-    offsets = p[jj] - p[ii]  # receiver i, source j: d = p_j - p_i > 0
+    offsets, which = pair_offsets(train, ii, jj, classes)  # receiver i, source j: d = p_j - p_i > 0
     # Static row: the speed does not enter, so vmap over speeds computes it once per track.
     point0 = half_coefficients_scalar(track, 0.0, n)  # a_0..a_N (a_-m = a_m)
-    cross0 = closed_cross_coefficients(track, 0.0, offsets, n)[:, n:]  # c_0..c_N, (P, N+1)
+    cross0 = _rows(closed_cross_coefficients(track, 0.0, offsets, n)[:, n:], which)  # c_0..c_N, (P, N+1)
     k_static = 2.0 * jnp.pi * np.arange(n + 1) / l
     own0 = point0[None] * jnp.exp(1j * k_static[None] * p[:, None])  # a^(ii)_m = e^{i k_m p_i} a_m
     pair0 = cross0 * jnp.exp(1j * k_static[None] * p[jj][:, None])  # a^(ij)_m = e^{i k_m p_j} c_m
@@ -136,10 +187,12 @@ def harmonic_windows(track, train, speed, n_harmonics: int, low_velocity: bool =
     point = jax.vmap(lambda w: half_coefficients_scalar(track, w, 2 * n))(omegas)  # (N, 2N+1): a_0..a_2N
     # At W_n only the window k = -N - n..N - n (2N + 1 of the 4N + 1 coefficients).
     firsts = jnp.asarray(-n - harm, dtype=jnp.float64)
-    cross = jax.vmap(lambda w, k0: closed_cross_coefficients(track, w, offsets, n, k0))(omegas, firsts)  # (N, P, 2N+1)
+    cross = jax.vmap(lambda w, k0: closed_cross_coefficients(track, w, offsets, n, k0))(
+        omegas, firsts
+    )  # (N, distinct offsets, 2N+1)
     # a_k = a_|k|: row n - 1 is a_(N+n)..a_0 then a_1..a_(N-n), by static slices (no gather).
     point_win = jnp.stack([jnp.concatenate([point[i, n + i + 1 :: -1], point[i, 1 : n - i]]) for i in range(n)])
-    cross_win = jnp.moveaxis(cross, 1, 0)  # (P, N, 2N+1)
+    cross_win = _rows(jnp.moveaxis(cross, 1, 0), which)  # (P, N, 2N+1)
     # exp(i k_k p) for the window's k = -2N..N-1 once per wheel; row n - 1 takes k = -N-n..N-n.
     k_all = 2.0 * jnp.pi * np.arange(-2 * n, n) / l
     phase = jnp.exp(1j * k_all[None, :] * p[:, None])  # (W, 3N)
@@ -149,7 +202,7 @@ def harmonic_windows(track, train, speed, n_harmonics: int, low_velocity: bool =
     return static, _by_pair(n_w, own, pair, ii, jj, True)
 
 
-def real_system(track, train, speed, n_harmonics: int, low_velocity: bool = True, n_kappa: int = 0):
+def real_system(track, train, speed, n_harmonics: int, low_velocity: bool = True, n_kappa: int = 0, classes=None):
     """The real form (T17b) of rows m = 1..N of (T17): ``(blocks, rhs, row0)``.
 
     ``blocks`` (N, N, 2W, 2W) [-] and ``rhs`` (N, 2W) [m] in the order (harmonic, wheel,
@@ -162,7 +215,7 @@ def real_system(track, train, speed, n_harmonics: int, low_velocity: bool = True
     ``D_j(W_n)`` (W, N)."""
     n = n_harmonics
     n_w = train.n_wheels
-    static, window = harmonic_windows(track, train, speed, n, low_velocity, n_kappa)
+    static, window = harmonic_windows(track, train, speed, n, low_velocity, n_kappa, classes)
     w1 = 2.0 * jnp.pi * speed / track.sleeper_spacing
     harm = w1 * np.arange(1, n + 1)
     d_pos = jax.vmap(train.dynamic_stiffness, out_axes=1)(harm)  # D_j(W_n), (W, N)
@@ -186,12 +239,12 @@ def real_system(track, train, speed, n_harmonics: int, low_velocity: bool = True
     return blocks, rhs, (b[:, 0], a0_dir, a0_mir, d_pos)
 
 
-def solve_train(track, train, speed, n_harmonics: int, low_velocity: bool = True, n_kappa: int = 0):
+def solve_train(track, train, speed, n_harmonics: int, low_velocity: bool = True, n_kappa: int = 0, classes=None):
     """``(x, D)``: ``x[i, N + m] = x^(i)_m`` [m] (W, 2N+1) of (T17) by the real form (T17b), and
     ``D[j, n - 1] = D_j(W_n)`` [N/m] (W, N)."""
     n = n_harmonics
     n_w = train.n_wheels
-    blocks, rhs, (b0, a0_dir, a0_mir, d_pos) = real_system(track, train, speed, n, low_velocity, n_kappa)
+    blocks, rhs, (b0, a0_dir, a0_mir, d_pos) = real_system(track, train, speed, n, low_velocity, n_kappa, classes)
     parts = solve_blocks(blocks, rhs).reshape(n, n_w, 2)
     xs = jnp.transpose(parts[..., 0] + 1j * parts[..., 1])  # x^(j)_n, (W, N)
     x0 = b0 + jnp.sum(a0_dir * xs[None] + a0_mir * jnp.conj(xs)[None], axis=(1, 2))

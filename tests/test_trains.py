@@ -252,6 +252,42 @@ def test_train_under_vmap_and_jit():
     assert np.max(np.abs(batched - eager)) < 1e-15 * np.max(eager)
 
 
+def test_offset_classes_name_equal_offsets():
+    """A coach's six wheel pairs have four offsets (the two bogies repeat theirs); traced positions
+    have no classes."""
+    from railvib_jax import _train
+
+    coach = trains.coach(WHEEL)
+    classes = _train.offset_classes(coach)
+    ii, jj = _train.pairs(4, True)
+    distinct, which = _train.pair_offsets(coach, ii, jj, classes)
+    p = np.asarray(coach.positions)
+    assert len(classes) == 12 and len(set(classes)) == 8  # +-2.5, +-15, +-17.5, +-20 m
+    assert distinct.shape == (4,)
+    np.testing.assert_array_equal(np.asarray(distinct)[which], p[jj] - p[ii])
+    assert jax.jit(lambda t: _train.offset_classes(t) is None and t.positions)(coach) is not None
+
+
+@pytest.mark.slow
+def test_equal_offsets_computed_once_give_every_pair_s_answer():
+    """The coach with its equal offsets computed once (concrete positions) against every pair
+    computed (positions traced: the train an argument of ``jit``): the same arithmetic per pair, so
+    equal to rounding; and the coefficient tensor (whose expansion the moving coefficients, T16,
+    share) with and without classes."""
+    from railvib_jax import _train
+
+    coach = trains.coach(WHEEL)
+    for v in (30.0, 80.0):
+        once = parametric_response(TABLE1, coach, v).rail_amplitude
+        every = jax.jit(lambda t, s: parametric_response(TABLE1, t, s).rail_amplitude)(coach, v)
+        assert np.max(np.abs(once - every)) < 1e-13 * np.max(np.abs(every)), v
+    tensor = jax.jit(_train.coefficient_tensor, static_argnums=(3, 4, 5, 6))
+    classes = _train.offset_classes(coach)
+    once = tensor(TABLE1, coach, 60.0, 2, True, 0, classes)
+    every = tensor(TABLE1, coach, 60.0, 2, True, 0, None)
+    assert np.max(np.abs(once - every)) < 1e-13 * np.max(np.abs(every))
+
+
 def test_train_from_toml(tmp_path):
     from optimise.tracks_io import load_train
 
