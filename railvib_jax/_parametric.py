@@ -247,25 +247,14 @@ def train_offset_classes(vehicle):
     return offset_classes(vehicle) if isinstance(vehicle, Train) else None
 
 
-def _solve_train(
-    track,
-    train,
-    speed,
-    n,
-    solver,
-    low_velocity,
-    diagnostics,
-    max_iterations,
-    tolerance,
-    n_kappa,
-    refuse_divergence,
-    offset_classes,
-):
+def _solve_train(track, train, speed, n, solver, low_velocity, diagnostics, iteration, n_kappa, offset_classes):
     """:func:`solve` for a :class:`railvib_jax.trains.Train` (T17): leading wheel axis.  The direct
     solve uses the real form (T17b, :func:`railvib_jax._train.solve_train`); the full matrix is
-    assembled only for the eigenvalue diagnostics and the iteration."""
+    assembled only for the eigenvalue diagnostics and the iteration; ``iteration`` is
+    ``(max_iterations, tolerance, refuse_divergence)``."""
     from ._train import solve_train, train_system
 
+    max_iterations, tolerance, refuse_divergence = iteration
     w1 = 2.0 * jnp.pi * speed / track.sleeper_spacing
     rest = (None, None, None, jnp.array(0), jnp.array(True))
     x = None
@@ -298,19 +287,9 @@ def solve(
     n = n_harmonics
     speed = traced_checks(track, vehicle, speed, n)
     if isinstance(vehicle, Train):
+        iteration = (max_iterations, tolerance, refuse_divergence)
         return _solve_train(
-            track,
-            vehicle,
-            speed,
-            n,
-            solver,
-            low_velocity,
-            diagnostics,
-            max_iterations,
-            tolerance,
-            n_kappa,
-            refuse_divergence,
-            offset_classes,
+            track, vehicle, speed, n, solver, low_velocity, diagnostics, iteration, n_kappa, offset_classes
         )
     w1 = 2.0 * jnp.pi * speed / track.sleeper_spacing
     amat, b, _ = system(track, vehicle, speed, n, low_velocity, n_kappa)
