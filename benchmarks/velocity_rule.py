@@ -48,7 +48,7 @@ import numpy as np  # noqa: E402
 import railvib_jax as rv  # noqa: E402
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
-from _common import best_of, load_commit, write_result  # noqa: E402
+from _common import RESULTS, best_of, load_commit, write_result  # noqa: E402
 
 SPEED = 220 / 3.6  # [m/s]
 OMEGA = 2 * np.pi * 940.0  # [rad/s]
@@ -151,13 +151,12 @@ def timoshenko_section():
 
 def main():
     if "--timoshenko" in sys.argv:  # that section alone, into the results as they are
-        path = pathlib.Path(__file__).resolve().parent / "results" / "velocity_rule.json"
-        out = json.loads(path.read_text())
+        out = json.loads((RESULTS / "velocity_rule.json").read_text())
         out["timoshenko_t16"] = {"date": str(datetime.date.today()), **timoshenko_section()}
         write_result("velocity_rule", out)
         return
     out = {"jax_version": jax.__version__, "speed_m_per_s": SPEED, "frequency_hz": 940.0, "n_max": N_MAX}
-    out["timoshenko_t16"] = timoshenko_section()
+    out["timoshenko_t16"] = {"date": str(datetime.date.today()), **timoshenko_section()}
     out["integrand_forms"] = integrand_forms()
     for name, track in cases().items():
         ref_point = np.asarray(point_rule(4096)(track))

@@ -80,8 +80,8 @@ def pair_offsets(train, ii, jj, classes=None):
     first = {}  # class -> the first pair that has it
     for k, (i, j) in enumerate(zip(ii, jj)):
         first.setdefault(number[int(i), int(j)], k)
-    rows = list(first)
-    which = np.array([rows.index(number[int(i), int(j)]) for i, j in zip(ii, jj)])
+    slot = {c: s for s, c in enumerate(first)}  # class -> its row of ``distinct``
+    which = np.array([slot[number[int(i), int(j)]] for i, j in zip(ii, jj)])
     return _rows(offsets, np.array(list(first.values()))), which
 
 

@@ -265,7 +265,9 @@ def test_offset_classes_name_equal_offsets():
     assert len(classes) == 12 and len(set(classes)) == 8  # +-2.5, +-15, +-17.5, +-20 m
     assert distinct.shape == (4,)
     np.testing.assert_array_equal(np.asarray(distinct)[which], p[jj] - p[ii])
-    assert jax.jit(lambda t: _train.offset_classes(t) is None and t.positions)(coach) is not None
+    seen = []
+    jax.jit(lambda t: seen.append(_train.offset_classes(t)) or t.positions)(coach)
+    assert seen == [None]
 
 
 @pytest.mark.slow
