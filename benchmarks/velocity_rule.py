@@ -11,12 +11,14 @@ real line):
   and at offset 0 against (T12) at 4096 nodes (an independent rule: tan-mapped, no
   subtraction).
 
-* the integrand's two forms on the Euler rail (Table 1, 60 Hz, 60 m/s, n_max = 8, the sizes of a
+* the public functions on the Euler rail (Table 1, 60 Hz, 60 m/s, n_max = 8, the sizes of a
   train's coefficient table): ``moving_receptance_coefficients`` at 1024 nodes,
   ``moving_transfer_coefficients`` at 3072 and ``parametric_response(low_velocity=False)`` for
-  a wheel and a bogie, with the support form (T12b; this implementation) and with the
-  bay-quadrature form (T12) at every node (commit ``PREVIOUS``, extracted with ``git archive``
-  and imported under its own name, in the same process): seconds per call and their ratio.
+  a wheel and a bogie, with the lattice form of the integrand (T12c) and the frozen term's
+  poles in closed form (this implementation), and with the support form (T12b), the
+  bay-quadrature form at the 128 nodes nearest 0 and the frozen poles by Newton's method
+  (commit ``PREVIOUS``, extracted with ``git archive`` and imported under its own name, in the
+  same process): seconds per call and their ratio.
 
 * the Timoshenko rail's (T16) (60E1 on Table 1's supports, n_max = 3, offsets 0 and 2.5 m):
   seconds per call at 60 Hz and 60 m/s (n_max = 8, the train's size) and the error at d = 0
@@ -75,8 +77,9 @@ def transfer_rule(n_kappa):
     return jax.jit(lambda t: rv.moving_transfer_coefficients(t, OMEGA, SPEED, OFFSETS, N_MAX, n_kappa=n_kappa))
 
 
-#: The last commit whose Euler integrand is the bay-quadrature form (T12) at every node.
-PREVIOUS = "4b0ea61"
+#: The last commit before the lattice form (T12c): the support form (T12b), the bay-quadrature
+#: form near kappa = 0, the frozen term's poles by Newton's method.
+PREVIOUS = "0f5f5b1"
 
 
 def public_calls(lib):
@@ -101,20 +104,20 @@ def public_calls(lib):
     for label, fn in calls.items():
         f = jax.jit(fn)
         f(track).block_until_ready()
-        out[label] = best_of(lambda f=f: f(track).block_until_ready(), 3)
+        out[label] = best_of(lambda f=f: f(track).block_until_ready(), 5)
     out["bogie_over_wheel"] = out["bogie_60kmh_s_per_call"] / out["wheel_60kmh_s_per_call"]
     return out
 
 
 def integrand_forms():
-    """The public functions with the support form (this implementation) and with the
-    bay-quadrature form at every node (commit ``PREVIOUS``, imported under its own name)."""
-    out = {"frequency_hz": 60.0, "speed_m_per_s": 60.0, "n_max": 8, "support_T12b": public_calls(rv)}
+    """The public functions with the lattice form (this implementation) and as at commit
+    ``PREVIOUS`` (imported under its own name), timed in turn in the same process."""
+    out = {"frequency_hz": 60.0, "speed_m_per_s": 60.0, "n_max": 8, "lattice_T12c": public_calls(rv)}
     prev = load_commit(PREVIOUS, "railvib_velocity_prev")  # None without the git history
     if prev is not None:
-        old = out["bay_quadrature_T12"] = public_calls(prev)
+        old = out["previous"] = public_calls(prev)
         out["previous_commit"] = PREVIOUS
-        out["speedup"] = {k: old[k] / v for k, v in out["support_T12b"].items() if k.endswith("s_per_call")}
+        out["speedup"] = {k: old[k] / v for k, v in out["lattice_T12c"].items() if k.endswith("s_per_call")}
     return out
 
 

@@ -24,6 +24,8 @@ from ._quadrature import gauss_legendre
 __all__ = [
     "default_kappa_nodes",
     "dispersion_zeros",
+    "floquet_zeros",
+    "FLOQUET_POLE_WIDTH",
     "integrand_poles",
     "rule_panels",
     "half_panels",
@@ -104,6 +106,28 @@ def dispersion_zeros(track, omega, rate, low, high, n_scan: int, n_zeros):
         return select(newton(rate), n_zeros)
     zs = jax.vmap(newton)(jnp.stack([jnp.asarray(r, dtype=jnp.float64) for r in rate]))
     return tuple(select(zs[i], count) for i, count in enumerate(n_zeros))
+
+
+#: Half-width [1/m] above which :func:`floquet_zeros` leaves a zero out: a pole that wide is
+#: smooth on the correction rule's panels (about 1/m wide near ``kappa = 0``, 32 nodes each), and
+#: the strongly evanescent waves' zeros, 1-5/m wide, would take the slots of the narrow ones.
+FLOQUET_POLE_WIDTH = 1.0
+
+
+def floquet_zeros(track, omega, k_top, n_zeros: int):
+    """The zeros of :func:`dispersion_zeros` at ``rate = 0`` (the frozen frequency ``omega``
+    [rad/s]) with real part in ``[-k_top, k_top]`` [1/m], in closed form: ``D(kappa) = (cos kappa
+    l - c_1)(cos kappa l - c_2)`` with ``c_1, c_2`` fixed, so ``kappa = (+-arccos c_i + 2 pi j) /
+    l``, every bay harmonic of both waves, less those wider than ``FLOQUET_POLE_WIDTH``.  Same
+    output as there; each of the four progressions gives at most ``n_zeros`` of the zeros
+    nearest ``kappa = 0``, so ``|j| <= n_zeros + 1``."""
+    bay = _green._bay_map(track, omega)
+    theta = jnp.arccos(jnp.stack(_green._stable_quadratic_roots(bay.b, bay.d)) + 0j)
+    j = np.arange(-(n_zeros + 1), n_zeros + 2)
+    z = ((jnp.concatenate([theta, -theta])[:, None] + 2.0 * np.pi * j[None, :]) / track.sleeper_spacing).ravel()
+    found = (jnp.abs(z.real) <= k_top) & (jnp.abs(z.imag) <= FLOQUET_POLE_WIDTH)
+    order = jnp.argsort(jnp.where(found, jnp.abs(z.real), jnp.inf))[:n_zeros]
+    return z.real[order], jnp.abs(z.imag[order]), found[order]
 
 
 def integrand_poles(track, omega, speed, n_poles: int):
@@ -215,13 +239,11 @@ def kappa_rule(track, omega, speed, n_kappa: int):
 
 
 #: The Timoshenko rule's nodes per node of ``n_kappa`` in its inner rule (:func:`timoshenko_rule`;
-#: the outer rule has half as many): its integrand, the support form (T12b), needs no quadrature over
-#: the bay, so its nodes are cheap beside those of the bay-quadrature form.
+#: the outer rule has half as many): its integrand (the lattice form, T12c) needs no quadrature over
+#: the bay, so its nodes are cheap.
 TIMOSHENKO_NODE_FACTOR = 4
-#: Half-width [1/m] of the Timoshenko rule's central rule, on which the bay-quadrature form (T12)
-#: is used: the support form loses ``eps |W| / |g_0|`` to cancellation, which grows like
-#: ``kappa^-4`` where the moving frequency and ``kappa`` both tend to 0 (2e-13 at 0.5/m, 3e-1
-#: at 1e-4/m for Table 1 with a Timoshenko rail at 0 Hz).
+#: Half-width [1/m] of the Timoshenko rule's central rule, whose panels are split at the two
+#: poles nearest 0 and at the hysteretic jump.
 CENTRAL_KAPPA = 1.0
 #: A breakpoint of the Timoshenko rule's uniform grid closer than this fraction of the grid's
 #: spacing to a pole is moved onto it, so that no plain half panel starts next to a pole.
@@ -230,8 +252,8 @@ POLE_SNAP = 0.25
 
 def timoshenko_rule(track, omega, speed, n_kappa: int):
     """The (T12) rule of the Timoshenko rail: ``((kappa_c, w_c), (kappa, w), K)``, nodes [1/m] and
-    weights (``dkappa / 2 pi`` included) of the central rule, for the bay-quadrature form of the
-    integrand, and of the inner and outer rules, for its support form (T12b); ``K`` [1/m]
+    weights (``dkappa / 2 pi`` included) of the central rule and of the inner and outer rules
+    (the integrand is the lattice form (T12c) on all three); ``K`` [1/m]
     (:func:`_kappa_top`) is their reach.
 
     * Central rule, ``|kappa| <= CENTRAL_KAPPA``: four Gauss-Legendre panels of ``2
@@ -262,7 +284,7 @@ def timoshenko_rule(track, omega, speed, n_kappa: int):
     n_base = panels - 3 - n_poles
     centre, width, found = _mirrored_poles(track, omega, speed, max(n_poles, 2))
 
-    # Central rule (bay-quadrature form), in kappa.
+    # Central rule, in kappa.
     inside = found[:2] & (jnp.abs(centre[:2]) < k_c)
     points = jnp.concatenate([jnp.stack([-k_c, k_c, jnp.clip(k_jump, -k_c, k_c)]), jnp.where(inside, centre[:2], k_c)])
     widths = jnp.concatenate([jnp.ones(3), width[:2]])
@@ -309,8 +331,8 @@ def timoshenko_rule(track, omega, speed, n_kappa: int):
 CORRECTION_KAPPA = 80.0
 #: Nodes of the correction rule (:func:`correction_rule`).  Measured at 220 km/h, n_max 3,
 #: offsets 0, 2.5 and 17.5 m, against 6144 nodes, relative to max |c_n(d = 0)|: Table 1 at 940 Hz
-#: 7e-8; 60 MN/m viscous pads on a lossless rail (poles 0.007 /m wide) at 940 Hz 1.1e-6 and at
-#: 300 Hz 9e-7 (the rule resolves those poles).  The
+#: 1.1e-7 (the 17.5 m offset; 3e-11 at the others); 60 MN/m viscous pads on a lossless rail
+#: (poles 0.007 /m wide) at 940 Hz 4.8e-7 (3.2e-10) (benchmarks/results/velocity_rule.json).  The
 #: truncation at ``K_c = 40`` instead of 80 changes the result by 3e-6 of ``|a_0|`` (Table 1)
 #: without the free rail's tail.
 CORRECTION_NODES = 3072
@@ -325,7 +347,7 @@ TIMOSHENKO_CORRECTION_KAPPA = POLE_SCAN_KAPPA
 #: keep their weight out to ``K_c`` (the bracket decays like ``kappa^-2``), about one per ``2 pi /
 #: l`` per wave and term, more than the Euler rule's pole slots (``CORRECTION_NODES`` nodes
 #: are 1.6e-4 off at 940 Hz, 100 km/h; twice as many 2.8e-6, four times 2.4e-6, with ``K_c =
-#: 80``).  Its nodes take the support form (T12b), as the Euler rail's do.
+#: 80``).
 TIMOSHENKO_CORRECTION_FACTOR = 2
 #: Offsets [m] up to which the velocity correction of a transfer coefficient is computed.  The
 #: rule resolves ``exp(i kappa d)`` at 17.5 m (the errors above) and not at 100 m; beyond this
@@ -354,12 +376,13 @@ def correction_rule(track, omega, speed, n_kappa: int):
     where the correction has decayed like ``kappa^-7``), ``kappa = 0`` and the point where ``w0 +
     v kappa = 0`` (hysteretic losses jump there), and the poles of both terms of the bracket,
     at which the nodes cluster with the pole's half-width (:func:`split_rule`): the zeros of
-    the dispersion polynomial at the moving frequency ``w0 + v kappa`` (the moving term, as in
-    (T12)) and at ``w0`` (the frozen term).  In a pass band with light damping these are
-    0.01 /m wide or less, far narrower than any fixed grid.  One breakpoint in
-    ``CORRECTION_POLE_SHARE`` is a pole slot, shared between the two terms, nearest ``kappa =
-    0`` first.  As in (T12) the search runs at ``|w0|`` on the primal values and is mirrored, so
-    that the rule at ``-w0`` is the mirror image of the rule at ``w0``.
+    the dispersion polynomial at the moving frequency ``w0 + v kappa`` (the moving term, by the
+    search of (T12)) and at ``w0`` (the frozen term, in closed form: :func:`floquet_zeros`).  In
+    a pass band with light damping these are 0.01 /m wide or less, far narrower than any fixed
+    grid.  One breakpoint in ``CORRECTION_POLE_SHARE`` is a pole slot, shared between the two
+    terms, nearest ``kappa = 0`` first.  As in (T12) the zeros are found at ``|w0|`` on the
+    primal values and mirrored, so that the rule at ``-w0`` is the mirror image of the rule at
+    ``w0``.
     """
     timoshenko = track.rail_model == "timoshenko"
     reach = TIMOSHENKO_CORRECTION_KAPPA if timoshenko else CORRECTION_KAPPA
@@ -375,15 +398,10 @@ def correction_rule(track, omega, speed, n_kappa: int):
         flip = jnp.where(omega < 0, -1.0, 1.0)
         n_scan = int(round(2.0 * reach / POLE_SCAN_STEP))
         primal = jax.lax.stop_gradient((track, flip * omega, speed, k_top))
-        # One search batched over both rates: the moving term's zeros and the frozen term's.
-        searches = dispersion_zeros(
-            primal[0],
-            primal[1],
-            (primal[2], 0.0 * primal[2]),
-            -primal[3],
-            primal[3],
-            n_scan,
-            (n_poles - n_poles // 2, n_poles // 2),
+        # The moving term's zeros by the search; the frozen term's in closed form.
+        searches = (
+            dispersion_zeros(*primal[:3], -primal[3], primal[3], n_scan, n_poles - n_poles // 2),
+            floquet_zeros(primal[0], primal[1], primal[3], n_poles // 2),
         )
         for centre, width, found in searches:
             points.append(jnp.where(found, flip * centre, k_top))

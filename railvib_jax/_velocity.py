@@ -29,16 +29,23 @@ Writing ``G`` as the free rail's Green's function less that of the support force
 
     g_n(w, kappa) = W(kappa, w) [delta_n0 - G^_w(kappa - k_n; 0) / (l alpha_s(w))],       (T12b)
 
-``W`` the free rail's transform (:func:`free_rail_transform`).  (T12) and the (T16) correction
-of both rails use it away from ``kappa = 0``, where it would lose digits to cancellation
-(:func:`_split_transforms`, :func:`railvib_jax._kappa_rules.timoshenko_rule`).  Beyond the
-correction rule's reach the free rail's part of the (T16) bracket is added along contours in the
-complex ``kappa``-plane (:func:`offset_tail`).  The Timoshenko rail's integrand
-decays like ``W ~ 1 / ((kGA - m v^2) kappa^2)``, so the tail beyond ``K`` is 0.05-1.6 % of
-``max |a_n|`` (Table 1's supports, 300-2000 Hz, 100-300 km/h); beyond ``K`` the support part of
-(T12b) is below 1e-4 of ``W``, and the free rail's part is added (:func:`free_rail_tail`).
-For that rail the 2 x 24-node bay quadrature of (T12) aliases beyond ``|kappa| ~ 180/m`` (2 %
-of ``W`` at 300/m), a second reason for (T12b) there.
+``W`` the free rail's transform (:func:`free_rail_transform`).  It loses digits to
+cancellation where ``W`` grows (``kappa`` and the frequency tending to 0 together).  With the
+support's transform itself summed over the lattice of bay harmonics,
+``G^_w(q; 0) = W(q) alpha_s / (alpha_s + (1/l) sum_j W(q - k_j))``, it becomes the lattice form
+
+    g_0 = c / (1 + c / W(kappa)),   g_n = -W(kappa - k_n) / (1 + c / W(kappa))  (n != 0),
+    c = l alpha_s(w) + sum_(j != 0) W(kappa - k_j),                                       (T12c)
+
+rational in ``W`` with no cancellation anywhere: (T12) and the (T16) correction of both rails
+use it at every node (:func:`_lattice_transforms`); (T12) and (T12b) are kept as independent
+checks (tests).  Beyond the correction rule's reach the free rail's part of the (T16) bracket is
+added along contours in the complex ``kappa``-plane (:func:`offset_tail`).  The Timoshenko
+rail's integrand decays like ``W ~ 1 / ((kGA - m v^2) kappa^2)``, so the tail beyond ``K`` is
+0.05-1.6 % of ``max |a_n|`` (Table 1's supports, 300-2000 Hz, 100-300 km/h); beyond ``K`` the
+support part of the integrand is below 1e-4 of ``W``, and the free rail's part is added
+(:func:`free_rail_tail`).  For that rail the 2 x 24-node bay quadrature of (T12) aliases beyond
+``|kappa| ~ 180/m`` (2 % of ``W`` at 300/m); (T12c) has no quadrature over the bay.
 """
 
 from __future__ import annotations
@@ -179,6 +186,27 @@ def _free_rail_stiffnesses(track, branch):
     return bending, shear * (1.0 - 1j * eta * branch)
 
 
+def _free_rail_parts(track, omega, branch=None):
+    """``(n1, n0, d2, d1, d0)``: the free rail's transform at ``omega`` [rad/s] as a rational
+    function of ``Q = kappa^2``, ``W = (n1 Q + n0) / (d2 Q^2 + d1 Q + d0)`` (:func:`free_rail_transform`;
+    the Euler rail: ``n1 = d1 = 0``, ``n0 = 1``).  ``branch`` as there."""
+    bending, shear = _free_rail_stiffnesses(track, jnp.sign(omega) if branch is None else branch)
+    m_w2 = track.rail_mass_per_length * omega**2
+    if shear is None:
+        return 0.0, 1.0, bending, 0.0, -m_w2
+    rot_w2 = track.rail_density * track.rail_second_moment * omega**2
+    n1, n0 = bending / shear, 1.0 - rot_w2 / shear
+    return n1, n0, bending, -rot_w2 - m_w2 * n1, -m_w2 * n0
+
+
+def _rational(parts, kappa, inverse=False):
+    """``W`` (or ``1 / W`` with ``inverse``) from :func:`_free_rail_parts` at ``kappa``."""
+    n1, n0, d2, d1, d0 = parts
+    q = kappa**2
+    num, den = n1 * q + n0, (d2 * q + d1) * q + d0
+    return den / num if inverse else num / den
+
+
 def free_rail_transform(track, omega, kappa, branch=None):
     """``W(kappa, w) = int G_free(x) exp(-i kappa x) dx`` [m^2/N] of the unsupported rail at ``omega``
     [rad/s] (even in ``kappa`` [1/m]): ``1 / (EI* kappa^4 - m w^2)`` for the Euler rail; for the
@@ -188,13 +216,7 @@ def free_rail_transform(track, omega, kappa, branch=None):
     ``branch`` (default ``sign(omega)``) is the sign of the frequency in the hysteretic
     stiffnesses: given, ``W`` is that branch's rational function of ``kappa`` and ``omega``,
     which may then be complex (the contours of :func:`offset_tail`)."""
-    bending, shear = _free_rail_stiffnesses(track, jnp.sign(omega) if branch is None else branch)
-    m_w2 = track.rail_mass_per_length * omega**2
-    if track.rail_model == "euler":
-        return 1.0 / (bending * kappa**4 - m_w2)
-    b = bending * kappa**2 - track.rail_density * track.rail_second_moment * omega**2
-    flex = 1.0 + b / shear
-    return flex / (kappa**2 * b - m_w2 * flex)
+    return _rational(_free_rail_parts(track, omega, branch), kappa)
 
 
 def free_rail_pole_bound(track, omega, speed, branch):
@@ -310,7 +332,8 @@ def free_rail_tail(track, omega, speed, k_top):
 
 
 def _support_transforms(track, omega, speed, kappa, n_max: int, frozen: bool = False):
-    """``g_n(w0 + v kappa, kappa)`` in the support form (T12b) for every node ``kappa``: shape
+    """``g_n(w0 + v kappa, kappa)`` in the support form (T12b) for every node ``kappa`` (an
+    independent check of :func:`_lattice_transforms`, in the tests): shape
     (n_kappa, 2 n_max + 1); one transform at a support per harmonic, no bay quadrature.  With
     ``frozen`` the frequency is ``w0`` at every node (as in :func:`_bay_transforms`)."""
     l = track.sleeper_spacing
@@ -332,44 +355,105 @@ def _support_transforms(track, omega, speed, kappa, n_max: int, frozen: bool = F
     return jax.lax.map(per_kappa, kappa, batch_size=64)
 
 
-#: Nodes nearest ``kappa = 0`` at which the integrand is taken in the bay-quadrature
-#: form (T12); the support form (T12b), which needs no quadrature over the bay, is used at the others.
-#: Where the frequency at the node and ``kappa`` tend to 0 together, (T12b) loses
-#: ``eps |W / g_n|`` to cancellation (``W`` grows like ``kappa^-2`` moving at ``w0 = 0``, like
-#: ``kappa^-4`` frozen); these nodes reach beyond ``|kappa| = 0.7 /m`` on every rule measured
-#: (docs/theory.md section 4).
-NEAR_ZERO_NODES = 128
+#: Terms ``|i| <= LATTICE_TERMS`` of the lattice sum of (T12c) taken one by one; beyond them the
+#: free rail's transform is summed through its expansion in ``1 / kappa^2`` (:func:`_lattice_rest`).
+LATTICE_TERMS = 8
+#: Terms of that expansion: at ``|kappa| >= (LATTICE_TERMS + 1/2) 2 pi / l`` its ratio is below
+#: 6e-3 in the validated range (the Timoshenko rail at 2 kHz on a 0.6 m bay), so eight are exact.
+LATTICE_SERIES = 8
+#: A wavenumber [in units of 2 pi / l] at which ``W`` stands in for a term that is not used
+#: (finite: beyond the free rail's wavenumbers, below 30/m in the validated range).
+LATTICE_STAND_IN = LATTICE_TERMS + 1.0
+#: Bernoulli numbers ``B_2 .. B_10`` of the Euler-Maclaurin sums in :func:`_hurwitz_zeta`.
+_BERNOULLI = (1.0 / 6.0, -1.0 / 30.0, 1.0 / 42.0, -1.0 / 30.0, 5.0 / 66.0)
 
 
-def _split_transforms(track, omega, speed, kappa, n_max: int, frozen: bool = False):
-    """``g_n`` at the nodes ``kappa``: (T12b), and (T12) at the ``NEAR_ZERO_NODES`` nodes nearest
-    ``kappa = 0`` (the Euler rail's (T12) rule and both rails' (T16) correction rule)."""
-    if kappa.shape[0] <= NEAR_ZERO_NODES:
-        return _bay_transforms(track, omega, speed, kappa, n_max, frozen)
-    order = jnp.argsort(jnp.abs(kappa))
-    near = order[:NEAR_ZERO_NODES]
-    # (T12b) is not finite at kappa = 0 with w0 = 0 (a rule's empty panel puts nodes there), and
-    # its value at a replaced node would still carry a NaN derivative: it is evaluated at the
-    # nearest node kept instead.
-    safe = kappa.at[near].set(kappa[order[NEAR_ZERO_NODES]])
-    g = _support_transforms(track, omega, speed, safe, n_max, frozen)
-    return g.at[near].set(_bay_transforms(track, omega, speed, kappa[near], n_max, frozen))
+def _hurwitz_zeta(s: int, a):
+    """``zeta(s, a) = sum_(j >= 0) (a + j)^-s`` for an integer ``s >= 2`` and ``a >= 8.5``: the
+    Euler-Maclaurin formula with five Bernoulli terms (remainder below 1e-11 of the sum)."""
+    total = a ** (1 - s) / (s - 1) + 0.5 * a ** (-s)
+    rising, factorial = float(s), 2.0  # s (s+1) .. (s+2k-2) and (2k)!
+    for k, bernoulli in enumerate(_BERNOULLI, start=1):
+        total = total + bernoulli / factorial * rising * a ** (-s - 2 * k + 1)
+        rising *= (s + 2 * k - 1) * (s + 2 * k)
+        factorial *= (2 * k + 1) * (2 * k + 2)
+    return total
+
+
+def _lattice_rest(track, parts, kappa):
+    """``R(kappa) = sum_(j != 0) W(kappa - k_j)`` [m^2/N] (the free rail's transform ``W`` at the
+    nodes' frequencies, ``parts`` from :func:`_free_rail_parts`, each of the shape of ``kappa``).
+
+    ``R`` is periodic in ``kappa`` but for its missing term: with ``kappa = kappa_r + k_m``,
+    ``|kappa_r| <= pi / l``, the terms ``W(kappa_r - k_i)``, ``|i| <= LATTICE_TERMS`` (less
+    ``i = -m``, which is ``W(kappa)``), and beyond them ``W = sum_p c_p q^(-2p)`` summed term
+    by term, ``sum_(|i| > J) (kappa_r - k_i)^(-2p) = (l / 2 pi)^(2p) [zeta(2p, J + 1 - x) +
+    zeta(2p, J + 1 + x)]``, ``x = kappa_r l / 2 pi`` (Hurwitz zeta functions).  Where ``|m| > J``
+    the missing term lies in that sum and is taken out of it (it is small there)."""
+    l = track.sleeper_spacing
+    cell = 2.0 * np.pi / l
+    j = LATTICE_TERMS
+    i = np.arange(-j, j + 1).reshape((1,) * jnp.ndim(kappa) + (-1,))
+    m = jnp.round(kappa / cell)
+    reduced = kappa - m * cell
+    own = i == -m[..., None]
+    # The own term's value is not used; a finite stand-in keeps its derivative finite.
+    q = jnp.where(own, LATTICE_STAND_IN * cell, reduced[..., None] - cell * i)
+    near = jnp.sum(jnp.where(own, 0.0, _rational(tuple(jnp.asarray(c)[..., None] for c in parts), q)), axis=-1)
+    n1, n0, d2, d1, d0 = parts
+    coef = [n1 / d2, (n0 - d1 * n1 / d2) / d2]  # c_p of W = sum_p c_p Q^-p, Q = q^2
+    for _ in range(2, LATTICE_SERIES):
+        coef.append(-(d1 * coef[-1] + d0 * coef[-2]) / d2)
+    x = reduced / cell
+    far = sum(
+        c / cell ** (2 * p) * (_hurwitz_zeta(2 * p, j + 1.0 - x) + _hurwitz_zeta(2 * p, j + 1.0 + x))
+        for p, c in enumerate(coef, start=1)
+    )
+    beyond = jnp.abs(m) > j
+    return near + far - jnp.where(beyond, _rational(parts, jnp.where(beyond, kappa, LATTICE_STAND_IN * cell)), 0.0)
+
+
+def _lattice_transforms(track, omega, speed, kappa, n_max: int, frozen: bool = False):
+    """``g_n(w0 + v kappa, kappa)`` [m^2/N] at every node ``kappa`` [1/m] in the lattice form
+    (T12c): shape (n_kappa, 2 n_max + 1); with ``frozen`` the frequency is ``w0`` at every node.
+
+    ``g_0 = c / (1 + c / W(kappa))`` and ``g_n = -W(kappa - k_n) / (1 + c / W(kappa))``, ``n != 0``,
+    with ``c = l alpha_s(w) + R(kappa)`` (:func:`_lattice_rest`): the support form (T12b) with
+    the support's transform summed over the lattice (docs/theory.md section 4).  No quadrature
+    over the bay and no cancellation where ``W`` grows (``kappa`` and ``w`` tending to 0
+    together), so it serves at every node."""
+    l = track.sleeper_spacing
+    k_n = 2.0 * np.pi * np.arange(-n_max, n_max + 1) / l
+    kappa = jnp.asarray(kappa)
+    if frozen:
+        w = jnp.broadcast_to(omega, kappa.shape)
+        alpha = support_receptance_scalar(track, omega)
+    else:
+        w = omega + speed * kappa
+        alpha = jax.vmap(lambda f: support_receptance_scalar(track, f))(w)
+    parts = tuple(jnp.broadcast_to(c, kappa.shape) for c in _free_rail_parts(track, w))
+    c = l * alpha + _lattice_rest(track, parts, kappa)
+    share = 1.0 / (1.0 + c * _rational(parts, kappa, inverse=True))  # W / (W + c)
+    # W(kappa - k_0) = W(kappa) is not used (g_0 has its own form) and may be infinite.
+    q = jnp.where((k_n == 0)[None, :], LATTICE_STAND_IN * 2.0 * np.pi / l, kappa[:, None] - k_n[None, :])
+    shifted = _rational(tuple(p[:, None] for p in parts), q)
+    return jnp.where((k_n == 0)[None, :], (c * share)[:, None], -shifted * share[:, None])
 
 
 def moving_coefficients_scalar(track, omega, speed, n_max: int, n_kappa: int):
     """Velocity-dependent ``a_{-n_max..n_max}(w0; v)`` [m/N] (T12) at one ``omega`` [rad/s].
 
-    For the Timoshenko rail: the central rule on the bay-quadrature form, the inner and outer
-    rules on the support form (T12b) (:func:`railvib_jax._kappa_rules.timoshenko_rule`), and the
+    The integrand in the lattice form (T12c) at every node.  For the Timoshenko rail: the
+    central, inner and outer rules of :func:`railvib_jax._kappa_rules.timoshenko_rule`, and the
     free rail's tail beyond ``K`` (:func:`free_rail_tail`) added to ``a_0``."""
     if track.rail_model == "timoshenko":
         (k_c, w_c), (k_s, w_s), k_top = timoshenko_rule(track, omega, speed, n_kappa)
-        a = w_c @ _bay_transforms(track, omega, speed, k_c, n_max) + w_s @ _support_transforms(
+        a = w_c @ _lattice_transforms(track, omega, speed, k_c, n_max) + w_s @ _lattice_transforms(
             track, omega, speed, k_s, n_max
         )
         return a.at[n_max].add(free_rail_tail(track, omega, speed, k_top))
     kappa, weights = kappa_rule(track, omega, speed, n_kappa)
-    return weights @ _split_transforms(track, omega, speed, kappa, n_max)
+    return weights @ _lattice_transforms(track, omega, speed, kappa, n_max)
 
 
 def moving_offset_coefficients_scalar(track, omega, speed, offsets, n_max: int, n_kappa: int):
@@ -388,8 +472,8 @@ def moving_offset_coefficients_scalar(track, omega, speed, offsets, n_max: int, 
 
     l = track.sleeper_spacing
     kappa, weights, k_top = correction_rule(track, omega, speed, n_kappa)
-    moving = _split_transforms(track, omega, speed, kappa, n_max)
-    frozen = _split_transforms(track, omega, speed, kappa, n_max, frozen=True)
+    moving = _lattice_transforms(track, omega, speed, kappa, n_max)
+    frozen = _lattice_transforms(track, omega, speed, kappa, n_max, frozen=True)
     k_n = 2.0 * np.pi * np.arange(-n_max, n_max + 1) / l
     offsets = jnp.asarray(offsets)
     correction = (weights[None, :] * jnp.exp(1j * offsets[:, None] * kappa[None, :])) @ (moving - frozen)

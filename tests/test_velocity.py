@@ -289,3 +289,83 @@ def test_gradient_at_the_static_harmonic_against_finite_differences(table1, whic
     fd = [float((f(k0 + h) - f(k0 - h)) / (2 * h)) for h in (1e-3 * k0, 1e-4 * k0)]
     assert np.isfinite(grad)
     assert abs(grad - fd[1]) <= 2 * abs(fd[0] - fd[1]) / 99 + 1e-12 * abs(fd[1])
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("rail", ["euler", "timoshenko"])
+def test_lattice_form_against_the_bay_quadrature_and_the_support_form(rail):
+    """The lattice form (T12c) of the integrand g_n against two independent forms: the bay
+    quadrature (T12, 2 x 24 nodes over the bay) on |kappa| <= 20/m, where its aliasing is below
+    1e-12, and near kappa = 0 at the static harmonic, where the support form (T12b) loses digits
+    (measured 1.5e-6); the support form (T12b) elsewhere out to 300/m (both exact, so rounding
+    alone: 1e-11 of max |g_n| allowed, measured 3e-13), moving and frozen."""
+    from railvib_jax import _velocity
+
+    track = rv.tracks.table1() if rail == "euler" else rv.tracks.timoshenko_60e1()
+    near = jnp.array([0.0, 1e-4, -3e-3, 0.05, 0.7, -20.0, 13.3])
+    far = jnp.linspace(-300.0, 300.0, 96)  # |kappa| >= 3/m: away from the support form's cancellation
+    forms = jax.jit(
+        lambda t, w, v, k, fr: (
+            _velocity._lattice_transforms(t, w, v, k, 8, fr),
+            _velocity._bay_transforms(t, w, v, k, 8, fr) if k.shape == near.shape else None,
+            _velocity._support_transforms(t, w, v, k, 8, fr),
+        ),
+        static_argnums=4,
+    )
+    for f_hz, v in ((0.0, 30.0), (60.0, 60.0), (940.0, 61.0), (1900.0, 80.0)):
+        for frozen in (False, True):
+            lattice, bay, _ = (
+                np.asarray(a) if a is not None else None for a in forms(track, 2 * np.pi * f_hz, v, near, frozen)
+            )
+            assert np.all(np.isfinite(lattice))
+            assert np.max(np.abs(lattice - bay)) < 1e-12 * np.max(np.abs(bay))
+            lattice, _, support = (
+                np.asarray(a) if a is not None else None for a in forms(track, 2 * np.pi * f_hz, v, far, frozen)
+            )
+            assert np.max(np.abs(lattice - support)) < 1e-11 * np.max(np.abs(support))
+
+
+def test_hurwitz_zeta_against_a_direct_sum():
+    """zeta(s, a) by Euler-Maclaurin against the sum of 2e5 terms plus their tail (its next term
+    is 1e-22 of the sum and less), s = 2..16, a in [8.5, 9.5]: within twice the first term left out
+    (B_12: 1.7e-12 of the sum at s = 2, a = 8.5) and rounding."""
+    import math
+
+    from railvib_jax._velocity import _hurwitz_zeta
+
+    j = np.arange(200_000.0)
+    for s in (2, 4, 8, 16):
+        for a in (8.5, 9.0, 9.5):
+            top = a + j.size  # the tail from there by Euler-Maclaurin's first three terms
+            direct = np.sum((a + j[::-1]) ** -s) + top ** (1 - s) / (s - 1) + 0.5 * top**-s + s / 12 * top ** (-s - 1)
+            bound = 691 / 2730 * math.prod(range(s, s + 11)) / math.factorial(12) * a ** (-s - 11) / direct
+            assert abs(float(_hurwitz_zeta(s, jnp.float64(a))) / direct - 1) < 2 * bound + 1e-15
+
+
+@pytest.mark.slow
+def test_floquet_zeros_are_the_zeros_of_the_dispersion_polynomial():
+    """The frozen term's poles in closed form (every bay harmonic of both waves) are zeros of the
+    dispersion polynomial D (|D| at 1e-9 of |D| a pole's width away), and they include every
+    zero that the Newton search at rate 0 converges to (|D| < 1e-9) within the width limit:
+    Table 1 and soft viscous pads on a lossless rail, 60-1900 Hz (Table 1's zeros are wider than
+    the limit below 940 Hz, and so are the soft track's at 60 Hz)."""
+    from railvib_jax import _green, _kappa_rules
+
+    for track in (rv.tracks.table1(), _soft_lossless()):
+        for f_hz in (60.0, 300.0, 940.0, 1900.0):
+            omega = 2 * np.pi * f_hz
+            centre, width, found = (np.asarray(a) for a in _kappa_rules.floquet_zeros(track, omega, 80.0, 40))
+            poly = jax.vmap(lambda k: _green.dispersion_polynomial(track, omega, k))
+            z = centre[found] + 1j * width[found]  # the zero is z or its conjugate (|Im| is kept)
+            d = np.minimum(np.abs(np.asarray(poly(z))), np.abs(np.asarray(poly(np.conj(z)))))
+            scale = np.abs(np.asarray(poly(z + width[found])))
+            assert found.sum() > 0 or f_hz < 940.0
+            assert np.all(d < 1e-9 * scale)
+            assert np.all(width[found] <= _kappa_rules.FLOQUET_POLE_WIDTH)
+            c, w, f = (np.asarray(a) for a in _kappa_rules.dispersion_zeros(track, omega, 0.0, -20.0, 20.0, 1000, 60))
+            newton = c[f] + 1j * w[f]
+            converged = np.minimum(np.abs(np.asarray(poly(newton))), np.abs(np.asarray(poly(np.conj(newton))))) < 1e-9
+            inside = converged & (w[f] <= _kappa_rules.FLOQUET_POLE_WIDTH)
+            closed = z[np.abs(z.real) <= 20.0]
+            for zero in newton[inside]:
+                assert np.min(np.abs(closed - zero)) < 1e-6 * (1 + abs(zero))
