@@ -358,11 +358,14 @@ def _support_transforms(track, omega, speed, kappa, n_max: int, frozen: bool = F
 #: Terms ``|i| <= LATTICE_TERMS`` of the lattice sum of (T12c) taken one by one; beyond them the
 #: free rail's transform is summed through its expansion in ``1 / kappa^2`` (:func:`_lattice_rest`).
 LATTICE_TERMS = 8
-#: Terms of that expansion: at ``|kappa| >= (LATTICE_TERMS + 1/2) 2 pi / l`` its ratio is below
-#: 6e-3 in the validated range (the Timoshenko rail at 2 kHz on a 0.6 m bay), so eight are exact.
+#: Terms of that expansion: at ``|kappa| >= (LATTICE_TERMS + 1/2) 2 pi / l`` the ratio of its terms is
+#: ``(k l)^2 / (2 pi 8.5)^2 <= 0.05`` (``k`` the free rail's wavenumber) at every frequency of the
+#: validated range (``k l <= 12``), to which the rules keep every node ``w0 + v kappa``, on a bay of
+#: any length; eight terms leave below 1e-12 of the sum (tests/test_velocity.py: against a direct
+#: sum, bays of 0.6-20 m, both rails).
 LATTICE_SERIES = 8
 #: A wavenumber [in units of 2 pi / l] at which ``W`` stands in for a term that is not used
-#: (finite: beyond the free rail's wavenumbers, below 30/m in the validated range).
+#: (finite: 56.5 / l, beyond the free rail's wavenumbers, at most about 12 / l in the validated range).
 LATTICE_STAND_IN = LATTICE_TERMS + 1.0
 #: Bernoulli numbers ``B_2 .. B_10`` of the Euler-Maclaurin sums in :func:`_hurwitz_zeta`.
 _BERNOULLI = (1.0 / 6.0, -1.0 / 30.0, 1.0 / 42.0, -1.0 / 30.0, 5.0 / 66.0)

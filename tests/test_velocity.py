@@ -325,6 +325,70 @@ def test_lattice_form_against_the_bay_quadrature_and_the_support_form(rail):
             assert np.max(np.abs(lattice - support)) < 1e-11 * np.max(np.abs(support))
 
 
+def _direct_lattice_sum(track, omega, kappa, terms=100_000):
+    """``sum_(0 < |j| <= terms) W(kappa - k_j)`` term by term, plus the ``1/q^2`` part of the rest
+    (Euler-Maclaurin's first term; what is left is below 1e-15 of the sum)."""
+    from railvib_jax import _velocity
+
+    cell = 2 * np.pi / track.sleeper_spacing
+    n1, n0, d2, d1, d0 = (complex(np.asarray(c)) for c in _velocity._free_rail_parts(track, omega))
+    j = np.concatenate([np.arange(-terms, 0), np.arange(1, terms + 1)]).astype(float)
+    out = []
+    for k in kappa:
+        q = (k - j * cell) ** 2
+        x = k / cell
+        tail = n1 / d2 / cell**2 * (1 / (terms + 0.5 - x) + 1 / (terms + 0.5 + x))
+        out.append(np.sum((n1 * q + n0) / ((d2 * q + d1) * q + d0)) + tail)  # pairwise summation
+    return np.array(out)
+
+
+@pytest.mark.parametrize("rail", ["euler", "timoshenko"])
+def test_lattice_sum_against_a_direct_sum_on_bays_up_to_20_m(rail):
+    """The lattice sum R of (T12c) against 2e5 of its terms summed one by one (an independent
+    evaluation; rounding about 1e-13 of the largest sum), on bays of 0.6-20 m from 0 to the top of
+    the validated range, the highest frequency any node of the velocity-dependent rules reaches
+    (test_velocity_rules_keep_every_node_in_the_validated_range): within 1e-12 of the largest
+    sum (measured 3e-13).  The far expansion's ratio is ``(k l)^2 / (2 pi 8.5)^2 <= 0.05`` there
+    (``k l <= 12``), however long the bay."""
+    import dataclasses
+
+    from railvib_jax import _inputs, _velocity
+
+    base = rv.tracks.table1() if rail == "euler" else rv.tracks.timoshenko_60e1()
+    kappa = np.array([0.0, 0.37, -2.1, 13.0, 150.0, -299.0])
+    for l in (0.6, 2.0, 6.0, 20.0):
+        track = dataclasses.replace(base, sleeper_spacing=l)
+        top = float(_inputs.max_omega(track))
+        for omega in (0.0, 0.5 * top, top):
+            parts = tuple(jnp.broadcast_to(c, kappa.shape) for c in _velocity._free_rail_parts(track, omega))
+            rest = np.asarray(_velocity._lattice_rest(track, parts, jnp.asarray(kappa)))
+            direct = _direct_lattice_sum(track, omega, kappa)
+            assert np.max(np.abs(rest - direct)) < 1e-12 * np.max(np.abs(direct))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("rail", ["euler", "timoshenko"])
+def test_velocity_rules_keep_every_node_in_the_validated_range(rail):
+    """Every node of the velocity-dependent rules (T12 and the T16 correction) on a 6 m bay has
+    ``|w0 + v kappa|`` within the validated range, the range in which the lattice sum is exact
+    (test_lattice_sum_against_a_direct_sum_on_bays_up_to_20_m)."""
+    import dataclasses
+
+    from railvib_jax import _inputs, _kappa_rules
+
+    base = rv.tracks.table1() if rail == "euler" else rv.tracks.timoshenko_60e1()
+    track = dataclasses.replace(base, sleeper_spacing=6.0)
+    top = float(_inputs.max_omega(track))
+    if rail == "euler":
+        point = jax.jit(lambda w, v: [_kappa_rules.kappa_rule(track, w, v, 1024)[0]])
+    else:
+        point = jax.jit(lambda w, v: [k for k, _ in _kappa_rules.timoshenko_rule(track, w, v, 2048)[:2]])
+    correction = jax.jit(lambda w, v: _kappa_rules.correction_rule(track, w, v, 1024)[0])
+    for omega, speed in ((0.3 * top, 60.0), (0.0, 5.0), (0.9 * top, 100.0)):
+        for k in point(omega, speed) + [correction(omega, speed)]:
+            assert np.max(np.abs(omega + speed * np.asarray(k))) <= top * (1 + 1e-12)
+
+
 def test_hurwitz_zeta_against_a_direct_sum():
     """zeta(s, a) by Euler-Maclaurin against the sum of 2e5 terms plus their tail (its next term
     is 1e-22 of the sum and less), s = 2..16, a in [8.5, 9.5]: within twice the first term left out
