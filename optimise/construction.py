@@ -48,7 +48,7 @@ from .catalogue import (
     track_fields,
 )
 from .choices import GROUND_OBJECTIVES, N_HARMONICS, OBJECTIVES
-from .problem import level_db
+from .problem import level_db, positions_key, train_at, vehicle_of, vehicle_parts
 from .standards import SOURCES as STANDARDS
 
 __all__ = [
@@ -308,9 +308,10 @@ def in_pieces(call, tracks, *rest, rows=None):
     return jax.tree_util.tree_map(lambda *a: np.concatenate(a), *pieces)
 
 
-def _level_program(objective, n_harmonics):
+def _level_program(objective, n_harmonics, positions):
     @jax.jit
     def run(tracks, vehicle, speeds, load_scale):  # tracks (C, E) -> (C, E, S) [dB]
+        vehicle = vehicle_of(vehicle, positions)
         one = lambda t, v, s: level_db(t, vehicle, v, objective, n_harmonics=n_harmonics, load_scale=s)  # noqa: E731
         return _over_tracks(lambda t: jax.vmap(one, in_axes=(None, 0, 0))(t, speeds, load_scale), tracks)
 
@@ -327,10 +328,11 @@ _PAIR = jax.tree_util.tree_structure((0, 0))
 def levels(tracks, vehicle, speeds, load_scale, objective, n_harmonics=N_HARMONICS):
     """Levels [dB] (C, E, S) of a (C, E) batch of tracks at every speed (one compiled program
     per objective and harmonics; the shapes are arguments)."""
-    key = (objective, n_harmonics)
+    argument, positions = vehicle_parts(vehicle)
+    key = (objective, n_harmonics, positions)
     if key not in _LEVEL_PROGRAMS:
-        _LEVEL_PROGRAMS[key] = _level_program(objective, n_harmonics)
-    args = (tracks, vehicle, jnp.asarray(speeds), jnp.asarray(load_scale))
+        _LEVEL_PROGRAMS[key] = _level_program(*key)
+    args = (tracks, argument, jnp.asarray(speeds), jnp.asarray(load_scale))
     return np.asarray(aot.call(_LEVEL_PROGRAMS[key], "construction_levels", args, _ONE, key=repr(key)))
 
 
@@ -380,11 +382,12 @@ def as_train(vehicle):
     return vehicle if isinstance(vehicle, trains.Train) else trains.single(vehicle)
 
 
-@functools.partial(jax.jit, static_argnames=("n_harmonics",))
-def _amplitudes(tracks, train, speeds, n_harmonics):
-    """Peak amplitudes of every response metric for a (C, E) batch of tracks at every speed:
-    ``(per-wheel (C, E, S, 3, W): rail [m], wheel [m], contact force [N]; each wheel's complex
-    ballast-force term B_1 (C, E, S, W) [N])``."""
+@functools.partial(jax.jit, static_argnames=("n_harmonics", "positions"))
+def _amplitudes(tracks, wheels, speeds, n_harmonics, positions):
+    """Peak amplitudes of every response metric for a (C, E) batch of tracks at every speed, for
+    the train of ``wheels`` at ``positions`` [m] (static): ``(per-wheel (C, E, S, 3, W): rail [m],
+    wheel [m], contact force [N]; each wheel's complex ballast-force term B_1 (C, E, S, W) [N])``."""
+    train = train_at(wheels, positions)
 
     def one(t, v):
         r = rv.parametric_response(t, train, v, n_harmonics=n_harmonics)
@@ -450,10 +453,14 @@ def line_coherence(constructions, vehicle, ground) -> LineCoherence:
     return LineCoherence(chi, np.asarray(train.positions), spacing, ground.spacing_half_width)
 
 
-@functools.partial(jax.jit, static_argnames=("points_per_band",))
-def _ground_bands(tracks, train, speeds, roughness, bands, spread, spacing_half_width, contact_radius, points_per_band):
+@functools.partial(jax.jit, static_argnames=("points_per_band", "positions"))
+def _ground_bands(
+    tracks, wheels, speeds, roughness, bands, spread, spacing_half_width, contact_radius, points_per_band, positions
+):
     """Band mean squares [N^2] (C, E, S, 2, B) of the force into the ground for a (C, E) batch:
-    the roughness-excited part and the sleeper-passing lines."""
+    the roughness-excited part and the sleeper-passing lines, for the train of ``wheels`` at
+    ``positions`` [m] (static, :func:`train_at`)."""
+    train = train_at(wheels, positions)
 
     def one(t):
         r = rv.ground_force_bands(
@@ -476,8 +483,9 @@ def _ground_bands(tracks, train, speeds, roughness, bands, spread, spacing_half_
 def ground_levels(tracks, vehicle, speeds, ground: Ground):
     """:func:`_ground_bands` for ``vehicle`` (a wheel or a train) [N^2] (C, E, S, 2, B)."""
     train = as_train(vehicle)
+    positions = positions_key(train)
     rest = (
-        train,
+        train.wheels,
         jnp.asarray(speeds),
         ground.roughness,
         jnp.asarray(ground.bands_hz),
@@ -485,11 +493,10 @@ def ground_levels(tracks, vehicle, speeds, ground: Ground):
         jnp.asarray(ground.spacing_half_width),
         jnp.asarray(ground.contact_radius),
     )
-    program = functools.partial(_ground_bands, points_per_band=ground.points_per_band)
+    program = functools.partial(_ground_bands, points_per_band=ground.points_per_band, positions=positions)
+    key = f"points_per_band={ground.points_per_band}, positions={positions}"
     return in_pieces(
-        lambda t, *r: aot.call(
-            program, "construction_ground", (t, *r), _ONE, key=f"points_per_band={ground.points_per_band}"
-        ),
+        lambda t, *r: aot.call(program, "construction_ground", (t, *r), _ONE, key=key),
         tracks,
         *rest,
     )
@@ -576,17 +583,16 @@ def evaluate(
                 [ground_objective_levels(p, objective, band_weights=ground.band_weights()) for p in parts], axis=1
             )
     if with_levels and all_metrics:
-        program = functools.partial(_amplitudes, n_harmonics=n_harmonics)
         amplitudes = [
             tuple(
                 jax.tree_util.tree_map(
                     np.asarray,
                     aot.call(
-                        program,
+                        functools.partial(_amplitudes, n_harmonics=n_harmonics, positions=positions_key(as_train(v))),
                         "construction_amplitudes",
-                        (tracks, as_train(v), jnp.asarray(speeds)),
+                        (tracks, as_train(v).wheels, jnp.asarray(speeds)),
                         _PAIR,
-                        key=f"n_harmonics={n_harmonics}",
+                        key=f"n_harmonics={n_harmonics}, positions={positions_key(as_train(v))}",
                     ),
                 )
             )
@@ -772,13 +778,15 @@ def _at(tracks, u):
     )
 
 
-def _slope_program(objective, aggregation, n_harmonics):
+def _slope_program(objective, aggregation, n_harmonics, positions):
     """``(J, dJ/du)`` (C,), (C, 3) of the screen's robust objective for a (C, E) batch at the
     continuous choices ``u`` (C, 3) (:func:`_at`): one construction per row, its scenarios E,
     the speeds."""
 
     @jax.jit
     def run(tracks, u, vehicle, speeds, load_scale, weights):
+        vehicle = vehicle_of(vehicle, positions)
+
         def robust(u_c, tracks_c):
             def one(te):
                 return jax.vmap(
@@ -940,7 +948,9 @@ def polish_continuous(
             jnp.asarray(ground.band_weights()),
         )
     else:
-        key = (objective, aggregation, n_harmonics)
+        argument, positions = vehicle_parts(vehicle)
+        args = (tracks, argument) + args[2:]
+        key = (objective, aggregation, n_harmonics, positions)
         if key not in _SLOPE_PROGRAMS:
             _SLOPE_PROGRAMS[key] = _slope_program(*key)
     program = _SLOPE_PROGRAMS[key]

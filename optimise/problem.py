@@ -42,6 +42,10 @@ __all__ = [
     "level_db",
     "deflection_penalty",
     "check_frequency_range",
+    "positions_key",
+    "train_at",
+    "vehicle_parts",
+    "vehicle_of",
 ]
 
 from .choices import (  # noqa: E402  (re-exported: the problem's constants)
@@ -91,6 +95,33 @@ def level_db(track, vehicle, speed, objective: str, *, n_harmonics: int = N_HARM
     if jnp.ndim(level):  # a train: the smooth maximum over its wheels (1 dB temperature)
         level = WHEEL_SMOOTHNESS_DB * jax.scipy.special.logsumexp(level / WHEEL_SMOOTHNESS_DB, b=1.0 / level.shape[0])
     return level
+
+
+def positions_key(train):
+    """The train's wheel positions [m] as a static tuple (a ``jit`` static argument and a stored
+    program's key): inside the program the train is rebuilt on them (:func:`train_at`)."""
+    return tuple(float(x) for x in np.asarray(train.positions, dtype=np.float64))
+
+
+def train_at(wheels, positions):
+    """The train of ``wheels`` at the static ``positions`` [m]: concrete inside the ``jit``, so that
+    the public functions it calls compute each distinct wheel offset once (a coach's six wheel
+    pairs have four), which traced positions would not let them see."""
+    return trains.Train(tuple(wheels), np.asarray(positions, dtype=np.float64))
+
+
+def vehicle_parts(vehicle):
+    """``(argument, positions)``: a train's wheels and their positions as a static tuple [m]
+    (:func:`positions_key`), or a wheel and None; a compiled program takes the first as its
+    argument and the second as a static one, and rebuilds the vehicle by :func:`vehicle_of`."""
+    if isinstance(vehicle, trains.Train):
+        return vehicle.wheels, positions_key(vehicle)
+    return vehicle, None
+
+
+def vehicle_of(argument, positions):
+    """The vehicle of :func:`vehicle_parts` inside a compiled program."""
+    return argument if positions is None else train_at(argument, positions)
 
 
 #: Temperature [dB] of the smooth maximum over the wheels of a train (log-mean-exp: within

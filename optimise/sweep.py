@@ -70,7 +70,7 @@ from railvib_jax import trains
 
 from . import interrupt
 from .inputs import Axis
-from .problem import N_HARMONICS, OBJECTIVES, ProblemError, check_frequency_range, level_db
+from .problem import N_HARMONICS, OBJECTIVES, ProblemError, check_frequency_range, level_db, vehicle_of, vehicle_parts
 from .tracks_io import vehicle_to_dict
 
 FLOAT_FIELDS = rv.tracks.FLOAT_FIELDS
@@ -95,11 +95,14 @@ HEAT_MAP_ATTRIBUTE = "railvib_heat_map"
 LOCK_TIMEOUT_S = 300.0
 
 
-@functools.partial(jax.jit, static_argnames=("names", "objective", "n_harmonics"))
-def _evaluate(base, vehicle, speeds, designs, *, names, objective, n_harmonics):
+@functools.partial(jax.jit, static_argnames=("names", "objective", "n_harmonics", "positions"))
+def _evaluate(base, vehicle, speeds, designs, *, names, objective, n_harmonics, positions=None):
     """Over the designs (rows of field values, ``names``): levels (designs, speeds) [dB] and the
     static deflection (designs,) [m].  Tracks, vehicle and speeds are arguments: one compiled
-    program per batch shape, whatever their values."""
+    program per batch shape, whatever their values; a train's positions are static
+    (:func:`optimise.problem.vehicle_parts`), so that each distinct wheel offset is computed
+    once."""
+    vehicle = vehicle_of(vehicle, positions)
 
     def one_design(values):
         track = dataclasses.replace(base, **{name: values[i] for i, name in enumerate(names)})
@@ -533,6 +536,7 @@ def _fill(
     import zarr
 
     done_flags = group["unit_done"]
+    vehicle_argument, positions = vehicle_parts(vehicle)
     shape = tuple(len(a.values) for a in axes)
     unit_shape, n_last, n_units = shape[:-1], shape[-1], int(done_flags.shape[0])
 
@@ -573,12 +577,13 @@ def _fill(
             padded = np.concatenate([designs, np.repeat(designs[-1:], pad, axis=0)]) if pad else designs
             levels, defl = _evaluate(
                 base,
-                vehicle,
+                vehicle_argument,
                 speeds,
                 jax.device_put(padded, sharding),
                 names=names,
                 objective=objective,
                 n_harmonics=n_harmonics,
+                positions=positions,
             )
             levels, defl = np.asarray(levels)[: unit.size], np.asarray(defl)[: unit.size]
             bad = ~(np.all(np.isfinite(levels), axis=1) & np.isfinite(defl))

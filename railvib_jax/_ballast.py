@@ -52,6 +52,7 @@ def ballast_force_harmonics(
     harmonics=None,
     x=None,
     per_wheel: bool = False,
+    offset_classes=None,
 ):
     """``B_p`` for p = 0..p_max (or for the given ``harmonics``) [N] (complex; pure,
     jit/vmap/grad-able, no eager checks).
@@ -60,11 +61,15 @@ def ballast_force_harmonics(
     ``vt - p_j`` is wheel 0 delayed by ``p_j / v``, so its forces enter with
     ``exp(i (k_p - k_n) p_j)``; one wheel is the row ``p = 0``.  ``x``: the solution of the
     parametric system (``ParametricResponse.x``) if already known; else it is solved here.
-    ``per_wheel``: each wheel's term (harmonics, W) instead of their sum."""
+    ``per_wheel``: each wheel's term (harmonics, W) instead of their sum.  ``offset_classes``
+    (static): :func:`railvib_jax._parametric.train_offset_classes` of the train, taken where its
+    positions were concrete (by default from ``vehicle`` here, None once they are traced), so that
+    the solve computes each distinct wheel offset once."""
     n = n_harmonics
     harmonics = tuple(range(p_max + 1)) if harmonics is None else tuple(harmonics)
     if x is None:
-        x = solve(track, vehicle, speed, n, offset_classes=train_offset_classes(vehicle)).x
+        classes = train_offset_classes(vehicle) if offset_classes is None else offset_classes
+        x = solve(track, vehicle, speed, n, offset_classes=classes).x
     else:  # the run-time checks solve() makes
         speed = traced_checks(track, vehicle, speed, n)
     l = track.sleeper_spacing
@@ -92,11 +97,11 @@ def ballast_force_harmonics(
     return jax.vmap(harmonic)(jnp.asarray(harmonics, dtype=jnp.float64))
 
 
-@functools.partial(jax.jit, static_argnames=("n_harmonics", "per_wheel"))
-def _ballast_force(track, vehicle, speed, n_harmonics, x, per_wheel=False):
-    return ballast_force_harmonics(track, vehicle, speed, n_harmonics, harmonics=(1,), x=x, per_wheel=per_wheel)[
-        0
-    ]  # B_1 only
+@functools.partial(jax.jit, static_argnames=("n_harmonics", "per_wheel", "offset_classes"))
+def _ballast_force(track, vehicle, speed, n_harmonics, x, per_wheel=False, offset_classes=None):
+    return ballast_force_harmonics(
+        track, vehicle, speed, n_harmonics, harmonics=(1,), x=x, per_wheel=per_wheel, offset_classes=offset_classes
+    )[0]  # B_1 only
 
 
 @_checks.public
@@ -148,4 +153,13 @@ def ballast_force(
                 separator=" ",
             )
     per_wheel = _checks.boolean("ballast_force", "per_wheel", per_wheel)
-    return _ballast_force(track, vehicle, speed, int(n_harmonics), x, per_wheel and isinstance(vehicle, Train))
+    # The offset classes while the positions are concrete (the train is traced inside the jit).
+    return _ballast_force(
+        track,
+        vehicle,
+        speed,
+        int(n_harmonics),
+        x,
+        per_wheel and isinstance(vehicle, Train),
+        train_offset_classes(vehicle) if x is None else None,
+    )

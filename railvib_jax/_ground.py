@@ -41,7 +41,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from . import _checks, _coefficients, _green, _inputs, tracks
+from . import _checks, _coefficients, _green, _inputs, _train, tracks
 from ._precision import is_concrete
 from ._supports import sleeper_transmissibility, support_receptance_scalar
 from ._transfer import offset_coefficients_scalar
@@ -252,7 +252,7 @@ def band_nodes(edges_hz, points_per_band: int):
     return edges[:, :1] + (edges[:, 1:] - edges[:, :1]) * t[None, :]
 
 
-@functools.partial(jax.jit, static_argnames=("n_harmonics", "points_per_band"))
+@functools.partial(jax.jit, static_argnames=("n_harmonics", "points_per_band", "offset_classes"))
 def _ground_force_bands(
     track,
     vehicle,
@@ -264,6 +264,7 @@ def _ground_force_bands(
     contact_radius,
     n_harmonics,
     points_per_band,
+    offset_classes=None,
 ):
     from ._ballast import ballast_force_harmonics
 
@@ -284,7 +285,9 @@ def _ground_force_bands(
         tau = (p[:, None] - p[None, :]) / v  # (W, W) delays [s]
         g = jnp.moveaxis(smooth, 1, -1)  # (B, W, W, N)
         band = jnp.real(jnp.sum(jax.vmap(lambda gb, wb: filon(gb, wb, tau))(g, omega), axis=(-2, -1)))  # (B,)
-        terms = ballast_force_harmonics(track, train, v, n_harmonics, harmonics=harmonics, per_wheel=True)  # (P, W)
+        terms = ballast_force_harmonics(
+            track, train, v, n_harmonics, harmonics=harmonics, per_wheel=True, offset_classes=offset_classes
+        )  # (P, W)
         # peak 2|B_p|: mean square 2|B_p|^2, the fleet's expected energy at the worst laid spacing
         line_ms = 2.0 * jnp.stack(
             [
@@ -414,6 +417,7 @@ def ground_force_bands(
         jnp.asarray(contact_radius, dtype=jnp.float64),
         n_harmonics,
         points_per_band,
+        _train.offset_classes(vehicle) if isinstance(vehicle, Train) else None,  # while positions are concrete
     )
 
 

@@ -450,3 +450,49 @@ def test_block_solver_pivots_inside_a_block_and_differentiates():
     f = jax.jit(lambda t: jnp.sum(solve_blocks(jnp.asarray(blocks[0]) * (1.0 + t), jnp.asarray(rhs[0])) ** 3))
     fd = (f(0.3 + 1e-6) - f(0.3 - 1e-6)) / 2e-6
     np.testing.assert_allclose(float(jax.jit(jax.grad(f))(0.3)), float(fd), rtol=1e-6)
+
+
+@pytest.mark.slow
+def test_offsets_shared_where_a_train_is_an_argument_of_a_jit(monkeypatch):
+    """ballast_force, ground_force_bands and the optimiser's construction programs take the train
+    as an argument of their jit, where its positions are traced; each names the offset classes
+    while they are concrete, so a three-wheel train at 0, 2.5 and 5 m (pair offsets 2.5, 5 and
+    2.5 m) computes two offsets in every transfer-coefficient call, not three."""
+    import railvib_jax as rv
+    from optimise import construction, problem
+    from railvib_jax import _train
+
+    seen = []
+    original = _train.closed_cross_coefficients
+
+    def spy(track, omega, offsets, n_max, first=None):
+        seen.append(offsets.shape[0])
+        return original(track, omega, offsets, n_max, first)
+
+    monkeypatch.setattr(_train, "closed_cross_coefficients", spy)
+    train = trains.Train((WHEEL,) * 3, np.array([0.0, 2.5, 5.0]))
+    calls = {
+        "ballast_force": lambda: ballast_force(TABLE1, train, 30.0, n_harmonics=1),
+        "ground_force_bands": lambda: (
+            rv.ground_force_bands(
+                TABLE1,
+                train,
+                rv.roughness.seed_spectrum(),
+                np.array([30.0]),
+                rv.third_octave_bands(40, 40),
+                n_harmonics=1,
+                points_per_band=1,
+            ).total
+        ),
+        "construction": lambda: construction._amplitudes(
+            jax.tree_util.tree_map(lambda a: jnp.asarray(a)[None, None], TABLE1),
+            train.wheels,
+            jnp.array([30.0]),
+            n_harmonics=1,
+            positions=problem.positions_key(train),
+        )[0],
+    }
+    for name, call in calls.items():
+        seen.clear()
+        assert np.all(np.isfinite(np.asarray(call()))), name
+        assert seen and set(seen) == {2}, (name, seen)
