@@ -15,7 +15,8 @@ so the ballast force at harmonic p is
 
 ``T`` being the sleeper's force transmissibility (bed force / pad force; the same for the
 beam, rigid and mass models, since the bending and roll terms integrate to zero over a
-free-free sleeper).  Static check (tested): ``B_0 = -P`` from the static load alone, because
+free-free sleeper).  The transforms at the bay harmonics come from the lattice identity (T13a,
+:func:`railvib_jax._velocity.support_harmonic_transforms`): one lattice sum per frequency.  Static check (tested): ``B_0 = -P`` from the static load alone, because
 ``G^_0(k_m; 0) / (l alpha_s(0)) = delta_m0`` is the equilibrium of the support reactions.
 """
 
@@ -27,7 +28,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from . import _checks, _green
+from . import _checks
 from ._parametric import (
     DEFAULT_HARMONICS,
     ParametricResponse,
@@ -37,7 +38,7 @@ from ._parametric import (
     train_offset_classes,
 )
 from ._supports import sleeper_transmissibility, support_receptance_scalar
-from ._velocity import transform_scalar
+from ._velocity import support_harmonic_transforms
 from .trains import Train
 
 __all__ = ["ballast_force", "ballast_force_harmonics"]
@@ -86,8 +87,7 @@ def ballast_force_harmonics(
 
     def harmonic(q):
         omega = w1 * q
-        ops = _green.bay_operators(track, omega)
-        g_hat = jax.vmap(lambda kap: transform_scalar(track, ops, kap, 0.0))(k_n - 2.0 * jnp.pi * q / l)
+        g_hat = support_harmonic_transforms(track, omega, m - q)  # G^(k_(n-q); 0), n = -N..N
         delay = jnp.exp(1j * (2.0 * jnp.pi * q / l - k_n)[None, :] * p[:, None])  # e^{i (k_q - k_n) p_j}
         terms = jnp.sum(forces * delay * g_hat[None, :], axis=1)  # (W,)
         terms = sleeper_transmissibility(track, omega) / (l * support_receptance_scalar(track, omega)) * terms

@@ -41,11 +41,11 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from . import _checks, _coefficients, _green, _inputs, _train, tracks
+from . import _checks, _coefficients, _inputs, _train, tracks
 from ._precision import is_concrete
 from ._supports import sleeper_transmissibility, support_receptance_scalar
 from ._transfer import offset_coefficients_scalar
-from ._velocity import transform_scalar
+from ._velocity import support_harmonic_transforms
 from .trains import Train, single
 
 __all__ = [
@@ -94,8 +94,7 @@ class PositionSpread(NamedTuple):
 
 def _ballast_per_rail_force(track, omega):
     """Bay mean of the total bed force per unit force on the rail moving through the bay [-]."""
-    ops = _green.bay_operators(track, omega)
-    g_hat = transform_scalar(track, ops, 0.0, 0.0)
+    g_hat = support_harmonic_transforms(track, omega, 0.0)  # G^(0; 0)
     return (
         sleeper_transmissibility(track, omega)
         * g_hat

@@ -70,6 +70,7 @@ from ._supports import support_receptance_scalar
 
 __all__ = [
     "transform_scalar",
+    "support_harmonic_transforms",
     "moving_coefficients_scalar",
     "receptance_transform",
     "moving_receptance_coefficients",
@@ -414,6 +415,31 @@ def _lattice_rest(track, parts, kappa):
     )
     beyond = jnp.abs(m) > j
     return near + far - jnp.where(beyond, _rational(parts, jnp.where(beyond, kappa, LATTICE_STAND_IN * cell)), 0.0)
+
+
+def support_harmonic_transforms(track, omega, harmonics):
+    """``G^_w(k_m; 0)`` [m^2/N] at the bay harmonics ``k_m = 2 pi m / l`` for the integers ``m`` in
+    ``harmonics`` (an array of integer values, which may be traced), at one ``omega`` [rad/s]: the
+    transform of the receptance to a unit
+    force on a support, by the lattice identity of (T12c) (docs/theory.md section 4),
+
+        G^(q; 0) = W(q) alpha_s / (alpha_s + (1/l) sum_j W(q - k_j)),
+
+    whose lattice sum is the same at every bay harmonic, ``sum_j W(k_j) = W(0) + R(0)``
+    (:func:`_lattice_rest`).  Written with ``D_0 = 1 / W(0)`` (the free rail's dispersion
+    polynomial at 0, finite everywhere) as ``G^(k_m; 0) = alpha_s e_m / (alpha_s D_0 + (1 + R(0)
+    D_0) / l)``, ``e_0 = 1``, ``e_m = W(k_m) D_0``: at ``omega = 0`` it gives ``l alpha_s`` and 0,
+    the equilibrium of the support reactions.  No bay operators and no quadrature."""
+    l = track.sleeper_spacing
+    m = jnp.asarray(harmonics, dtype=jnp.float64)
+    parts = _free_rail_parts(track, omega)
+    d_0 = _rational(parts, 0.0, inverse=True)
+    rest = _lattice_rest(track, parts, jnp.zeros(()))
+    alpha = support_receptance_scalar(track, omega)
+    # W(k_0) = W(0) is not used (e_0 = 1) and may be infinite: a finite stand-in there.
+    k_m = 2.0 * np.pi * jnp.where(m == 0.0, LATTICE_STAND_IN, m) / l
+    e_m = jnp.where(m == 0.0, 1.0, _rational(parts, k_m) * d_0)
+    return alpha * e_m / (alpha * d_0 + (1.0 + rest * d_0) / l)
 
 
 def _lattice_transforms(track, omega, speed, kappa, n_max: int, frozen: bool = False):

@@ -389,6 +389,35 @@ def test_velocity_rules_keep_every_node_in_the_validated_range(rail):
             assert np.max(np.abs(omega + speed * np.asarray(k))) <= top * (1 + 1e-12)
 
 
+@pytest.mark.parametrize("name", ["table1", "soft", "timoshenko"])
+def test_support_harmonic_transforms_against_the_closed_form(name):
+    """``G^(k_m; 0)`` at the bay harmonics by the lattice identity (what the ballast force, T13,
+    sums) against the closed form (T11, ``transform_scalar`` with the bay operators), |m| <= 9,
+    0-2 kHz: within 1e-12 of the largest (measured 7e-14; above 2 kHz T11's own rounding grows,
+    to 1e-6 at the top of the range, while the lattice sum stays exact: see the direct-sum test
+    above).  At ``omega = 0`` the equilibrium of the support reactions: ``l alpha_s`` at m = 0 and
+    0 elsewhere."""
+    from railvib_jax import _green, _supports, _velocity
+
+    track = {"table1": rv.tracks.table1(), "soft": _soft_lossless(), "timoshenko": rv.tracks.timoshenko_60e1()}[name]
+    m = np.arange(-9, 10)
+    l = float(track.sleeper_spacing)
+
+    @jax.jit
+    def both(w):
+        ops = _green.bay_operators(track, w)
+        closed = jax.vmap(lambda k: _velocity.transform_scalar(track, ops, k, 0.0))(2 * np.pi * m / l)
+        return _velocity.support_harmonic_transforms(track, w, m), closed
+
+    for f_hz in (1e-4, 5.0, 50.0, 300.0, 1000.0, 2000.0):
+        lattice, closed = (np.asarray(a) for a in both(2 * np.pi * f_hz))
+        assert np.max(np.abs(lattice - closed)) < 1e-12 * np.max(np.abs(closed)), f_hz
+    static = np.asarray(both(0.0)[0])
+    alpha = complex(_supports.support_receptance_scalar(track, 0.0))
+    assert abs(static[9] - l * alpha) < 1e-14 * abs(l * alpha)
+    assert np.all(static[m != 0] == 0.0)
+
+
 def test_hurwitz_zeta_against_a_direct_sum():
     """zeta(s, a) by Euler-Maclaurin against the sum of 2e5 terms plus their tail (its next term
     is 1e-22 of the sum and less), s = 2..16, a in [8.5, 9.5]: within twice the first term left out
