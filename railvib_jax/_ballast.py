@@ -16,7 +16,8 @@ so the ballast force at harmonic p is
 ``T`` being the sleeper's force transmissibility (bed force / pad force; the same for the
 beam, rigid and mass models, since the bending and roll terms integrate to zero over a
 free-free sleeper).  The transforms at the bay harmonics come from the lattice identity (T13a,
-:func:`railvib_jax._velocity.support_harmonic_transforms`): one lattice sum per frequency.  Static check (tested): ``B_0 = -P`` from the static load alone, because
+:func:`railvib_jax._velocity.support_harmonic_transforms`): one lattice sum per frequency.
+Static check (tested): ``B_0 = -P`` from the static load alone, because
 ``G^_0(k_m; 0) / (l alpha_s(0)) = delta_m0`` is the equilibrium of the support reactions.
 """
 

@@ -420,8 +420,8 @@ def _lattice_rest(track, parts, kappa):
 def support_harmonic_transforms(track, omega, harmonics):
     """``G^_w(k_m; 0)`` [m^2/N] at the bay harmonics ``k_m = 2 pi m / l`` for the integers ``m`` in
     ``harmonics`` (an array of integer values, which may be traced), at one ``omega`` [rad/s]: the
-    transform of the receptance to a unit
-    force on a support, by the lattice identity of (T12c) (docs/theory.md section 4),
+    transform of the receptance to a unit force on a support, by the lattice identity of (T12c)
+    (docs/theory.md section 4; T13a in section 8),
 
         G^(q; 0) = W(q) alpha_s / (alpha_s + (1/l) sum_j W(q - k_j)),
 
