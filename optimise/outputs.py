@@ -35,6 +35,7 @@ import pathlib
 import shutil
 import stat
 import sys
+import threading
 import time
 
 from . import interrupt
@@ -50,6 +51,7 @@ __all__ = [
     "sha256",
     "check_report_finite",
     "write_csv",
+    "preload_matplotlib",
 ]
 
 #: Written into every output folder this module puts in place: what wrote it, when, and the
@@ -410,3 +412,26 @@ def write_csv(path, header, columns) -> None:
         w.writerow(header)
         for row in zip(*columns):
             w.writerow([f"{v:.10g}" for v in row])
+
+
+def _import_matplotlib():
+    """Import Matplotlib's object-oriented API and its Agg backend (no pyplot, no GUI)."""
+    try:
+        import matplotlib.figure  # noqa: F401
+        from matplotlib.backends import backend_agg  # noqa: F401
+    except Exception:  # noqa: BLE001  (see preload_matplotlib; the plotting code imports it again)
+        for name in [m for m in sys.modules if m == "matplotlib" or m.startswith("matplotlib.")]:
+            del sys.modules[name]
+
+
+def preload_matplotlib():
+    """Start importing Matplotlib in a daemon thread and return the thread: the import (about
+    0.8 s) overlaps the run's computation, whose compiled programs release the interpreter lock.
+    Join it before plotting.  A failure there leaves no half-imported module behind, so the
+    plotting code's own import (in the main thread) starts afresh: CPython 3.11's parser is not
+    thread-safe, and Matplotlib's parsing of its rc file (``ast.literal_eval``) can collide with
+    the main thread compiling code ("SystemError: AST constructor recursion depth mismatch", seen
+    once in CI, which broke every later plot of that process)."""
+    thread = threading.Thread(target=_import_matplotlib, name="railvib-matplotlib", daemon=True)
+    thread.start()
+    return thread

@@ -15,7 +15,6 @@ import dataclasses
 import json
 import math
 import pathlib
-import threading
 import time
 
 import numpy as np
@@ -23,6 +22,7 @@ import numpy as np
 from .catalogue import NO_USP, Catalogue, Construction, Site, build_track, cost_per_km
 from .choices import ALL_OBJECTIVES, OBJECTIVES
 from .construction import LIMIT_SOURCES, LOAD_COMBINATIONS, Evaluation, Limits, evaluate, metric_levels, search
+from .outputs import preload_matplotlib
 from .standards import SOURCES as STANDARDS
 from .tracks_io import vehicle_to_dict
 
@@ -467,11 +467,6 @@ def _decision(
     return out
 
 
-def _import_matplotlib():
-    import matplotlib.figure  # noqa: F401
-    from matplotlib.backends import backend_agg  # noqa: F401
-
-
 def _levels_png(out, speeds, scenarios, base_db, rec_db, metric, unit, labels):
     from matplotlib.figure import Figure
 
@@ -560,8 +555,7 @@ def run_recommendation(
     """Search, evaluate and write; returns the report dict.  Raises NoFeasibleConstruction."""
     t0 = time.perf_counter()
     # matplotlib's import (~0.8 s) overlaps the search, whose compiled programs release the GIL.
-    preload = threading.Thread(target=_import_matplotlib, daemon=True)
-    preload.start()
+    preload = preload_matplotlib()
     speeds = np.asarray(speeds, dtype=np.float64)
     ranking, base, info = search(
         catalogue,

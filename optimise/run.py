@@ -10,7 +10,6 @@ import csv
 import dataclasses
 import json
 import pathlib
-import threading
 import time
 
 import jax
@@ -22,6 +21,7 @@ import railvib_jax as rv
 from . import aot
 from .choices import DEFAULT_BOUNDS
 from .optimizer import optimise
+from .outputs import preload_matplotlib
 from .problem import BOUND_REASONS, NOISE_MODELS, OBJECTIVES, DesignProblem
 from .tracks_io import vehicle_to_dict
 
@@ -133,7 +133,7 @@ OUTPUT_NAMES, PARETO_NAMES = (
 def run_optimisation(problem: DesignProblem, out, *, n_starts=4, max_steps=150, progress=None, pareto_points=0) -> dict:
     t0 = time.perf_counter()
     # Matplotlib is imported while the optimiser runs (XLA releases the interpreter lock).
-    threading.Thread(target=_import_matplotlib, daemon=True).start()
+    preload = preload_matplotlib()
     result = optimise(problem, n_starts=n_starts, max_steps=max_steps, progress=progress)
     recommended = dataclasses.replace(problem.base, **problem.design(result.u))
     # The levels and deflections come from the optimiser's own compiled step (no second
@@ -251,6 +251,7 @@ def run_optimisation(problem: DesignProblem, out, *, n_starts=4, max_steps=150, 
                     f"{r:.6f}",
                 ]
             )
+    preload.join()
     _plots(out, problem, base_levels, rec_levels, result.history_db, unit)
     if pareto_points:
         report["pareto_front"] = _pareto(problem, pareto_points, out, unit)

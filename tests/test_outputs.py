@@ -252,3 +252,24 @@ def test_the_heat_map_beside_a_store_is_replaced_only_if_railvib_wrote_it(tmp_pa
     png.mkdir()
     with pytest.raises(ValueError, match="a folder of yours"):
         outputs.check_own_file("--out", "s.zarr", png, heat_map_record(store))
+
+
+def test_a_failed_matplotlib_preload_leaves_nothing_half_imported():
+    """The preload thread's import fails (here: matplotlib.figure made unimportable, as the
+    CPython 3.11 parser race once broke it in CI); it removes every matplotlib module it left
+    behind, so the plotting code's later import in the main thread starts afresh and works."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys\n"
+        "sys.modules['matplotlib.figure'] = None\n"  # 'import matplotlib.figure' raises in the thread
+        "from optimise.outputs import preload_matplotlib\n"
+        "preload_matplotlib().join()\n"
+        "assert not [m for m in sys.modules if m.startswith('matplotlib')], sorted(sys.modules)\n"
+        "from matplotlib.figure import Figure\n"
+        "Figure().subplots().plot([0, 1])\n"
+        "print('ok')\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0 and done.stdout.strip() == "ok", done.stderr
