@@ -389,7 +389,9 @@ def test_velocity_rules_keep_every_node_in_the_validated_range(rail):
             assert np.max(np.abs(omega + speed * np.asarray(k))) <= top * (1 + 1e-12)
 
 
-@pytest.mark.parametrize("name", ["table1", "soft", "timoshenko"])
+@pytest.mark.parametrize(
+    "name", ["table1", pytest.param("soft", marks=pytest.mark.slow), pytest.param("timoshenko", marks=pytest.mark.slow)]
+)
 def test_support_harmonic_transforms_against_the_closed_form(name):
     """``G^(k_m; 0)`` at the bay harmonics by the lattice identity (what the ballast force, T13,
     sums) against the closed form (T11, ``transform_scalar`` with the bay operators), |m| <= 9,
