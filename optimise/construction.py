@@ -588,16 +588,17 @@ def evaluate(
                 jax.tree_util.tree_map(
                     np.asarray,
                     aot.call(
-                        functools.partial(_amplitudes, n_harmonics=n_harmonics, positions=positions_key(as_train(v))),
+                        functools.partial(_amplitudes, n_harmonics=n_harmonics, positions=positions),
                         "construction_amplitudes",
-                        (tracks, as_train(v).wheels, jnp.asarray(speeds)),
+                        (tracks, wheels, jnp.asarray(speeds)),
                         _PAIR,
-                        key=f"n_harmonics={n_harmonics}, positions={positions_key(as_train(v))}",
+                        key=f"n_harmonics={n_harmonics}, positions={positions}",
                     ),
                 )
             )
             + (line_coherence(constructions, v, ground),)
             for v in level_vehicles
+            for wheels, positions in [vehicle_parts(as_train(v))]
         ]
         if objective not in GROUND_OBJECTIVES:
             lv = combine([metric_levels(a, b, chi, objective, load_scale) for a, b, chi in amplitudes])

@@ -41,7 +41,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from . import _checks, _coefficients, _inputs, _train, tracks
+from . import _checks, _coefficients, _inputs, tracks
 from ._precision import is_concrete
 from ._supports import sleeper_transmissibility, support_receptance_scalar
 from ._transfer import offset_coefficients_scalar
@@ -349,6 +349,8 @@ def ground_force_bands(
     Returns:
         :class:`GroundForceBands` [N^2, dB re 1 N, Hz], leading axis the speeds.
     """
+    from ._parametric import train_offset_classes
+
     name = "ground_force_bands"
     with jax.ensure_compile_time_eval():
         tracks.check_track(name, track)
@@ -416,7 +418,7 @@ def ground_force_bands(
         jnp.asarray(contact_radius, dtype=jnp.float64),
         n_harmonics,
         points_per_band,
-        _train.offset_classes(vehicle) if isinstance(vehicle, Train) else None,  # while positions are concrete
+        train_offset_classes(vehicle),  # while the positions are concrete
     )
 
 
