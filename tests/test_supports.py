@@ -104,6 +104,42 @@ def test_complex_sqrt_against_numpy():
     assert np.allclose(np.asarray(tangent), 0.5 / np.sqrt(z[:1000]), rtol=1e-13, atol=0)
 
 
+def test_complex_sqrt_derivative_against_differences_of_the_formula():
+    """The derivative rule of railvib_jax._cmath.sqrt against central differences of the formula
+    itself (not of the rule) along the real and the imaginary axis, in forward and reverse mode,
+    away from the branch cut (|arg z| <= 3) over 12 decades of modulus.  Step ``h = 1e-5 |z|``:
+    the difference's truncation error is about ``h^2 |f^(3)| / 6``, 2e-11 of ``|f'|``, and its
+    rounding ``eps |f| / h``, 2e-11 of ``|f'|``; bound 1e-9 of ``|f'| = 1 / (2 |z|^(1/2))``."""
+    import jax
+    import jax.numpy as jnp
+
+    from railvib_jax import _cmath
+
+    rng = np.random.default_rng(7)
+    n = 400
+    z = 10.0 ** rng.uniform(-6, 6, n) * np.exp(1j * rng.uniform(-3.0, 3.0, n))
+    h = 1e-5 * np.abs(z)
+    scale = 0.5 / np.sqrt(np.abs(z))
+    root = jax.jit(_cmath.sqrt)
+
+    def difference(direction, part=lambda a: a):
+        step = h * direction
+        return (part(np.asarray(root(jnp.asarray(z + step)))) - part(np.asarray(root(jnp.asarray(z - step))))) / (2 * h)
+
+    for direction in (1.0, 1j):
+        _, tangent = jax.jvp(_cmath.sqrt, (jnp.asarray(z),), (jnp.asarray(np.full(n, direction, dtype=complex)),))
+        error = np.abs(np.asarray(tangent) - difference(direction)) / scale
+        assert np.all(error <= 1e-9), np.max(error)
+    # Reverse mode: the real and imaginary parts' gradients with respect to Re z and Im z.
+    x, y = jnp.asarray(z.real), jnp.asarray(z.imag)
+    for part in (np.real, np.imag):
+        one = lambda a, b, part=part: part(_cmath.sqrt(jax.lax.complex(a, b)))  # noqa: E731
+        gx, gy = jax.vmap(jax.grad(one, argnums=(0, 1)))(x, y)
+        for g, direction in ((gx, 1.0), (gy, 1j)):
+            error = np.abs(np.asarray(g) - difference(direction, part)) / scale
+            assert np.all(error <= 1e-9), np.max(error)
+
+
 #: Tracks for the static form: every test track, the rail seat at the sleeper's end and at its
 #: centre, a short sleeper on a soft bed (beta L = 0.3: nearly rigid, the free waves cancel
 #: most of the direct term), a long one on a stiff bed (beta L = 75: the ends' waves vanish at
