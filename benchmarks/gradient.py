@@ -24,7 +24,6 @@ import jax
 
 jax.config.update("jax_enable_x64", True)
 
-import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
 import railvib_jax as rv  # noqa: E402
@@ -32,7 +31,7 @@ import railvib_jax as rv  # noqa: E402
 HERE = pathlib.Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 from _common import load_commit, write_result  # noqa: E402
-from parametric import batch_of_tracks  # noqa: E402
+from parametric import gradient_programs  # noqa: E402
 
 #: The last commit before the complex square root's derivative rule.
 PREVIOUS = "2eea329"
@@ -40,29 +39,12 @@ N_TRACKS = 200
 SPEEDS = np.linspace(5.0, 100.0, 64)
 
 
-def compile_programs(lib):
-    """``(forward, gradient, batch, forward compile [s], gradient compile [s])`` of ``lib``."""
-    wheel = lib.vehicles.seed_wheel()
-    batch = batch_of_tracks(lib, N_TRACKS)
-
-    def total(track):
-        return jnp.sum(jax.vmap(lambda v: lib.sleeper_passing_amplitude(track, wheel, v))(SPEEDS))
-
-    t0 = time.perf_counter()
-    forward = jax.jit(jax.vmap(total)).lower(batch).compile()
-    compile_forward = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    gradient = jax.jit(jax.vmap(jax.grad(total))).lower(batch).compile()
-    compile_gradient = time.perf_counter() - t0
-    return forward, gradient, batch, compile_forward, compile_gradient
-
-
 def main():
     libs = {"new": rv}
     previous = load_commit(PREVIOUS, "railvib_gradient_previous")  # None without the git history
     if previous is not None:
         libs["previous"] = previous
-    programs = {key: compile_programs(lib) for key, lib in libs.items()}
+    programs = {key: gradient_programs(lib, SPEEDS, N_TRACKS) for key, lib in libs.items()}
     times = {(key, part): [] for key in programs for part in ("forward", "gradient")}
     for _ in range(5):
         for key, (forward, gradient, batch, *_) in programs.items():

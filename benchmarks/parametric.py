@@ -96,10 +96,10 @@ def truncation_accuracy():
     return float(np.max(np.abs(amplitudes(rv.DEFAULT_HARMONICS) / amplitudes(12) - 1)))
 
 
-def batched_gradient(lib, speeds, n_tracks=200, repeats=5):
-    """The forward pass and the reverse-mode gradient with respect to every track field of
-    ``sum over speeds of 2|x_1|``, each under ``vmap`` over ``n_tracks`` tracks: compile times, run
-    times, their ratio, and the values (for the agreement of two implementations)."""
+def gradient_programs(lib, speeds, n_tracks=200):
+    """``(forward, gradient, batch, forward compile [s], gradient compile [s])``: the compiled
+    forward pass and reverse-mode gradient with respect to every track field of ``sum over speeds
+    of 2|x_1|`` (the seed's wheel), each under ``vmap`` over ``n_tracks`` tracks."""
     veh = lib.vehicles.seed_wheel()
     batch = batch_of_tracks(lib, n_tracks)
     total = lambda t: jnp.sum(jax.vmap(lambda v: lib.sleeper_passing_amplitude(t, veh, v))(speeds))  # noqa: E731
@@ -109,6 +109,13 @@ def batched_gradient(lib, speeds, n_tracks=200, repeats=5):
     t0 = time.perf_counter()
     grad = jax.jit(jax.vmap(jax.grad(total))).lower(batch).compile()
     compile_grad = time.perf_counter() - t0
+    return fwd, grad, batch, compile_fwd, compile_grad
+
+
+def batched_gradient(lib, speeds, n_tracks=200, repeats=5):
+    """:func:`gradient_programs` timed: compile times, run times, their ratio, and the values
+    (for the agreement of two implementations)."""
+    fwd, grad, batch, compile_fwd, compile_grad = gradient_programs(lib, speeds, n_tracks)
     values = jax.tree_util.tree_map(np.asarray, grad(batch))
     t_fwd = best_of(lambda: fwd(batch).block_until_ready(), repeats)
     t_grad = best_of(lambda: jax.block_until_ready(grad(batch)), repeats)
