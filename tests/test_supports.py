@@ -132,8 +132,8 @@ def test_complex_sqrt_derivative_against_differences_of_the_formula():
         assert np.all(error <= 1e-9), np.max(error)
     # Reverse mode: the real and imaginary parts' gradients with respect to Re z and Im z.
     x, y = jnp.asarray(z.real), jnp.asarray(z.imag)
-    for part in (np.real, np.imag):
-        one = lambda a, b, part=part: part(_cmath.sqrt(jax.lax.complex(a, b)))  # noqa: E731
+    for part, traced_part in ((np.real, jnp.real), (np.imag, jnp.imag)):
+        one = lambda a, b, f=traced_part: f(_cmath.sqrt(jax.lax.complex(a, b)))  # noqa: E731
         gx, gy = jax.vmap(jax.grad(one, argnums=(0, 1)))(x, y)
         for g, direction in ((gx, 1.0), (gy, 1j)):
             error = np.abs(np.asarray(g) - difference(direction, part)) / scale
