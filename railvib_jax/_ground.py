@@ -42,6 +42,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from . import _checks, _coefficients, _inputs, tracks
+from ._parametric import train_offset_classes
 from ._precision import is_concrete
 from ._supports import sleeper_transmissibility, support_receptance_scalar
 from ._transfer import offset_coefficients_scalar
@@ -349,8 +350,6 @@ def ground_force_bands(
     Returns:
         :class:`GroundForceBands` [N^2, dB re 1 N, Hz], leading axis the speeds.
     """
-    from ._parametric import train_offset_classes
-
     name = "ground_force_bands"
     with jax.ensure_compile_time_eval():
         tracks.check_track(name, track)
