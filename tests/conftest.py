@@ -156,3 +156,19 @@ def at_lower_bound(name: str, value: float) -> bool:
 
     rule = _RULES.get(name)
     return rule is not None and rule[2] and value == rule[1]
+
+
+#: Doctests whose examples compile a whole solve (a train's, the static design's): in the slow
+#: set like the tests that do (CI runs them; the inner loop keeps the other examples).
+SLOW_DOCTESTS = (
+    "railvib_jax._parametric.parametric_response",
+    "railvib_jax._transfer.transfer_coefficients",
+    "railvib_jax._design.static_response",
+)
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        if isinstance(item, pytest.DoctestItem) and item.name in SLOW_DOCTESTS:
+            item.add_marker(pytest.mark.slow)

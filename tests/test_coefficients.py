@@ -64,6 +64,7 @@ def test_closed_form_against_quadrature(name):
     assert np.max(np.abs(top - top_q)) < 1e-12 * np.exp(kl(half)) * abs(top_q[10])
 
 
+@pytest.mark.slow
 def test_closed_form_lossless_rail_near_pinned_pinned():
     """With every loss zero the rail gets the limiting loss 1e-10, and (T10a) loses
     eps / (|P^2 - 16 lam| / |16 lam|) near k l = pi: measured at most 9e-6 of |a_0| within

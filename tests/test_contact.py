@@ -84,6 +84,7 @@ def test_contact_coefficients_against_fft(track, f_hz):
     assert_close(np.asarray(co.d), d, rtol=0, atol=64 * EPS * np.max(np.abs(d)))
 
 
+@pytest.mark.slow
 def test_contact_force_is_eq19():
     """contact_force (written in the form finite at w0 = 0) = amplitude / (alpha_r + alpha_w +
     1/k_H) with the public point receptance, in any bay.  Rounding: |dF/F| = |F| |d alpha_r|,

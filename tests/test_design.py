@@ -111,6 +111,7 @@ def test_rolling_noise_proxy_against_a_dense_en15461_evaluation(name):
     assert float(rv.rolling_noise_proxy(track)) == pytest.approx(expected, abs=5e-3)
 
 
+@pytest.mark.slow
 def test_softer_pads_raise_the_noise_proxy():
     """Softer pads decouple the rail from the sleepers: lower decay rate, more rail noise."""
     levels = [float(rv.rolling_noise_proxy(rv.tracks.table1(pad_stiffness=k))) for k in (1e9, 500e6, 120e6, 60e6)]

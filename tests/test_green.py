@@ -303,6 +303,7 @@ def test_point_receptance_matches_general_form(table1):
     assert_close(fast, general, rtol=1e-11)
 
 
+@pytest.mark.slow
 def test_krylov_derivative_rules_against_differentiating_the_series():
     """``krylov`` and ``krylov_derivative`` carry their own derivative rules (the lam-derivative
     series, ``(S, T, U, V)' = (lam V, S, T, U)``); first and second derivatives in lam and x agree

@@ -84,6 +84,7 @@ def test_modulation_bad_inputs():
         rv.critical_speed(TABLE1, n_frequencies=3)
 
 
+@pytest.mark.slow
 def test_traced_checks_survive_jit_and_vmap():
     """Values known only under a transformation are still checked (equinox.error_if): a negative
     speed, a frequency above the track's validated range, a non-finite amplitude."""

@@ -57,6 +57,7 @@ def test_keyword_options_and_opt_in_diagnostics(table1):
     assert_close(plain.x, diag.x, rtol=1e-12)
 
 
+@pytest.mark.slow
 def test_implicit_derivative_of_the_conjugate_linear_solve():
     """The solve's custom derivative (one more substitution, railvib_jax/_linalg.py) against
     central finite differences of the solve itself, in forward mode (jvp) along a random
@@ -164,6 +165,7 @@ def test_three_term_close_to_full_at_low_speed(table1):
         assert abs(float(three.rail_amplitude[0] / full.rail_amplitude[0]) - 1) < 1e-3
 
 
+@pytest.mark.slow
 def test_conjugate_structure_and_outputs(table1):
     r = rv.parametric_response(table1, SEED, 30.0)
     n = rv.DEFAULT_HARMONICS

@@ -38,6 +38,7 @@ def test_static_row_equals_the_floquet_closed_form(name):
     assert_close(lattice, floquet, rtol=0, atol=RTOL_ROUNDING * abs(floquet[0]))
 
 
+@pytest.mark.slow
 def test_static_point_receptance_equals_the_green_function_through_the_bay(table1):
     for track in (table1, EULER_TRACKS["fig11: l = 0.5 m"], EULER_TRACKS["mass sleeper"]):
         xi = np.linspace(0.0, 1.0, 41)

@@ -147,6 +147,7 @@ def test_reciprocity_symmetry_and_static_equilibrium():
             assert np.sum(forces) == pytest.approx(1.0, abs=1e-12)
 
 
+@pytest.mark.slow
 def test_static_deflection_is_the_greens_function():
     """static_deflection of a Timoshenko rail is max(G_0(0|0), G_0(l/2|l/2)) P, and more than the
     Euler rail's with the same I (shear adds flexibility)."""

@@ -192,6 +192,7 @@ def test_ballast_force_from_a_given_response_is_the_ballast_force():
     assert abs(given_grad - plain_grad) <= 1e-12 * abs(plain_grad)
 
 
+@pytest.mark.slow
 def test_ballast_force_refuses_a_response_that_does_not_fit():
     """Refused before any work: a response of the wrong type, or whose ``x`` does not fit the
     vehicle and ``n_harmonics``.  The checks look at the type and shapes only, so the response

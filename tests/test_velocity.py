@@ -93,6 +93,7 @@ def test_roughness_identity(table1):
         assert_close(-veh.mass * w0**2 * complex(rough.wheel), complex(rough.contact_force), rtol=1e-12)
 
 
+@pytest.mark.slow
 def test_roughness_contact_spring_lowers_force(table1):
     veh_rigid = rv.vehicles.seed_wheel()
     veh_spring = rv.vehicles.seed_wheel(contact_stiffness=float(rv.vehicles.hertz_contact_stiffness(100e3)))
