@@ -343,6 +343,7 @@ def _direct_lattice_sum(track, omega, kappa, terms=100_000):
     return np.array(out)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("rail", ["euler", "timoshenko"])
 def test_lattice_sum_against_a_direct_sum_on_bays_up_to_20_m(rail):
     """The lattice sum R of (T12c) against 2e5 of its terms summed one by one (an independent
